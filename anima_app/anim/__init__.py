@@ -1,0 +1,1 @@
+"""Runtime animation: skeleton, poses, clips, clip bank, blending, animator, IK."""

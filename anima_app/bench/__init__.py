@@ -1,0 +1,40 @@
+"""``anima bench NAME``: the project's benchmarks.
+
+Each benchmark is a module ``anima_app.bench.<name>`` with ``configure(parser)`` and
+``run(args) -> dict``. It prints a human-readable table; with ``--json`` it also prints one
+JSON object of its figures on the last line. Figures are medians of repeated runs (these
+machines are noisy), with p95 where it matters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+
+# benchmark name -> (module, one-line description)
+BENCHES: dict[str, tuple[str, str]] = {
+    "render": ("anima_app.bench.render", "static test scene frame time, headless"),
+}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="bench", metavar="NAME", required=True)
+    for name, (modname, helptext) in BENCHES.items():
+        try:
+            mod = importlib.import_module(modname)
+        except ModuleNotFoundError as exc:
+            if exc.name and exc.name.startswith("anima_app"):
+                continue
+            raise
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("--json", action="store_true", help="print one JSON object of the figures last")
+        mod.configure(p)
+        p.set_defaults(_bench=mod.run)
+
+
+def run(args: argparse.Namespace) -> int:
+    figures = args._bench(args)
+    if args.json:
+        print(json.dumps(figures, sort_keys=True))
+    return 0

@@ -1,0 +1,1 @@
+"""The ``anima`` sub-commands other than ``bench`` (each: ``configure(parser)``, ``run(args)``)."""

@@ -1,0 +1,1 @@
+"""Game logic: player movement, cameras, non-player characters."""

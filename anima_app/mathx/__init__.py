@@ -1,0 +1,5 @@
+"""Batched quaternion and transform maths (``quat``, ``transform``)."""
+
+from . import quat, transform
+
+__all__ = ["quat", "transform"]

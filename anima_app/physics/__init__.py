@@ -1,0 +1,1 @@
+"""Physics on rapier3d: the static world (casts) and the character controller."""

@@ -1,0 +1,1 @@
+"""The test-scene file: loading, validation, building render meshes and colliders."""
