@@ -15,6 +15,7 @@ import json
 # benchmark name -> (module, one-line description)
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("anima_app.bench.render", "static test scene frame time, headless"),
+    "animator": ("anima_app.bench.animator", "animator update: microseconds per character (player.json)"),
 }
 
 

@@ -1,0 +1,826 @@
+"""The runtime animator: one controller bound to one clip bank, playing N characters at once.
+
+``AnimatorGroup(defn, bank, n)`` binds a validated ``AnimatorDef`` to a ``ClipBank``
+(resolving every clip, curve and bone name to an index, with ``AnimatorError``s naming the
+controller file and JSON pointer) and allocates the playback state of ``n`` characters as a
+struct of arrays with a leading character axis. The definition, the bank and the skeleton
+are shared and never written.
+
+Per-character playback state (all (N, ...) arrays):
+    params        (N, P+1)   parameter values (bools/triggers 0/1); last column is 1.0
+    states        (N, L, 2)  current state and fade source per layer (flat table indices)
+    tau           (N, L, 2)  their normalised times (1 = one cycle; not wrapped)
+    fade          (N, L)     cross-fade progress 0..1 (1: no fade)
+    snap_active   (N, L)     the fade source is a frozen snapshot (after an interruption)
+    ramp, layer_weights (N, L)  layer weight easing state and effective weights
+
+``update(dt)`` runs the frame, top to bottom:
+    1. blend-tree weights and playback rates from the parameters (vectorised over N);
+    2. advance normalised times, cross-fades and layer-weight ramps;
+    3. transitions: the per-character state machine (Python, light: it reads a few
+       scalars per layer and usually fires nothing);
+    4. the sampling plan: every (clip, phase, weight) with non-zero weight, all characters;
+    5. sample the bank (one gather + Horner), normalise and weight per column (masks are
+       per-column weights), sum per character, normalise rotations;
+    6. write the local pose, the curves, and run local->model for all characters.
+Results: ``local_pose`` (Pose of (N, J, ...) views), ``model_matrices`` (N, J, 4, 4),
+``curves`` (N, C) / ``curve(name)``.
+"""
+
+from __future__ import annotations
+
+from math import floor
+
+import numpy as np
+
+from ..errors import AnimatorError, JobError
+from .bank import POSE_WIDTH, ClipBank
+from .blendspace import Blend1D, Blend2DDirectional
+from .controller import ANY_STATE, AnimatorDef, check_thresholds
+from .local_to_model import LocalToModelJob
+from .pose import Pose
+
+SPEED_EPS = 1e-4  # m/s added to both speeds of a speed-matched rate (rate 1 when standing)
+_OP_CODE = {"greater": 0, "less": 1, "true": 2, "set": 2, "false": 3}
+
+
+class _StateInfo:
+    """Bound form of one state."""
+
+    __slots__ = (
+        "name",
+        "layer",
+        "index",
+        "clips",
+        "kind",
+        "blend",
+        "param_cols",
+        "loop",
+        "speed",
+        "speed_col",
+        "match",
+        "min_rate",
+        "max_rate",
+        "lengths",
+        "nominal_vel",
+        "const_v",
+    )
+
+    def __init__(self, name, layer, index):
+        self.name = name
+        self.layer = layer
+        self.index = index
+
+
+class _TransitionInfo:
+    __slots__ = (
+        "target",
+        "conds",
+        "duration",
+        "exit_time",
+        "interruptible",
+        "offset",
+        "any",
+        "allow_self",
+        "triggers",
+        "where",
+        "self_loop",
+    )
+
+
+class AnimatorGroup:
+    """N characters playing one controller on one clip bank. See the module docstring."""
+
+    def __init__(self, defn: AnimatorDef, bank: ClipBank, n: int, l2m_method: str = "auto"):
+        if n < 1:
+            raise JobError(f"an animator group needs at least one character, got {n}")
+        self.defn = defn
+        self.bank = bank
+        self.skeleton = bank.skeleton
+        self.n = n
+        N = n
+        self._bind_parameters()
+        self._bind_states()
+        self._bind_transitions()
+        self._bind_masks()
+        self._alloc(N)
+        self._l2m = LocalToModelJob(self.skeleton, N, l2m_method)
+        self.model_matrices = self._l2m.model_matrices
+        self.reset()
+
+    # ------------------------------------------------------------------ binding
+    def _err(self, where: str, problem: str) -> AnimatorError:
+        return AnimatorError(self.defn.file, where, problem)
+
+    def _bind_parameters(self):
+        d = self.defn
+        self.param_names = tuple(p.name for p in d.parameters)
+        self.param_types = tuple(p.type for p in d.parameters)
+        self._param_col = {p.name: i for i, p in enumerate(d.parameters)}
+        self.P = len(d.parameters)
+        self._ones_col = self.P  # the constant 1.0 column
+
+    def _clip(self, name: str, where: str) -> int:
+        c = self.bank.find(name)
+        if c is None:
+            raise self._err(
+                where, f"unknown clip {name!r}: the character's clips are {', '.join(self.bank.names)}"
+            )
+        return c
+
+    def _bind_states(self):
+        d = self.defn
+        bank = self.bank
+        self.L = len(d.layers)
+        infos: list[_StateInfo] = []
+        self.layer_state_offset = []
+        for li, layer in enumerate(d.layers):
+            self.layer_state_offset.append(len(infos))
+            for st in layer.states:
+                info = _StateInfo(st.name, li, len(infos))
+                m = st.motion
+                if m.kind == "clip":
+                    clips = [self._clip(m.clip, m.where + "/clip")]
+                else:
+                    clips = [self._clip(c.clip, c.where + "/clip") for c in m.children]
+                info.clips = np.array(clips, dtype=np.intp)
+                info.kind = m.kind
+                cyc = bank.cyclic[info.clips]
+                if np.any(cyc) and not np.all(cyc):
+                    names = [bank.names[c] for c in clips]
+                    raise self._err(
+                        m.where, f"state {st.name!r} mixes cyclic and non-cyclic clips ({', '.join(names)})"
+                    )
+                info.loop = bool(np.all(cyc))
+                info.speed = st.speed
+                info.speed_col = self._param_col[st.speed_parameter] if st.speed_parameter else None
+                info.lengths = bank.length[info.clips].copy()
+                info.match = m.match_speed
+                info.min_rate, info.max_rate = m.min_rate, m.max_rate
+                info.param_cols = np.array([self._param_col[p] for p in m.parameters], dtype=np.intp)
+                info.blend = None
+                nominal = bank.nominal_speed[info.clips]
+                if m.kind == "blend1d":
+                    thr = [
+                        c.threshold if c.threshold is not None else float(nominal[k])
+                        for k, c in enumerate(m.children)
+                    ]
+                    check_thresholds(m, thr, [None] * len(thr), self._fail)
+                    info.blend = Blend1D(thr)
+                    info.nominal_vel = (np.sign(thr) * nominal)[:, None]
+                elif m.kind == "blend2d":
+                    pos = []
+                    for k, c in enumerate(m.children):
+                        if c.position is not None:
+                            pos.append(c.position)
+                        else:
+                            dvec = np.asarray(c.direction, dtype=np.float64)
+                            pos.append(tuple(dvec / np.linalg.norm(dvec) * nominal[k]))
+                    check_thresholds(m, [None] * len(pos), pos, self._fail)
+                    try:
+                        info.blend = Blend2DDirectional(pos)
+                    except JobError as exc:
+                        raise self._err(m.where + "/blend2d/children", str(exc).split(": ", 1)[-1]) from None
+                    pa = np.asarray(pos)
+                    pm = np.hypot(pa[:, 0], pa[:, 1])
+                    dirs = np.where(pm[:, None] > 0, pa / np.where(pm > 0, pm, 1.0)[:, None], 0.0)
+                    info.nominal_vel = dirs * nominal[:, None]
+                else:
+                    info.nominal_vel = None
+                length = float(info.lengths[0])
+                info.const_v = (info.speed / length if length > 0 else 0.0) if m.kind == "clip" else None
+                infos.append(info)
+        self.states_info = infos
+        self.S = len(infos)
+        self.S1 = self.S + 1  # + the "none" state (no weight, no time)
+        self.W = max(len(s.clips) for s in infos)
+        self._trees = [s for s in infos if s.blend is not None]
+
+    def _fail(self, where, problem):
+        raise self._err(where, problem)
+
+    def _bind_transitions(self):
+        d = self.defn
+        self._cands: list[list[_TransitionInfo]] = [[] for _ in range(self.S)]
+        self.default_states = []
+        for li, layer in enumerate(d.layers):
+            off = self.layer_state_offset[li]
+            self.default_states.append(off + layer.state_index(layer.default_state))
+            per_state: dict[int, list] = {off + i: [] for i in range(len(layer.states))}
+            any_list = []
+            for order, t in enumerate(layer.transitions):
+                ti = _TransitionInfo()
+                ti.target = off + layer.state_index(t.target)
+                ti.conds = tuple(
+                    (self._param_col[c.parameter], _OP_CODE[c.op], c.value) for c in t.conditions
+                )
+                ti.triggers = tuple(
+                    self._param_col[c.parameter]
+                    for c in t.conditions
+                    if self.param_types[self._param_col[c.parameter]] == "trigger"
+                )
+                ti.duration = t.duration
+                ti.exit_time = t.exit_time
+                ti.interruptible = t.interruptible
+                ti.offset = t.offset
+                ti.any = t.source == ANY_STATE
+                ti.allow_self = t.allow_self
+                ti.where = t.where
+                key = (-t.priority, 0 if ti.any else 1, order)
+                if ti.any:
+                    ti.self_loop = False
+                    any_list.append((key, ti))
+                else:
+                    src = off + layer.state_index(t.source)
+                    ti.self_loop = src == ti.target
+                    per_state[src].append((key, ti))
+            for s, lst in per_state.items():
+                merged = sorted(lst + any_list, key=lambda kt: kt[0])
+                self._cands[s] = [t for _, t in merged]
+
+    def _bind_masks(self):
+        bank, sk = self.bank, self.skeleton
+        J = sk.num_joints
+        C = len(bank.curve_names)
+        L = self.L
+        m = np.ones((L, J + C))
+        for li, layer in enumerate(self.defn.layers):
+            if layer.mask is None:
+                continue
+            row = np.zeros(J + C)
+            for b in layer.mask.bones:
+                j = sk.find(b)
+                if j is None:
+                    raise self._err(layer.mask.where, f"the character's skeleton has no bone {b!r}")
+                row[j] = 1.0
+            for i, cname in enumerate(layer.mask.curves):
+                k = bank.curve_index(cname)
+                if k is None:
+                    raise self._err(
+                        f"{layer.mask.where}/curves/{i}",
+                        f"unknown curve {cname!r} "
+                        f"(the clips' curves: {', '.join(bank.curve_names) or 'none'})",
+                    )
+                row[J + k] = 1.0
+            m[li] = row
+        self.mask_joints = m  # (L, J + C): 1 where the layer may write
+        self._mask_cols = np.ascontiguousarray(m[:, bank.col_joint])  # (L, n_cols)
+        self._override = np.array([la.blending == "override" for la in self.defn.layers])
+        self._additive_layers = [li for li, la in enumerate(self.defn.layers) if la.blending == "additive"]
+        self._lw_const = np.array([la.weight for la in self.defn.layers])
+        self._lw_col = np.array(
+            [
+                self._param_col[la.weight_parameter] if la.weight_parameter else self._ones_col
+                for la in self.defn.layers
+            ],
+            dtype=np.intp,
+        )
+        ease = np.array([la.weight_ease for la in self.defn.layers])
+        self._lw_ease = ease
+        self._masked_layers = [li for li in range(1, L) if self.defn.layers[li].blending == "override"]
+
+    # ------------------------------------------------------------------ allocation
+    def _alloc(self, N: int):
+        bank = self.bank
+        L, S1, W = self.L, self.S1, self.W
+        J = self.skeleton.num_joints
+        C = len(bank.curve_names)
+        self.C = C
+        self.params = np.zeros((N, self.P + 1))
+        # per-state tables (leaf = state * W + k)
+        leaf_clip = np.zeros((S1, W), dtype=np.intp)
+        w_const = np.zeros((S1, W))
+        loop = np.zeros(S1)
+        v_const = np.zeros(S1)
+        for s in self.states_info:
+            leaf_clip[s.index, : len(s.clips)] = s.clips
+            if s.kind == "clip":
+                w_const[s.index, 0] = 1.0
+                v_const[s.index] = s.const_v
+            loop[s.index] = 1.0 if s.loop else 0.0
+        self._leaf_clip = leaf_clip
+        self._loop_state = loop
+        km1 = (bank.n_rows[leaf_clip] - 1).astype(np.float64)
+        off = bank.row_offset[leaf_clip].astype(np.float64)
+        info = np.stack((km1, off), axis=-1)  # (S1, W, 2)
+        self._leaf_info = np.broadcast_to(info, (N, S1, W, 2)).copy().reshape(N * S1 * W, 2)
+        self._loop_flat = np.broadcast_to(loop, (N, S1)).copy().reshape(-1)
+        self.W_table = np.broadcast_to(w_const, (N, S1, W)).copy()
+        self._W_flat = self.W_table.reshape(N * S1, W)
+        self.v_table = np.broadcast_to(v_const, (N, S1)).copy()
+        self._v_flat = self.v_table.reshape(-1)
+        self._state_base = (np.arange(N, dtype=np.intp) * S1)[:, None, None]
+        # playback state
+        self.states = np.zeros((N, L, 2), dtype=np.intp)  # flat: n * S1 + state
+        self.tau = np.zeros((N, L, 2))
+        self.fade = np.ones((N, L))
+        self.fade_rate = np.zeros((N, L))
+        self.interruptible = np.zeros((N, L), dtype=bool)
+        self.snap_active = np.zeros((N, L))
+        n_cols = bank.n_cols
+        self.snapshot = np.zeros((N, L, n_cols))
+        self.ramp = np.zeros((N, L))
+        self.layer_weights = np.zeros((N, L))
+        self._slot_leaf = np.zeros((N, L, 2, W), dtype=np.intp)
+        # work buffers
+        self._fac = np.zeros((N, L, 2))
+        self._slot_w = np.zeros((N, L, 2, W))
+        self._phase = np.zeros((N, L, 2))
+        self._tmp_nl2 = np.zeros((N, L, 2))
+        self._v = np.zeros((N, L, 2))
+        self._F = np.broadcast_to(self._mask_cols, (N, L, n_cols)).copy()
+        self._F_flat = self._F.reshape(N * L, n_cols)
+        self._F_is_mask = True
+        self._b = np.zeros((N, L, n_cols))
+        self._blended = np.zeros((N, n_cols))
+        self._tree_bufs = {}
+        for s in self._trees:
+            P_s = len(s.clips)
+            self._tree_bufs[s.index] = {
+                "w": np.zeros((N, P_s)),
+                "r": np.zeros(N),
+                "nv": np.zeros((N, 2)),
+                "rate": np.zeros(N),
+            }
+        # outputs
+        pose = np.broadcast_to(bank.fixed, (N, J, POSE_WIDTH)).copy()
+        self._pose = pose
+        self._pose_flat = pose.reshape(N, J * POSE_WIDTH)
+        self.local_pose = Pose(pose[..., 0:3], pose[..., 3:7], pose[..., 7:10])
+        self.curves = self._blended[:, bank.n_pose_cols :]
+        self._rigid = bool(len(bank.scale_joints) == 0 and np.all(bank.fixed[:, 7:10] == 1.0))
+        R = len(bank.rot_joints)
+        self._R = R
+        self._rest_rot = self.skeleton.rest_rotations[bank.rot_joints]
+        self._rows_all = np.arange(N)
+        self._n_all = np.arange(N, dtype=np.intp)
+
+    # ------------------------------------------------------------------ parameters
+    def parameter_column(self, name: str) -> int:
+        try:
+            return self._param_col[name]
+        except KeyError:
+            raise JobError(
+                f"animator {self.defn.name!r} has no parameter {name!r} "
+                f"(parameters: {', '.join(self.param_names)})"
+            ) from None
+
+    def _set(self, name, kind, value, chars):
+        col = self.parameter_column(name) if isinstance(name, str) else int(name)
+        t = self.param_types[col]
+        if (
+            kind == "float"
+            and t != "float"
+            or kind == "bool"
+            and t != "bool"
+            or kind == "trigger"
+            and t != "trigger"
+        ):
+            raise JobError(f"parameter {self.param_names[col]!r} is a {t}, not a {kind}")
+        v = np.asarray(value, dtype=np.float64)
+        if kind == "float" and not np.all(np.isfinite(v)):
+            raise JobError(f"parameter {self.param_names[col]!r}: value is not finite")
+        if chars is None:
+            self.params[:, col] = v
+        else:
+            self.params[chars, col] = v
+
+    def set_float(self, name: str | int, value, chars=None) -> None:
+        """Set a float parameter for all characters (``chars`` None) or the given ones."""
+        self._set(name, "float", value, chars)
+
+    def set_bool(self, name: str | int, value, chars=None) -> None:
+        self._set(name, "bool", np.asarray(value, dtype=bool).astype(np.float64), chars)
+
+    def set_trigger(self, name: str | int, chars=None) -> None:
+        """Set a trigger; it stays set until a transition consumes it (or ``reset_trigger``)."""
+        self._set(name, "trigger", 1.0, chars)
+
+    def reset_trigger(self, name: str | int, chars=None) -> None:
+        self._set(name, "trigger", 0.0, chars)
+
+    def get(self, name: str) -> np.ndarray:
+        """A copy of a parameter's values (N,)."""
+        return self.params[:, self.parameter_column(name)].copy()
+
+    # ------------------------------------------------------------------ queries
+    def state_index(self, i: int, layer: int | str = 0) -> int:
+        li = self._layer_index(layer)
+        return int(self.states[i, li, 0] - i * self.S1) - self.layer_state_offset[li]
+
+    def state_name(self, i: int, layer: int | str = 0) -> str:
+        li = self._layer_index(layer)
+        return self.states_info[int(self.states[i, li, 0] - i * self.S1)].name
+
+    def fade_source_name(self, i: int, layer: int | str = 0) -> str | None:
+        """The state being faded out of (None if no fade, or "<snapshot>" after an interruption)."""
+        li = self._layer_index(layer)
+        if self.fade[i, li] >= 1.0:
+            return None
+        if self.snap_active[i, li]:
+            return "<snapshot>"
+        s = int(self.states[i, li, 1] - i * self.S1)
+        return None if s >= self.S else self.states_info[s].name
+
+    def normalized_time(self, i: int, layer: int | str = 0) -> float:
+        return float(self.tau[i, self._layer_index(layer), 0])
+
+    def _layer_index(self, layer) -> int:
+        if isinstance(layer, str):
+            for li, la in enumerate(self.defn.layers):
+                if la.name == layer:
+                    return li
+            raise JobError(f"animator {self.defn.name!r} has no layer {layer!r}")
+        return int(layer)
+
+    def curve(self, name: str) -> np.ndarray:
+        """The blended value of a float curve for every character (N,), after ``update``."""
+        k = self.bank.curve_index(name)
+        if k is None:
+            raise JobError(f"no curve named {name!r} (curves: {', '.join(self.bank.curve_names) or 'none'})")
+        return self.curves[:, k]
+
+    def curve_index(self, name: str) -> int:
+        k = self.bank.curve_index(name)
+        if k is None:
+            raise JobError(f"no curve named {name!r}")
+        return k
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, chars=None) -> None:
+        """Parameters to their defaults, every layer in its default state at time 0."""
+        idx = self._n_all if chars is None else np.atleast_1d(np.asarray(chars, dtype=np.intp))
+        for i, p in enumerate(self.defn.parameters):
+            self.params[idx, i] = p.default
+        self.params[idx, self._ones_col] = 1.0
+        for li in range(self.L):
+            self.states[idx, li, 0] = idx * self.S1 + self.default_states[li]
+            self.states[idx, li, 1] = idx * self.S1 + self.S  # none
+        self.tau[idx] = 0.0
+        self.fade[idx] = 1.0
+        self.fade_rate[idx] = 0.0
+        self.interruptible[idx] = False
+        self.snap_active[idx] = 0.0
+        target = self._layer_targets()[idx]
+        self.ramp[idx] = target
+        self._update_slot_leaves(idx)
+        self._compute_layer_weights()
+
+    def _update_slot_leaves(self, idx) -> None:
+        self._slot_leaf[idx] = self.states[idx][..., None] * self.W + np.arange(self.W)
+
+    # ------------------------------------------------------------------ the frame
+    def update(self, dt: float) -> None:
+        """Advance every character by ``dt`` seconds and compute poses, curves, model matrices."""
+        dt = float(dt)
+        if not dt >= 0.0 or not np.isfinite(dt):
+            raise JobError(f"update: dt must be finite and >= 0, got {dt}")
+        self._evaluate_trees()  # 1
+        self._advance(dt)  # 2
+        fired = self._state_machine()  # 3
+        if fired:
+            self._apply_transitions(fired)
+        self._compute_layer_weights()
+        self._blend()  # 4, 5
+        self._finish()  # 6
+
+    # 1 ----------------------------------------------------------------------------
+    def _evaluate_trees(self) -> None:
+        params = self.params
+        for s in self._trees:
+            b = self._tree_bufs[s.index]
+            w = b["w"]
+            P_s = w.shape[1]
+            if s.kind == "blend1d":
+                x = params[:, s.param_cols[0]]
+                s.blend.weights(x, out=w)
+                np.absolute(x, out=b["r"])
+            else:
+                s.blend.weights(params[:, s.param_cols], out=w, r_out=b["r"])
+            self.W_table[:, s.index, :P_s] = w
+            D = w @ s.lengths
+            v = np.divide(s.speed, np.maximum(D, 1e-9), out=b["rate"])
+            if s.match:
+                nv = w @ s.nominal_vel
+                nvm = np.sqrt(np.einsum("ij,ij->i", nv, nv)) if nv.shape[1] > 1 else np.abs(nv[:, 0])
+                rate = (b["r"] + SPEED_EPS) / (nvm + SPEED_EPS)
+                np.clip(rate, s.min_rate, s.max_rate, out=rate)
+                v *= rate
+            if s.speed_col is not None:
+                v *= params[:, s.speed_col]
+            self.v_table[:, s.index] = v
+        for s in self.states_info:
+            if s.blend is None and s.speed_col is not None:
+                self.v_table[:, s.index] = s.const_v * params[:, s.speed_col]
+
+    # 2 ----------------------------------------------------------------------------
+    def _layer_targets(self) -> np.ndarray:
+        return self._lw_const * np.clip(self.params[:, self._lw_col], 0.0, 1.0)
+
+    def _advance(self, dt: float) -> None:
+        v = self._v_flat.take(self.states, out=self._v)
+        v *= dt
+        self.tau += v
+        # cyclic states keep tau as is (phase = frac); others clamp at 1 only when sampled
+        self.fade += self.fade_rate * dt
+        np.minimum(self.fade, 1.0, out=self.fade)
+        target = self._layer_targets()
+        ease = self._lw_ease
+        step = np.where(ease > 0.0, dt / np.where(ease > 0.0, ease, 1.0), np.inf)
+        d = np.clip(target - self.ramp, -step, step)
+        self.ramp += d
+
+    def _compute_layer_weights(self) -> None:
+        r = self.ramp
+        ease = self._lw_ease > 0.0
+        # eased layers: smoothstep of the ramp's progress toward the layer's full weight
+        full = np.maximum(self._lw_const, 1e-12)
+        u = np.clip(r / full, 0.0, 1.0)
+        lw = np.where(ease, full * u * u * (3.0 - 2.0 * u), r)
+        lw[:, 0] = 1.0
+        self.layer_weights[...] = lw
+
+    # 3 ----------------------------------------------------------------------------
+    def _state_machine(self) -> list:
+        fired = []
+        cands = self._cands
+        S1 = self.S1
+        states = self.states[:, :, 0].tolist()
+        taus = self.tau[:, :, 0].tolist()
+        fades = self.fade.tolist()
+        inter = self.interruptible.tolist()
+        params = None
+        loop = self._loop_state
+        for n in range(self.n):
+            srow = states[n]
+            for li in range(self.L):
+                s = srow[li] - n * S1
+                lst = cands[s]
+                if not lst:
+                    continue
+                if fades[n][li] < 1.0 and not inter[n][li]:
+                    continue
+                if params is None:
+                    params = self.params.tolist()
+                prow = params[n]
+                tau = taus[n][li]
+                for t in lst:
+                    if t.target == s and not (t.self_loop or t.allow_self):
+                        continue
+                    e = t.exit_time
+                    if e is not None:
+                        if loop[s] > 0.0 and e < 1.0:
+                            if tau - floor(tau) < e:
+                                continue
+                        elif tau < e:
+                            continue
+                    ok = True
+                    for col, op, val in t.conds:
+                        x = prow[col]
+                        if op == 0:
+                            if not x > val:
+                                ok = False
+                                break
+                        elif op == 1:
+                            if not x < val:
+                                ok = False
+                                break
+                        elif op == 2:
+                            if not x > 0.5:
+                                ok = False
+                                break
+                        elif not x < 0.5:
+                            ok = False
+                            break
+                    if ok:
+                        fired.append((n, li, t))
+                        break
+        return fired
+
+    def _apply_transitions(self, fired) -> None:
+        S1 = self.S1
+        touched = []
+        for n, li, t in fired:
+            if self.fade[n, li] < 1.0:  # interrupting a cross-fade: freeze where the layer is
+                self.snapshot[n, li] = self._layer_columns(n, li)
+                self.snap_active[n, li] = 1.0
+                self.states[n, li, 1] = n * S1 + self.S
+                self.tau[n, li, 1] = 0.0
+            else:
+                self.states[n, li, 1] = self.states[n, li, 0]
+                self.tau[n, li, 1] = self.tau[n, li, 0]
+                self.snap_active[n, li] = 0.0
+            self.states[n, li, 0] = n * S1 + t.target
+            self.tau[n, li, 0] = t.offset
+            if t.duration > 0.0:
+                self.fade[n, li] = 0.0
+                self.fade_rate[n, li] = 1.0 / t.duration
+            else:
+                self.fade[n, li] = 1.0
+                self.fade_rate[n, li] = 0.0
+                self.snap_active[n, li] = 0.0
+            self.interruptible[n, li] = t.interruptible
+            for col in t.triggers:
+                self.params[n, col] = 0.0
+            touched.append(n)
+        self._update_slot_leaves(np.unique(np.array(touched, dtype=np.intp)))
+
+    # 4, 5 --------------------------------------------------------------------------
+    def _phases(self) -> np.ndarray:
+        """Phase in [0, 1] of every (character, layer, slot): frac for looping states, else clamped."""
+        tau = self.tau
+        loop = self._loop_flat.take(self.states)
+        ph = np.floor(tau, out=self._phase)
+        ph *= loop
+        np.subtract(tau, ph, out=ph)
+        np.minimum(ph, 1.0, out=ph)
+        np.maximum(ph, 0.0, out=ph)
+        return ph
+
+    def _plan(self, fac: np.ndarray):
+        """Non-zero (leaf, phase, weight) samples for slot factors ``fac`` (N, L, 2)."""
+        W = self.W
+        slot_w = self._W_flat.take(self.states, axis=0, out=self._slot_w)
+        slot_w *= fac[..., None]
+        nz = np.flatnonzero(slot_w)
+        w = slot_w.ravel().take(nz)
+        q = nz // W  # flat (n, l, slot)
+        leaf = self._slot_leaf.ravel().take(nz)
+        ph = self._phases().ravel().take(q)
+        return nz, q, leaf, ph, w
+
+    def _sample(self, leaf, ph):
+        info = self._leaf_info.take(leaf, axis=0)
+        x = ph * info[:, 0]
+        x += info[:, 1]
+        row = x.astype(np.intp)
+        s = x - row
+        g = self.bank.coef.take(row, axis=0)
+        Y = np.multiply(g[:, 3], s[:, None])
+        Y += g[:, 2]
+        Y *= s[:, None]
+        Y += g[:, 1]
+        Y *= s[:, None]
+        Y += g[:, 0]
+        return Y
+
+    def _normalise_rows(self, Y: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Per-sample rotation factors sign(q . rest) / |q| (M, R), folded with weights w (M,)."""
+        R = self._R
+        M = Y.shape[0]
+        Yr = Y[:, : 4 * R].reshape(M, R, 4)
+        n2 = np.add.reduce(Yr * Yr, axis=2)
+        d = np.add.reduce(Yr * self._rest_rot, axis=2)
+        f = np.copysign(1.0 / np.sqrt(np.maximum(n2, 1e-300)), d)
+        f *= w[:, None]
+        return f
+
+    def _blend(self) -> None:
+        N, L = self.n, self.L
+        lw = self.layer_weights
+        fac = self._fac
+        np.multiply(self.fade, lw, out=fac[..., 0])
+        np.subtract(1.0, self.fade, out=fac[..., 1])
+        fac[..., 1] *= lw
+        fac[..., 1] *= 1.0 - self.snap_active
+        if self._additive_layers:
+            fac[:, self._additive_layers, :] = 0.0
+        nz, q, leaf, ph, w = self._plan(fac)
+        self.last_sample_count = nz.size
+        Y = self._sample(leaf, ph)
+        R4 = 4 * self._R
+        rf = self._normalise_rows(Y, w)
+        # column weights: mask factor (per layer, per column) times the sample's weight
+        self._update_F()
+        nl = q // 2
+        Wc = self._F_flat.take(nl, axis=0)
+        Wc[:, R4:] *= w[:, None]
+        Wc[:, :R4].reshape(-1, self._R, 4)[...] *= rf[:, :, None]
+        Y *= Wc
+        if N == 1:
+            B = np.add.reduce(Y, axis=0, keepdims=True, out=self._blended)
+        else:
+            n_of = q // (L * 2)
+            starts = np.searchsorted(n_of, self._rows_all)
+            B = np.add.reduceat(Y, starts, axis=0, out=self._blended)
+        if np.any(self.snap_active):
+            self._add_snapshots(B)
+        if self._additive_layers:
+            self._apply_additive(B)
+        Br = B[:, :R4].reshape(N, self._R, 4)
+        nrm = np.sqrt(np.add.reduce(Br * Br, axis=2, keepdims=True))
+        Br /= np.maximum(nrm, 1e-300)
+        self._pose_flat[:, self.bank.col_dest] = B[:, : self.bank.n_pose_cols]
+
+    def _update_F(self) -> None:
+        """Per-column weights of each layer: mask_l * prod over higher override layers (1 - w m)."""
+        masked = self._masked_layers
+        lw = self.layer_weights
+        if not masked or not np.any(lw[:, masked] > 0.0):
+            if not self._F_is_mask:
+                self._F[...] = self._mask_cols
+                self._F_is_mask = True
+            return
+        b = self._b
+        np.multiply(lw[:, :, None], self._mask_cols[None], out=b)
+        np.subtract(1.0, b, out=b)
+        b[:, ~self._override] = 1.0
+        # suffix products over the layers above each layer
+        acc = np.ones_like(b[:, 0])
+        for li in range(self.L - 1, -1, -1):  # over layers (3), not joints
+            np.multiply(self._mask_cols[li], acc, out=self._F[:, li])
+            acc = acc * b[:, li]
+        self._F_is_mask = False
+
+    def _layer_columns(self, n: int, li: int) -> np.ndarray:
+        """The layer's own current blended columns for character n (rotations unit, aligned)."""
+        f = float(self.fade[n, li])
+        parts = []
+        for slot, fw in ((0, f), (1, (1.0 - f) * (1.0 - self.snap_active[n, li]))):
+            if fw <= 0.0:
+                continue
+            s = int(self.states[n, li, slot] - n * self.S1)
+            if s >= self.S:
+                continue
+            wrow = self.W_table[n, s]
+            k = np.nonzero(wrow > 0.0)[0]
+            if k.size == 0:
+                continue
+            leaf = self._slot_leaf[n, li, slot, k]
+            ph = np.full(k.size, self._phases()[n, li, slot])
+            Y = self._sample(leaf, ph)
+            rf = self._normalise_rows(Y, wrow[k] * fw)
+            R4 = 4 * self._R
+            Y[:, R4:] *= (wrow[k] * fw)[:, None]
+            Y[:, :R4].reshape(-1, self._R, 4)[...] *= rf[:, :, None]
+            parts.append(Y.sum(axis=0))
+        out = np.sum(parts, axis=0) if parts else np.zeros(self.bank.n_cols)
+        if self.snap_active[n, li] and f < 1.0:
+            out = out + (1.0 - f) * self.snapshot[n, li]
+        R4 = 4 * self._R
+        r = out[:R4].reshape(self._R, 4)
+        r /= np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
+        r *= np.where(np.sum(r * self._rest_rot, axis=1, keepdims=True) < 0.0, -1.0, 1.0)
+        return out
+
+    def _add_snapshots(self, B: np.ndarray) -> None:
+        n_idx, l_idx = np.nonzero(self.snap_active * (self.fade < 1.0))
+        if n_idx.size == 0:
+            return
+        wgt = (1.0 - self.fade[n_idx, l_idx]) * self.layer_weights[n_idx, l_idx]
+        wgt = np.where(self._override[l_idx], wgt, 0.0)
+        contrib = self._F[n_idx, l_idx] * wgt[:, None] * self.snapshot[n_idx, l_idx]
+        np.add.at(B, n_idx, contrib)
+
+    def _apply_additive(self, B: np.ndarray) -> None:
+        """Additive layers on top of the override stack: rotations q_base * (q_layer q_rest^-1)^w."""
+        from ..mathx import quat
+
+        N = self.n
+        R = self._R
+        R4 = 4 * R
+        n_pose = self.bank.n_pose_cols
+        base = B.copy()
+        br = base[:, :R4].reshape(N, R, 4)
+        br /= np.maximum(np.linalg.norm(br, axis=2, keepdims=True), 1e-300)
+        rest_cols = self.bank.fixed.reshape(-1)[self.bank.col_dest]
+        for li in self._additive_layers:
+            fac = np.zeros_like(self._fac)
+            fac[:, li, 0] = self.fade[:, li] * self.layer_weights[:, li]
+            fac[:, li, 1] = (
+                (1.0 - self.fade[:, li]) * self.layer_weights[:, li] * (1.0 - self.snap_active[:, li])
+            )
+            if not np.any(fac > 0.0):
+                continue
+            nz, q, leaf, ph, w = self._plan(fac)
+            Y = self._sample(leaf, ph)
+            rf = self._normalise_rows(Y, w)
+            Y[:, R4:] *= w[:, None]
+            Y[:, :R4].reshape(-1, R, 4)[...] *= rf[:, :, None]
+            n_of = q // (self.L * 2)
+            lay = np.zeros_like(B)
+            np.add.at(lay, n_of, Y)
+            tot = np.zeros(N)
+            np.add.at(tot, n_of, w)
+            lw = np.clip(tot, 0.0, 1.0)  # the layer's effective weight per character
+            safe = np.where(tot > 0.0, tot, 1.0)
+            lay /= safe[:, None]
+            m = self._mask_cols[li]
+            wcol = lw[:, None] * m[None, :]
+            lr = lay[:, :R4].reshape(N, R, 4)
+            lr /= np.maximum(np.linalg.norm(lr, axis=2, keepdims=True), 1e-300)
+            delta = quat.mul(quat.conjugate(self._rest_rot)[None], lr)  # layer = rest * delta
+            wr = wcol[:, :R4].reshape(N, R, 4)[..., 0]
+            delta = quat.nlerp(np.broadcast_to(quat.IDENTITY, delta.shape), delta, wr[..., None])
+            br[...] = quat.mul(br, delta)
+            other = slice(R4, n_pose)
+            base[:, other] += wcol[:, other] * (lay[:, other] - rest_cols[None, R4:n_pose])
+            curves = slice(n_pose, None)
+            base[:, curves] += wcol[:, curves] * lay[:, curves]
+        B[...] = base
+
+    # 6 ----------------------------------------------------------------------------
+    def _finish(self) -> None:
+        lp = self.local_pose
+        self._l2m.set_local_trs(lp.translations, lp.rotations, None if self._rigid else lp.scales)
+        self._l2m.run()

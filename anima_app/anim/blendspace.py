@@ -1,0 +1,199 @@
+"""Blend-tree weights, vectorised over characters: 1D thresholds and 2D freeform directional.
+
+Both are built once from their thresholds / positions and then map parameter values of N
+characters to weights (N, P) with a fixed number of numpy calls (``weights(..., out=)``).
+Weights are non-negative and sum to 1; at a threshold (a child's position) exactly one
+child carries the weight (the others are exactly 0).
+
+``Blend1D``: piecewise-linear "hat" functions over strictly increasing thresholds, clamped
+beyond the ends (Unity's 1D blend tree).
+
+``Blend2DDirectional``: Unity's "2D freeform directional" blend space, i.e. Johansen's
+gradient band interpolation in polar space (*Automated Semi-Procedural Animation for
+Character Locomotion*, 2009, sec. 6.3). For children i, j the influence of i against j is
+``1 - (v_ij . v_ip) / |v_ij|^2`` with vectors in (angle, magnitude) space:
+``v_ij = (a * angle(p_i, p_j), (|p_j| - |p_i|) / m)`` and
+``v_ip = (a * signed angle(p_i, p), (|p| - |p_i|) / m)``, ``m = (|p_i| + |p_j|) / 2``,
+a = 2 (a = 1 for pairs with the child at the origin, where the angle is measured at the
+query point instead). A child's weight is the minimum over j (at most 1, at least 0), then
+all are normalised. A child at the origin is required (the blend space of a standing-to-
+moving locomotion set). Every pair term is either linear in the features
+(angles, |angles|, |p|, 1) or, for pairs involving the origin, a closed form in them, so the
+whole evaluation is one small matrix product plus elementwise calls.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import JobError
+
+EPS = 1e-9  # influences below this are zero (exactness at thresholds despite rounding)
+
+
+class Blend1D:
+    """Weights of P children at strictly increasing ``thresholds``."""
+
+    def __init__(self, thresholds):
+        t = np.asarray(thresholds, dtype=np.float64).reshape(-1)
+        if t.size == 0 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
+            raise JobError("1D blend: thresholds must be finite and strictly increasing")
+        self.thresholds = t
+        P = t.size
+        self.P = P
+        self._lo = np.concatenate(([-np.inf], t[:-1]))  # previous threshold
+        self._dlo = np.concatenate(([1.0], np.diff(t)))
+        self._hi = np.concatenate((t[1:], [np.inf]))
+        self._dhi = np.concatenate((np.diff(t), [1.0]))
+        self._tmp: dict[int, np.ndarray] = {}
+
+    def weights(self, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """v (N,) -> weights (N, P)."""
+        v = np.asarray(v, dtype=np.float64).reshape(-1, 1)
+        N = v.shape[0]
+        if out is None:
+            out = np.empty((N, self.P))
+        if self.P == 1:
+            out[...] = 1.0
+            return out
+        tmp = self._tmp.get(N)
+        if tmp is None:
+            tmp = self._tmp[N] = np.empty((N, self.P))
+        np.subtract(v, self._lo, out=out)
+        np.divide(out, self._dlo, out=out)  # rising edge: (v - t_prev) / (t - t_prev)
+        np.subtract(self._hi, v, out=tmp)
+        np.divide(tmp, self._dhi, out=tmp)  # falling edge: (t_next - v) / (t_next - t)
+        np.minimum(out, tmp, out=out)
+        np.maximum(out, 0.0, out=out)
+        np.minimum(out, 1.0, out=out)
+        return out
+
+
+class Blend2DDirectional:
+    """Freeform directional weights of P children at ``positions`` (P, 2); see module doc."""
+
+    def __init__(self, positions):
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        P = pos.shape[0]
+        if not np.all(np.isfinite(pos)):
+            raise JobError("2D blend: positions must be finite")
+        mags = np.hypot(pos[:, 0], pos[:, 1])
+        origin = np.nonzero(mags == 0.0)[0]
+        if origin.size != 1:
+            raise JobError(
+                "2D freeform directional blend: exactly one child must sit at the origin [0, 0]"
+                f" (found {origin.size})"
+            )
+        if len({(float(a), float(b)) for a, b in pos}) != P:
+            raise JobError("2D blend: two children share a position")
+        self.positions = pos
+        self.P = P
+        c = int(origin[0])
+        self.center = c
+        others = np.array([i for i in range(P) if i != c], dtype=np.intp)
+        self.others = others
+        Q = others.size  # non-origin children
+        u = pos[others] / mags[others, None]
+        m = mags[others]
+        self._m = m
+        # dot and cross of the query with each direction: DC = p @ D, D (2, 2Q)
+        self._D = np.concatenate(
+            (u.T, np.stack((-u[:, 1], u[:, 0]))), axis=1
+        )  # cross(u, p) = u_x p_y - u_y p_x
+        # linear pair terms for ordered pairs (i, j) of non-origin children, i != j
+        pairs = [(a, b) for a in range(Q) for b in range(Q) if a != b]
+        self._pairs = pairs
+        F = 2 * Q + 2  # features: theta (Q), |theta| (Q), r, 1
+        K = np.zeros((F, max(len(pairs), 1)))
+        for k, (a, b) in enumerate(pairs):
+            ua, ub = u[a], u[b]
+            cr = ua[0] * ub[1] - ua[1] * ub[0]
+            ang = float(np.arctan2(abs(cr), float(np.dot(ua, ub))))  # unsigned, [0, pi]
+            avg = 0.5 * (m[a] + m[b])
+            X = 2.0 * ang
+            Y = (m[b] - m[a]) / avg
+            # Xo = 2 * oangle: signed angle of the query from u_a, sign relative to a->b
+            xo = np.zeros(F)
+            if ang > 0.0:
+                if ang < 0.99 * np.pi:
+                    xo[a] = 2.0 * np.sign(cr)
+                else:
+                    xo[Q + a] = 2.0
+            yo = np.zeros(F)
+            yo[2 * Q] = 1.0 / avg
+            yo[2 * Q + 1] = -m[a] / avg
+            den = X * X + Y * Y
+            # h = (X (X - Xo) + Y (Y - Yo)) / den, linear in the features
+            col = (-X * xo - Y * yo) / den
+            col[2 * Q + 1] += (X * X + Y * Y) / den
+            K[:, k] = col
+        self._K = K
+        self._Q = Q
+        self._cache: dict[int, dict[str, np.ndarray]] = {}
+
+    def _buffers(self, N: int) -> dict[str, np.ndarray]:
+        b = self._cache.get(N)
+        if b is None:
+            Q = self._Q
+            f = np.zeros((N, 2 * Q + 2))
+            f[:, 2 * Q + 1] = 1.0
+            b = {
+                "f": f,
+                "dc": np.empty((N, 2 * Q)),
+                "lin": np.empty((N, max(len(self._pairs), 1))),
+                "g": np.empty((N, Q)),
+                "h": np.empty((N, Q)),
+                "s": np.empty((N, 1)),
+                "r2": np.empty((N, 1)),
+            }
+            self._cache[N] = b
+        return b
+
+    def weights(
+        self, p: np.ndarray, out: np.ndarray | None = None, r_out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """p (N, 2) -> weights (N, P). ``r_out`` (N,), if given, receives |p|."""
+        p = np.asarray(p, dtype=np.float64).reshape(-1, 2)
+        N = p.shape[0]
+        if out is None:
+            out = np.empty((N, self.P))
+        Q = self._Q
+        b = self._buffers(N)
+        f = b["f"]
+        theta = f[:, :Q]
+        abs_theta = f[:, Q : 2 * Q]
+        r = f[:, 2 * Q]
+        dc = b["dc"]
+        np.matmul(p, self._D, out=dc)
+        np.arctan2(dc[:, Q:], dc[:, :Q], out=theta)
+        np.absolute(theta, out=abs_theta)
+        np.hypot(p[:, 0], p[:, 1], out=r)
+        if r_out is not None:
+            r_out[...] = r
+        # pairs with the origin: g_i = 4 r / (|p_i| (theta_i^2 + 4)) is child i's influence
+        # against the origin child; the origin child's against i is 1 - g_i.
+        g = b["g"]
+        np.multiply(theta, theta, out=g)
+        g += 4.0
+        g *= self._m
+        np.divide(np.multiply(r[:, None], 4.0, out=b["r2"]), g, out=g)
+        h = b["h"]
+        if self._pairs:
+            lin = b["lin"]
+            np.matmul(f, self._K, out=lin)
+            np.minimum.reduce(lin.reshape(N, Q, Q - 1), axis=2, out=h)
+            np.minimum(h, g, out=h)
+        else:
+            h[...] = g
+        np.minimum(h, 1.0, out=h)
+        np.subtract(h, EPS, out=h)
+        np.maximum(h, 0.0, out=h)
+        center = out[:, self.center]
+        np.max(g, axis=1, out=center)
+        np.subtract(1.0 - EPS, center, out=center)
+        np.maximum(center, 0.0, out=center)
+        out[:, self.others] = h
+        s = b["s"]
+        np.add.reduce(out, axis=1, keepdims=True, out=s)
+        np.divide(out, s, out=out)
+        return out
