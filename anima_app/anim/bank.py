@@ -16,9 +16,10 @@ How each interpolation maps onto the grid:
 - LINEAR translations / scales / curves: exact (a line restricted to a grid interval).
 - LINEAR rotations: the grid points hold the exact slerp values; in between the bank
   interpolates the chord and normalises (nlerp). On a grid equal to the keys that differs
-  from slerp by at most ``nlerp_slerp_error(angle)`` (about 0.0055 degrees for keys 10
-  degrees apart, 0.04 degrees at 20 degrees); ``ClipBank.build`` measures the worst case of
-  the clips it was given in ``linear_rotation_error``.
+  from slerp by at most ``nlerp_slerp_error(angle)``: 0.0012 degrees for keys 10 degrees
+  apart, 0.0098 at 20, 0.11 at 45, 0.92 at 90 (it grows with the cube of the key spacing);
+  ``ClipBank.build`` measures the worst case of the clips it was given in
+  ``linear_rotation_error``.
 - STEP: each grid interval holds the value at its midpoint (no slope), so steps land on grid
   points: exact when keys are on the grid.
 - Keys off the grid (non-uniform key times): the grid runs at the clip's frame rate (or the

@@ -15,8 +15,13 @@ Two schedules, both exact to rounding (same products, possibly associated differ
 - ``"levels"``: one step per hierarchy level (parents first), touching each joint once;
   least arithmetic: best for many characters.
 
-``"auto"`` picks doubling below ``AUTO_LEVELS_FROM`` characters (measured crossover, see
-docs/performance.md).
+- ``"rigid"`` (no scale: every local scale is 1): model rotations by pointer doubling on
+  quaternions (each step one gather, one outer product, one (4, 16) matrix product), then
+  model translations in one matrix product, because given the model rotations they are
+  linear: ``t_model = A @ (R_parent_model t_local)`` with A the constant ancestor matrix.
+
+``"auto"`` picks doubling below ``AUTO_LEVELS_FROM`` characters, levels above (measured
+crossover, see docs/performance.md).
 
 Local rotations must be unit quaternions: the rotation block is built as one matrix
 product of the quaternion outer product q q^T with a constant (12, 16) map, using
@@ -66,6 +71,25 @@ def _quat_outer_to_matrix() -> np.ndarray:
 
 
 QQ_TO_34 = _quat_outer_to_matrix()
+QQ_TO_R9 = np.ascontiguousarray(QQ_TO_34.reshape(3, 4, 16)[:, :3].reshape(9, 16))
+
+
+def _hamilton() -> np.ndarray:
+    """(4, 16) map from vec(p q^T) to the Hamilton product p * q (x, y, z, w order)."""
+    X, Y, Z, W = range(4)
+    H = np.zeros((4, 4, 4))
+    for c, terms in {
+        X: [(W, X, 1), (X, W, 1), (Y, Z, 1), (Z, Y, -1)],
+        Y: [(W, Y, 1), (X, Z, -1), (Y, W, 1), (Z, X, 1)],
+        Z: [(W, Z, 1), (X, Y, 1), (Y, X, -1), (Z, W, 1)],
+        W: [(W, W, 1), (X, X, -1), (Y, Y, -1), (Z, Z, -1)],
+    }.items():
+        for a, b, sgn in terms:
+            H[c, a, b] = sgn
+    return H.reshape(4, 16)
+
+
+HAMILTON = _hamilton()
 
 
 class LocalToModelJob:
@@ -74,7 +98,7 @@ class LocalToModelJob:
     def __init__(self, skeleton: Skeleton, n: int, method: str = "auto"):
         if method == "auto":
             method = "doubling" if n < AUTO_LEVELS_FROM else "levels"
-        if method not in ("doubling", "levels"):
+        if method not in ("doubling", "levels", "rigid"):
             raise ValueError(f"unknown local->model method {method!r}")
         self.method = method
         self.skeleton = skeleton
@@ -104,7 +128,7 @@ class LocalToModelJob:
         self._qq16 = self._qq.reshape(16, X + 1)
         self._qq_a = self._q[:, None, :]
         self._qq_b = self._q[None, :, :]
-        if method == "doubling":
+        if method in ("doubling", "rigid"):
             steps = []
             p = pflat
             depth = int(skeleton.depth.max(initial=0))
@@ -116,7 +140,31 @@ class LocalToModelJob:
             self._steps = steps
             self._gather = np.empty((3, 4, X + 1))
             self._prod = np.empty((3, 3, 4, X + 1))
-        else:
+        if method == "rigid":
+            self._pflat = pflat
+            self._qa = np.zeros((4, X + 1))
+            self._qb = np.zeros((4, X + 1))
+            self._qa[3, sent] = self._qb[3, sent] = 1.0
+            self._qg = np.empty((4, X + 1))
+            self._qg_a = self._qg[:, None, :]
+            self._R = np.empty((9, X + 1))
+            self._Rg = np.empty((9, X + 1))
+            self._Rg3 = self._Rg[:, :X].reshape(3, 3, X)
+            self._tl = np.empty((3, X))
+            self._tl_b = self._tl[None]
+            self._rt = np.empty((3, 3, X))
+            self._u = np.empty((3, n, J))
+            self._u2 = self._u.reshape(3 * n, J)
+            anc = np.zeros((J, J))
+            for j in range(J):  # once, at construction
+                k = j
+                while k >= 0:
+                    anc[j, k] = 1.0
+                    k = int(parents[k])
+            self._ancT = np.ascontiguousarray(anc.T)
+            self._tm = np.empty((3, n, J))
+            self._tm2 = self._tm.reshape(3 * n, J)
+        elif method == "levels":
             lv = []
             for level in skeleton.levels[1:]:
                 idx = (base + level[None, :]).reshape(-1).astype(np.intp)
@@ -132,6 +180,12 @@ class LocalToModelJob:
     def set_local_trs(self, t: np.ndarray, r: np.ndarray, s: np.ndarray | None = None) -> None:
         """Local translations (n, J, 3), unit rotations (n, J, 4) and optional scales (n, J, 3)."""
         X = self.X
+        if self.method == "rigid":
+            if s is not None and not np.all(s == 1.0):
+                raise ValueError("the rigid local->model job takes no scales")
+            self._qa[:, :X] = r.reshape(X, 4).T
+            self._tl[...] = t.reshape(X, 3).T
+            return
         self._q_body[...] = r.reshape(X, 4).T
         np.multiply(self._qq_a, self._qq_b, out=self._qq)
         np.matmul(QQ_TO_34, self._qq16, out=self._local12)
@@ -146,6 +200,8 @@ class LocalToModelJob:
     # -- the job -----------------------------------------------------------------------
     def run(self) -> np.ndarray:
         """Compute model matrices; returns ``model_matrices`` (n, J, 4, 4), filled in place."""
+        if self.method == "rigid":
+            return self._run_rigid()
         if self.method == "doubling":
             src = self.local
             dst = self._a
@@ -173,4 +229,28 @@ class LocalToModelJob:
                 res[:, :, idx] = c
         self._result = res
         self._out34[...] = res[:, :, : self.X].reshape(3, 4, self.n, self.J)
+        return self.model_matrices
+
+    def _run_rigid(self) -> np.ndarray:
+        X = self.X
+        src, dst = self._qa, self._qb
+        g = self._qg
+        qq = self._qq
+        for p in self._steps:
+            src.take(p, axis=1, out=g)
+            np.multiply(self._qg_a, src[None, :, :], out=qq)
+            np.matmul(HAMILTON, self._qq16, out=dst)
+            src, dst = dst, src
+        if src is not self._qa:  # keep the local rotations' buffer for the next frame's input
+            self._qa, self._qb = self._qb, self._qa
+        # model rotation matrices, and each joint's parent's
+        np.multiply(src[:, None, :], src[None, :, :], out=qq)
+        np.matmul(QQ_TO_R9, self._qq16, out=self._R)
+        self._R.take(self._pflat, axis=1, out=self._Rg)
+        # u = R_parent t_local; t_model = ancestors @ u (one product for all characters)
+        np.multiply(self._Rg3, self._tl_b, out=self._rt)
+        np.add.reduce(self._rt, axis=1, out=self._u.reshape(3, X))
+        np.matmul(self._u2, self._ancT, out=self._tm2)
+        self._out34[:, :3] = self._R[:, :X].reshape(3, 3, self.n, self.J)
+        self._out34[:, 3] = self._tm
         return self.model_matrices
