@@ -14,23 +14,24 @@ from anima_app.mathx import quat, transform
 rng = np.random.default_rng(5)
 
 
-@pytest.mark.parametrize("method", ["doubling", "levels", "rigid"])
+@pytest.mark.parametrize("method", ["doubling", "levels", "rigid", "rigid-levels"])
 @pytest.mark.parametrize("n", [1, 3, 40])
 def test_matches_reference(method, n):
     sk = synthetic.humanoid_skeleton()
     J = sk.num_joints
     t = rng.normal(size=(n, J, 3))
     r = quat.normalize(rng.normal(size=(n, J, 4)))
-    s = rng.uniform(0.5, 1.5, size=(n, J, 3)) if method != "rigid" else np.ones((n, J, 3))
+    rigid = method.startswith("rigid")
+    s = np.ones((n, J, 3)) if rigid else rng.uniform(0.5, 1.5, size=(n, J, 3))
     ref = local_to_model(sk, transform.compose_trs(t, r, s))
     job = LocalToModelJob(sk, n, method)
-    job.set_local_trs(t, r, s if method != "rigid" else None)
+    job.set_local_trs(t, r, None if rigid else s)
     out = job.run()
     assert out.shape == (n, J, 4, 4)
     assert np.abs(out - ref).max() < 1e-12
     # running again with new inputs reuses the buffers and stays exact
     r2 = quat.normalize(rng.normal(size=(n, J, 4)))
-    job.set_local_trs(t, r2, s if method != "rigid" else None)
+    job.set_local_trs(t, r2, None if rigid else s)
     ref2 = local_to_model(sk, transform.compose_trs(t, r2, s))
     assert np.abs(job.run() - ref2).max() < 1e-12
 
@@ -44,7 +45,7 @@ def test_forest_and_single_joint():
         quat.normalize(rng.normal(size=(5, 4))),
         np.ones((5, 3)),
     )
-    for method in ("doubling", "levels", "rigid"):
+    for method in ("doubling", "levels", "rigid", "rigid-levels"):
         job = LocalToModelJob(sk, 2, method)
         t = rng.normal(size=(2, 5, 3))
         r = quat.normalize(rng.normal(size=(2, 5, 4)))
@@ -59,5 +60,7 @@ def test_forest_and_single_joint():
 
 def test_auto_picks_by_count():
     sk = synthetic.humanoid_skeleton()
-    assert LocalToModelJob(sk, 1).method in ("doubling", "rigid")
-    assert LocalToModelJob(sk, 500).method in ("levels", "rigid")
+    assert LocalToModelJob(sk, 1).method == "doubling"
+    assert LocalToModelJob(sk, 500).method == "levels"
+    assert LocalToModelJob(sk, 1, rigid=True).method == "rigid"
+    assert LocalToModelJob(sk, 500, rigid=True).method == "rigid-levels"

@@ -103,9 +103,7 @@ class AnimatorGroup:
         self._bind_states()
         self._bind_transitions()
         self._bind_masks()
-        self._alloc(N)
-        self._l2m = LocalToModelJob(self.skeleton, N, l2m_method)
-        self.model_matrices = self._l2m.model_matrices
+        self._alloc(N, l2m_method)
         self.reset()
 
     # ------------------------------------------------------------------ binding
@@ -178,9 +176,16 @@ class AnimatorGroup:
                             pos.append(tuple(dvec / np.linalg.norm(dvec) * nominal[k]))
                     check_thresholds(m, [None] * len(pos), pos, self._fail)
                     try:
-                        info.blend = Blend2DDirectional(pos)
+                        blend = Blend2DDirectional(pos)
                     except JobError as exc:
                         raise self._err(m.where + "/blend2d/children", str(exc).split(": ", 1)[-1]) from None
+                    # the origin child first: the weights then land in place (no scatter)
+                    perm = np.concatenate(([blend.center], blend.others))
+                    pos = [pos[k] for k in perm]
+                    info.clips = info.clips[perm]
+                    info.lengths = info.lengths[perm]
+                    nominal = nominal[perm]
+                    info.blend = Blend2DDirectional(pos)
                     pa = np.asarray(pos)
                     pm = np.hypot(pa[:, 0], pa[:, 1])
                     dirs = np.where(pm[:, None] > 0, pa / np.where(pm > 0, pm, 1.0)[:, None], 0.0)
@@ -278,14 +283,19 @@ class AnimatorGroup:
         ease = np.array([la.weight_ease for la in self.defn.layers])
         self._lw_ease = ease
         self._masked_layers = [li for li in range(1, L) if self.defn.layers[li].blending == "override"]
+        self._lw_clip = any(la.weight_parameter and self.param_types[self._param_col[la.weight_parameter]] == "float"
+                            for la in self.defn.layers)
+        self._sm_layers = [li for li, la in enumerate(self.defn.layers) if la.transitions]
 
     # ------------------------------------------------------------------ allocation
-    def _alloc(self, N: int):
+    def _alloc(self, N: int, l2m_method: str):
         bank = self.bank
         L, S1, W = self.L, self.S1, self.W
         J = self.skeleton.num_joints
+        self.J = J
         C = len(bank.curve_names)
         self.C = C
+        n_cols = bank.n_cols
         self.params = np.zeros((N, self.P + 1))
         # per-state tables (leaf = state * W + k)
         leaf_clip = np.zeros((S1, W), dtype=np.intp)
@@ -309,7 +319,6 @@ class AnimatorGroup:
         self._W_flat = self.W_table.reshape(N * S1, W)
         self.v_table = np.broadcast_to(v_const, (N, S1)).copy()
         self._v_flat = self.v_table.reshape(-1)
-        self._state_base = (np.arange(N, dtype=np.intp) * S1)[:, None, None]
         # playback state
         self.states = np.zeros((N, L, 2), dtype=np.intp)  # flat: n * S1 + state
         self.tau = np.zeros((N, L, 2))
@@ -317,43 +326,76 @@ class AnimatorGroup:
         self.fade_rate = np.zeros((N, L))
         self.interruptible = np.zeros((N, L), dtype=bool)
         self.snap_active = np.zeros((N, L))
-        n_cols = bank.n_cols
         self.snapshot = np.zeros((N, L, n_cols))
         self.ramp = np.zeros((N, L))
         self.layer_weights = np.zeros((N, L))
         self._slot_leaf = np.zeros((N, L, 2, W), dtype=np.intp)
+        self._slot_leaf_flat = self._slot_leaf.reshape(-1)
+        self._loop_slot = np.zeros((N, L, 2))
+        self._n_fading = 0
+        self._any_snap = False
         # work buffers
         self._fac = np.zeros((N, L, 2))
+        self._fac0 = self._fac[..., 0]
+        self._fac1 = self._fac[..., 1]
+        self._fac_b = self._fac[..., None]
         self._slot_w = np.zeros((N, L, 2, W))
+        self._slot_w_flat = self._slot_w.reshape(-1)
         self._phase = np.zeros((N, L, 2))
-        self._tmp_nl2 = np.zeros((N, L, 2))
+        self._phase_flat = self._phase.reshape(-1)
         self._v = np.zeros((N, L, 2))
+        self._target = np.zeros((N, L))
         self._F = np.broadcast_to(self._mask_cols, (N, L, n_cols)).copy()
         self._F_flat = self._F.reshape(N * L, n_cols)
-        self._F_is_mask = True
+        self._F_trivial = True  # no override layer carries weight: every sample weight is per row
         self._b = np.zeros((N, L, n_cols))
         self._blended = np.zeros((N, n_cols))
         self._tree_bufs = {}
         for s in self._trees:
             P_s = len(s.clips)
+            tab = [s.lengths]
+            if s.match:
+                tab += list(s.nominal_vel.T)
+            wv = self.W_table[:, s.index, :P_s]
+            rbuf = np.zeros(N)
+            ev = s.blend.evaluator(N, wv, rbuf if s.match else None) if s.kind == "blend2d" else None
             self._tree_bufs[s.index] = {
-                "w": np.zeros((N, P_s)),
-                "r": np.zeros(N),
-                "nv": np.zeros((N, 2)),
+                "ev": ev,
+                "w": wv,
+                "tab": np.ascontiguousarray(np.stack(tab, axis=1)),
+                "res": np.zeros((N, len(tab))),
+                "r": rbuf,
                 "rate": np.zeros(N),
+                "x": np.zeros((N, len(s.param_cols))),
+                "v": self.v_table[:, s.index],
             }
-        # outputs
-        pose = np.broadcast_to(bank.fixed, (N, J, POSE_WIDTH)).copy()
-        self._pose = pose
-        self._pose_flat = pose.reshape(N, J * POSE_WIDTH)
-        self.local_pose = Pose(pose[..., 0:3], pose[..., 3:7], pose[..., 7:10])
-        self.curves = self._blended[:, bank.n_pose_cols :]
+        self._speed_states = [s for s in self.states_info if s.blend is None and s.speed_col is not None]
+        # outputs: the local->model job's input buffers are the local pose (component-major)
         self._rigid = bool(len(bank.scale_joints) == 0 and np.all(bank.fixed[:, 7:10] == 1.0))
-        R = len(bank.rot_joints)
-        self._R = R
-        self._rest_rot = self.skeleton.rest_rotations[bank.rot_joints]
+        job = LocalToModelJob(self.skeleton, N, l2m_method, rigid=self._rigid)
+        self._l2m = job
+        self.model_matrices = job.model_matrices
+        fx = bank.fixed_soa
+        job.in_t[...] = fx[0:3, None, :]
+        job.in_q[...] = fx[3:7, None, :]
+        job.in_s[...] = fx[7:10, None, :]
+        self._in_q = job.in_q.transpose(1, 0, 2)  # (N, 4, J) view, the blend writes it
+        self.local_pose = Pose(job.in_t.transpose(1, 2, 0), job.in_q.transpose(1, 2, 0), job.in_s.transpose(1, 2, 0))
+        self.curves = self._blended[:, bank.n_pose_cols :]
+        self._R4 = 4 * J
+        self._rest_soa = np.ascontiguousarray(self.skeleton.rest_rotations.T)  # (4, J)
+        # translations / scales that vary: where they go in the job's inputs
+        T, S = len(bank.trans_joints), len(bank.scale_joints)
+        self._t_cols = slice(4 * J, 4 * J + 3 * T)
+        self._s_cols = slice(4 * J + 3 * T, 4 * J + 3 * T + 3 * S)
+        self._trans_joints = bank.trans_joints
+        self._scale_joints = bank.scale_joints
         self._rows_all = np.arange(N)
         self._n_all = np.arange(N, dtype=np.intp)
+        self.last_sample_count = 0
+        self._pw = np.empty((N * L * 2 * W, 4))
+        self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
+        self._pw_exp = np.arange(4.0)
 
     # ------------------------------------------------------------------ parameters
     def parameter_column(self, name: str) -> int:
@@ -461,28 +503,32 @@ class AnimatorGroup:
         self.fade_rate[idx] = 0.0
         self.interruptible[idx] = False
         self.snap_active[idx] = 0.0
-        target = self._layer_targets()[idx]
-        self.ramp[idx] = target
-        self._update_slot_leaves(idx)
+        self._any_snap = bool(np.any(self.snap_active))
+        self._n_fading = int(np.count_nonzero(self.fade < 1.0))
+        self._layer_targets(self._target)
+        self.ramp[idx] = self._target[idx]
+        self._states_changed(idx)
         self._compute_layer_weights()
 
-    def _update_slot_leaves(self, idx) -> None:
-        self._slot_leaf[idx] = self.states[idx][..., None] * self.W + np.arange(self.W)
+    def _states_changed(self, idx) -> None:
+        """Refresh the per-slot tables of characters ``idx`` after their states changed."""
+        st = self.states[idx]
+        self._slot_leaf[idx] = st[..., None] * self.W + np.arange(self.W)
+        self._loop_slot[idx] = self._loop_flat[st]
 
     # ------------------------------------------------------------------ the frame
     def update(self, dt: float) -> None:
         """Advance every character by ``dt`` seconds and compute poses, curves, model matrices."""
         dt = float(dt)
-        if not dt >= 0.0 or not np.isfinite(dt):
+        if not dt >= 0.0 or dt == float("inf"):
             raise JobError(f"update: dt must be finite and >= 0, got {dt}")
         self._evaluate_trees()  # 1
         self._advance(dt)  # 2
         fired = self._state_machine()  # 3
         if fired:
             self._apply_transitions(fired)
-        self._compute_layer_weights()
         self._blend()  # 4, 5
-        self._finish()  # 6
+        self._l2m.run()  # 6
 
     # 1 ----------------------------------------------------------------------------
     def _evaluate_trees(self) -> None:
@@ -490,79 +536,117 @@ class AnimatorGroup:
         for s in self._trees:
             b = self._tree_bufs[s.index]
             w = b["w"]
-            P_s = w.shape[1]
+            x = b["x"]
+            params.take(s.param_cols, axis=1, out=x)
+            r = b["r"]
             if s.kind == "blend1d":
-                x = params[:, s.param_cols[0]]
-                s.blend.weights(x, out=w)
-                np.absolute(x, out=b["r"])
+                s.blend.weights(x[:, 0], out=w)
+                if s.match:
+                    np.absolute(x[:, 0], out=r)
             else:
-                s.blend.weights(params[:, s.param_cols], out=w, r_out=b["r"])
-            self.W_table[:, s.index, :P_s] = w
-            D = w @ s.lengths
-            v = np.divide(s.speed, np.maximum(D, 1e-9), out=b["rate"])
+                b["ev"](x)
+            res = b["res"]
+            np.matmul(w, b["tab"], out=res)  # blended cycle length [, nominal velocity]
+            v = b["v"]
             if s.match:
-                nv = w @ s.nominal_vel
-                nvm = np.sqrt(np.einsum("ij,ij->i", nv, nv)) if nv.shape[1] > 1 else np.abs(nv[:, 0])
-                rate = (b["r"] + SPEED_EPS) / (nvm + SPEED_EPS)
-                np.clip(rate, s.min_rate, s.max_rate, out=rate)
-                v *= rate
+                rate = b["rate"]
+                if res.shape[1] == 3:
+                    np.hypot(res[:, 1], res[:, 2], out=rate)
+                else:
+                    np.absolute(res[:, 1], out=rate)
+                rate += SPEED_EPS
+                r += SPEED_EPS
+                np.divide(r, rate, out=rate)
+                np.minimum(rate, s.max_rate, out=rate)
+                np.maximum(rate, s.min_rate, out=rate)
+                np.divide(rate, res[:, 0], out=v)
+            else:
+                np.divide(1.0, res[:, 0], out=v)
+            if s.speed != 1.0:
+                v *= s.speed
             if s.speed_col is not None:
                 v *= params[:, s.speed_col]
-            self.v_table[:, s.index] = v
-        for s in self.states_info:
-            if s.blend is None and s.speed_col is not None:
-                self.v_table[:, s.index] = s.const_v * params[:, s.speed_col]
+        for s in self._speed_states:
+            np.multiply(params[:, s.speed_col], s.const_v, out=self.v_table[:, s.index])
 
     # 2 ----------------------------------------------------------------------------
-    def _layer_targets(self) -> np.ndarray:
-        return self._lw_const * np.clip(self.params[:, self._lw_col], 0.0, 1.0)
+    def _layer_targets(self, out: np.ndarray) -> np.ndarray:
+        self.params.take(self._lw_col, axis=1, out=out)
+        if self._lw_clip:
+            np.clip(out, 0.0, 1.0, out=out)
+        out *= self._lw_const
+        return out
 
     def _advance(self, dt: float) -> None:
         v = self._v_flat.take(self.states, out=self._v)
         v *= dt
         self.tau += v
-        # cyclic states keep tau as is (phase = frac); others clamp at 1 only when sampled
-        self.fade += self.fade_rate * dt
-        np.minimum(self.fade, 1.0, out=self.fade)
-        target = self._layer_targets()
-        ease = self._lw_ease
-        step = np.where(ease > 0.0, dt / np.where(ease > 0.0, ease, 1.0), np.inf)
-        d = np.clip(target - self.ramp, -step, step)
-        self.ramp += d
+        if self._n_fading:
+            self.fade += self.fade_rate * dt
+            np.minimum(self.fade, 1.0, out=self.fade)
+            self._n_fading = int(np.count_nonzero(self.fade < 1.0))
+        target = self._layer_targets(self._target)
+        if not np.array_equal(target, self.ramp):
+            d = target - self.ramp
+            step = np.where(self._lw_ease > 0.0, dt / np.where(self._lw_ease > 0.0, self._lw_ease, 1.0), np.inf)
+            np.clip(d, -step, step, out=d)
+            self.ramp += d
+            self._compute_layer_weights()
 
     def _compute_layer_weights(self) -> None:
+        """Eased layers: smoothstep of the ramp's progress toward the layer's full weight."""
         r = self.ramp
-        ease = self._lw_ease > 0.0
-        # eased layers: smoothstep of the ramp's progress toward the layer's full weight
         full = np.maximum(self._lw_const, 1e-12)
         u = np.clip(r / full, 0.0, 1.0)
-        lw = np.where(ease, full * u * u * (3.0 - 2.0 * u), r)
+        lw = np.where(self._lw_ease > 0.0, full * u * u * (3.0 - 2.0 * u), r)
         lw[:, 0] = 1.0
         self.layer_weights[...] = lw
+        self._update_F()
+
+    def _update_F(self) -> None:
+        """Per-column weights of each layer: its mask times prod over higher override layers (1 - w m)."""
+        masked = self._masked_layers
+        lw = self.layer_weights
+        if not masked or not np.any(lw[:, masked] > 0.0):
+            if not self._F_trivial:
+                self._F[...] = self._mask_cols
+                self._F_trivial = True
+            return
+        b = self._b
+        np.multiply(lw[:, :, None], self._mask_cols[None], out=b)
+        np.subtract(1.0, b, out=b)
+        b[:, ~self._override] = 1.0
+        acc = np.ones_like(b[:, 0])
+        for li in range(self.L - 1, -1, -1):  # over the layers (3), suffix products
+            np.multiply(self._mask_cols[li], acc, out=self._F[:, li])
+            acc = acc * b[:, li]
+        self._F_trivial = False
 
     # 3 ----------------------------------------------------------------------------
     def _state_machine(self) -> list:
         fired = []
         cands = self._cands
         S1 = self.S1
+        active = self._sm_layers
+        if not active:
+            return fired
         states = self.states[:, :, 0].tolist()
         taus = self.tau[:, :, 0].tolist()
-        fades = self.fade.tolist()
-        inter = self.interruptible.tolist()
-        params = None
+        fades = self.fade.tolist() if self._n_fading else None
+        inter = self.interruptible.tolist() if self._n_fading else None
+        params = self.params.tolist()
         loop = self._loop_state
         for n in range(self.n):
             srow = states[n]
-            for li in range(self.L):
-                s = srow[li] - n * S1
+            prow = params[n]
+            base = n * S1
+            for li in active:
+                s = srow[li] - base
                 lst = cands[s]
                 if not lst:
                     continue
-                if fades[n][li] < 1.0 and not inter[n][li]:
+                if fades is not None and fades[n][li] < 1.0 and not inter[n][li]:
                     continue
-                if params is None:
-                    params = self.params.tolist()
-                prow = params[n]
                 tau = taus[n][li]
                 for t in lst:
                     if t.target == s and not (t.self_loop or t.allow_self):
@@ -574,25 +658,20 @@ class AnimatorGroup:
                                 continue
                         elif tau < e:
                             continue
-                    ok = True
                     for col, op, val in t.conds:
                         x = prow[col]
                         if op == 0:
                             if not x > val:
-                                ok = False
                                 break
                         elif op == 1:
                             if not x < val:
-                                ok = False
                                 break
                         elif op == 2:
                             if not x > 0.5:
-                                ok = False
                                 break
                         elif not x < 0.5:
-                            ok = False
                             break
-                    if ok:
+                    else:
                         fired.append((n, li, t))
                         break
         return fired
@@ -623,119 +702,117 @@ class AnimatorGroup:
             for col in t.triggers:
                 self.params[n, col] = 0.0
             touched.append(n)
-        self._update_slot_leaves(np.unique(np.array(touched, dtype=np.intp)))
+        self._states_changed(np.unique(np.array(touched, dtype=np.intp)))
+        self._n_fading = int(np.count_nonzero(self.fade < 1.0))
+        self._any_snap = bool(np.any(self.snap_active))
 
     # 4, 5 --------------------------------------------------------------------------
     def _phases(self) -> np.ndarray:
         """Phase in [0, 1] of every (character, layer, slot): frac for looping states, else clamped."""
-        tau = self.tau
-        loop = self._loop_flat.take(self.states)
-        ph = np.floor(tau, out=self._phase)
-        ph *= loop
-        np.subtract(tau, ph, out=ph)
+        ph = np.floor(self.tau, out=self._phase)
+        ph *= self._loop_slot
+        np.subtract(self.tau, ph, out=ph)
         np.minimum(ph, 1.0, out=ph)
-        np.maximum(ph, 0.0, out=ph)
         return ph
 
-    def _plan(self, fac: np.ndarray):
-        """Non-zero (leaf, phase, weight) samples for slot factors ``fac`` (N, L, 2)."""
-        W = self.W
+    def _plan(self):
+        """Every non-zero (leaf, phase, weight) sample of the slot factors in ``_fac``."""
         slot_w = self._W_flat.take(self.states, axis=0, out=self._slot_w)
-        slot_w *= fac[..., None]
-        nz = np.flatnonzero(slot_w)
-        w = slot_w.ravel().take(nz)
-        q = nz // W  # flat (n, l, slot)
-        leaf = self._slot_leaf.ravel().take(nz)
-        ph = self._phases().ravel().take(q)
-        return nz, q, leaf, ph, w
+        slot_w *= self._fac_b
+        nz = np.flatnonzero(self._slot_w_flat)
+        w = self._slot_w_flat.take(nz)
+        q = nz // self.W  # flat (n, l, slot)
+        leaf = self._slot_leaf_flat.take(nz)
+        self._phases()
+        ph = self._phase_flat.take(q)
+        return q, leaf, ph, w
 
-    def _sample(self, leaf, ph):
+    def _sample(self, leaf, ph, w):
+        """Weighted samples: row m is w_m times leaf m's columns at its phase (M, n_cols)."""
         info = self._leaf_info.take(leaf, axis=0)
         x = ph * info[:, 0]
         x += info[:, 1]
         row = x.astype(np.intp)
-        s = x - row
+        x -= row  # the fraction s in the row
+        M = x.shape[0]
+        pw = self._pw[:M]
+        np.power(x[:, None], self._pw_exp, out=pw)  # 1, s, s^2, s^3
+        pw *= w[:, None]
         g = self.bank.coef.take(row, axis=0)
-        Y = np.multiply(g[:, 3], s[:, None])
-        Y += g[:, 2]
-        Y *= s[:, None]
-        Y += g[:, 1]
-        Y *= s[:, None]
-        Y += g[:, 0]
-        return Y
+        Y = np.matmul(pw[:, None, :], g)
+        return Y.reshape(M, self.bank.n_cols)
 
-    def _normalise_rows(self, Y: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Per-sample rotation factors sign(q . rest) / |q| (M, R), folded with weights w (M,)."""
-        R = self._R
+    def _weigh(self, Y: np.ndarray, q: np.ndarray, w: np.ndarray) -> None:
+        """Rotations of each weighted sample to w * q / |q|; masks as per-column weights."""
         M = Y.shape[0]
-        Yr = Y[:, : 4 * R].reshape(M, R, 4)
-        n2 = np.add.reduce(Yr * Yr, axis=2)
-        d = np.add.reduce(Yr * self._rest_rot, axis=2)
-        f = np.copysign(1.0 / np.sqrt(np.maximum(n2, 1e-300)), d)
-        f *= w[:, None]
-        return f
+        Yr = Y[:, : self._R4].reshape(M, 4, self.J)
+        n = np.einsum("mcj,mcj->mj", Yr, Yr)
+        np.sqrt(n, out=n)
+        np.divide(w[:, None], n, out=n)
+        Yr *= n[:, None, :]
+        if not self._F_trivial:
+            Y *= self._F_flat.take(q // 2, axis=0)
 
     def _blend(self) -> None:
-        N, L = self.n, self.L
+        N = self.n
         lw = self.layer_weights
         fac = self._fac
-        np.multiply(self.fade, lw, out=fac[..., 0])
-        np.subtract(1.0, self.fade, out=fac[..., 1])
-        fac[..., 1] *= lw
-        fac[..., 1] *= 1.0 - self.snap_active
+        np.multiply(self.fade, lw, out=self._fac0)
+        np.subtract(1.0, self.fade, out=self._fac1)
+        self._fac1 *= lw
+        if self._any_snap:
+            self._fac1 *= 1.0 - self.snap_active
         if self._additive_layers:
             fac[:, self._additive_layers, :] = 0.0
-        nz, q, leaf, ph, w = self._plan(fac)
-        self.last_sample_count = nz.size
-        Y = self._sample(leaf, ph)
-        R4 = 4 * self._R
-        rf = self._normalise_rows(Y, w)
-        # column weights: mask factor (per layer, per column) times the sample's weight
-        self._update_F()
-        nl = q // 2
-        Wc = self._F_flat.take(nl, axis=0)
-        Wc[:, R4:] *= w[:, None]
-        Wc[:, :R4].reshape(-1, self._R, 4)[...] *= rf[:, :, None]
-        Y *= Wc
+        q, leaf, ph, w = self._plan()
+        self.last_sample_count = w.size
+        Y = self._sample(leaf, ph, w)
+        self._weigh(Y, q, w)
+        B = self._blended
         if N == 1:
-            B = np.add.reduce(Y, axis=0, keepdims=True, out=self._blended)
+            np.add.reduce(Y, axis=0, keepdims=True, out=B)
         else:
-            n_of = q // (L * 2)
-            starts = np.searchsorted(n_of, self._rows_all)
-            B = np.add.reduceat(Y, starts, axis=0, out=self._blended)
-        if np.any(self.snap_active):
+            self._sum_per_character(Y, q, B)
+        if self._any_snap:
             self._add_snapshots(B)
         if self._additive_layers:
             self._apply_additive(B)
-        Br = B[:, :R4].reshape(N, self._R, 4)
-        nrm = np.sqrt(np.add.reduce(Br * Br, axis=2, keepdims=True))
-        Br /= np.maximum(nrm, 1e-300)
-        self._pose_flat[:, self.bank.col_dest] = B[:, : self.bank.n_pose_cols]
+        self._write_pose(B)
 
-    def _update_F(self) -> None:
-        """Per-column weights of each layer: mask_l * prod over higher override layers (1 - w m)."""
-        masked = self._masked_layers
-        lw = self.layer_weights
-        if not masked or not np.any(lw[:, masked] > 0.0):
-            if not self._F_is_mask:
-                self._F[...] = self._mask_cols
-                self._F_is_mask = True
-            return
-        b = self._b
-        np.multiply(lw[:, :, None], self._mask_cols[None], out=b)
-        np.subtract(1.0, b, out=b)
-        b[:, ~self._override] = 1.0
-        # suffix products over the layers above each layer
-        acc = np.ones_like(b[:, 0])
-        for li in range(self.L - 1, -1, -1):  # over layers (3), not joints
-            np.multiply(self._mask_cols[li], acc, out=self._F[:, li])
-            acc = acc * b[:, li]
-        self._F_is_mask = False
+    def _sum_per_character(self, Y: np.ndarray, q: np.ndarray, B: np.ndarray) -> None:
+        """B[n] = sum of the rows of Y that belong to character n (rows sorted by character).
+
+        Rows are scattered into a zeroed (N, K, n_cols) block, K the most samples any
+        character has, and summed over K: a fixed-axis reduction (np.add.reduceat over
+        many short groups is four times slower here)."""
+        N = self.n
+        n_of = q // (self.L * 2)
+        starts = np.searchsorted(n_of, self._rows_all)
+        rank = self._arange_m[: n_of.size] - starts.take(n_of)
+        K = int(rank.max()) + 1
+        buf = np.zeros((N * K, Y.shape[1]))
+        n_of *= K
+        n_of += rank
+        buf[n_of] = Y
+        np.add.reduce(buf.reshape(N, K, -1), axis=1, out=B)
+
+    def _write_pose(self, B: np.ndarray) -> None:
+        N, J = self.n, self.J
+        Br = B[:, : self._R4].reshape(N, 4, J)
+        n2 = np.einsum("ncj,ncj->nj", Br, Br)
+        np.sqrt(n2, out=n2)
+        Br /= n2[:, None, :]
+        self._in_q[...] = Br
+        if self._trans_joints.size:
+            self._l2m.in_t[:, :, self._trans_joints] = B[:, self._t_cols].reshape(N, 3, -1).transpose(1, 0, 2)
+        if self._scale_joints.size:
+            self._l2m.in_s[:, :, self._scale_joints] = B[:, self._s_cols].reshape(N, 3, -1).transpose(1, 0, 2)
 
     def _layer_columns(self, n: int, li: int) -> np.ndarray:
         """The layer's own current blended columns for character n (rotations unit, aligned)."""
         f = float(self.fade[n, li])
-        parts = []
+        out = np.zeros(self.bank.n_cols)
+        ph_all = self._phases()
         for slot, fw in ((0, f), (1, (1.0 - f) * (1.0 - self.snap_active[n, li]))):
             if fw <= 0.0:
                 continue
@@ -747,20 +824,15 @@ class AnimatorGroup:
             if k.size == 0:
                 continue
             leaf = self._slot_leaf[n, li, slot, k]
-            ph = np.full(k.size, self._phases()[n, li, slot])
-            Y = self._sample(leaf, ph)
-            rf = self._normalise_rows(Y, wrow[k] * fw)
-            R4 = 4 * self._R
-            Y[:, R4:] *= (wrow[k] * fw)[:, None]
-            Y[:, :R4].reshape(-1, self._R, 4)[...] *= rf[:, :, None]
-            parts.append(Y.sum(axis=0))
-        out = np.sum(parts, axis=0) if parts else np.zeros(self.bank.n_cols)
+            w = wrow[k] * fw
+            Y = self._sample(leaf, np.full(k.size, ph_all[n, li, slot]), w)
+            Yr = Y[:, : self._R4].reshape(-1, 4, self.J)
+            Yr *= (w[:, None] / np.sqrt(np.sum(Yr * Yr, axis=1)))[:, None, :]
+            out += Y.sum(axis=0)
         if self.snap_active[n, li] and f < 1.0:
-            out = out + (1.0 - f) * self.snapshot[n, li]
-        R4 = 4 * self._R
-        r = out[:R4].reshape(self._R, 4)
-        r /= np.maximum(np.linalg.norm(r, axis=1, keepdims=True), 1e-300)
-        r *= np.where(np.sum(r * self._rest_rot, axis=1, keepdims=True) < 0.0, -1.0, 1.0)
+            out += (1.0 - f) * self.snapshot[n, li]
+        r = out[: self._R4].reshape(4, self.J)
+        r /= np.sqrt(np.sum(r * r, axis=0, keepdims=True))
         return out
 
     def _add_snapshots(self, B: np.ndarray) -> None:
@@ -773,54 +845,46 @@ class AnimatorGroup:
         np.add.at(B, n_idx, contrib)
 
     def _apply_additive(self, B: np.ndarray) -> None:
-        """Additive layers on top of the override stack: rotations q_base * (q_layer q_rest^-1)^w."""
+        """Additive layers on top of the override stack: q = q_base * (q_rest^-1 q_layer)^w."""
         from ..mathx import quat
 
-        N = self.n
-        R = self._R
-        R4 = 4 * R
+        N, J = self.n, self.J
+        R4 = self._R4
         n_pose = self.bank.n_pose_cols
         base = B.copy()
-        br = base[:, :R4].reshape(N, R, 4)
-        br /= np.maximum(np.linalg.norm(br, axis=2, keepdims=True), 1e-300)
-        rest_cols = self.bank.fixed.reshape(-1)[self.bank.col_dest]
+        br = base[:, :R4].reshape(N, 4, J)
+        br /= np.sqrt(np.sum(br * br, axis=1, keepdims=True))
+        rest_cols = self.bank.fixed_soa.reshape(-1)[self.bank.col_dest]
+        saved = self._fac.copy()
         for li in self._additive_layers:
-            fac = np.zeros_like(self._fac)
+            fac = self._fac
+            fac[...] = 0.0
             fac[:, li, 0] = self.fade[:, li] * self.layer_weights[:, li]
-            fac[:, li, 1] = (
-                (1.0 - self.fade[:, li]) * self.layer_weights[:, li] * (1.0 - self.snap_active[:, li])
-            )
+            fac[:, li, 1] = (1.0 - self.fade[:, li]) * self.layer_weights[:, li] * (1.0 - self.snap_active[:, li])
             if not np.any(fac > 0.0):
                 continue
-            nz, q, leaf, ph, w = self._plan(fac)
-            Y = self._sample(leaf, ph)
-            rf = self._normalise_rows(Y, w)
-            Y[:, R4:] *= w[:, None]
-            Y[:, :R4].reshape(-1, R, 4)[...] *= rf[:, :, None]
+            q, leaf, ph, w = self._plan()
+            Y = self._sample(leaf, ph, w)
+            Yr = Y[:, :R4].reshape(-1, 4, J)
+            Yr *= (w[:, None] / np.sqrt(np.sum(Yr * Yr, axis=1)))[:, None, :]
             n_of = q // (self.L * 2)
             lay = np.zeros_like(B)
             np.add.at(lay, n_of, Y)
             tot = np.zeros(N)
             np.add.at(tot, n_of, w)
-            lw = np.clip(tot, 0.0, 1.0)  # the layer's effective weight per character
-            safe = np.where(tot > 0.0, tot, 1.0)
-            lay /= safe[:, None]
-            m = self._mask_cols[li]
-            wcol = lw[:, None] * m[None, :]
-            lr = lay[:, :R4].reshape(N, R, 4)
-            lr /= np.maximum(np.linalg.norm(lr, axis=2, keepdims=True), 1e-300)
-            delta = quat.mul(quat.conjugate(self._rest_rot)[None], lr)  # layer = rest * delta
-            wr = wcol[:, :R4].reshape(N, R, 4)[..., 0]
+            lwt = np.clip(tot, 0.0, 1.0)  # the layer's effective weight per character
+            lay /= np.where(tot > 0.0, tot, 1.0)[:, None]
+            wcol = lwt[:, None] * self._mask_cols[li][None, :]
+            lr = lay[:, :R4].reshape(N, 4, J)
+            lr /= np.maximum(np.sqrt(np.sum(lr * lr, axis=1, keepdims=True)), 1e-300)
+            lr_j = lr.transpose(0, 2, 1)  # (N, J, 4)
+            delta = quat.mul(quat.conjugate(self.skeleton.rest_rotations)[None], lr_j)  # layer = rest * delta
+            wr = wcol[:, :J]
             delta = quat.nlerp(np.broadcast_to(quat.IDENTITY, delta.shape), delta, wr[..., None])
-            br[...] = quat.mul(br, delta)
+            br[...] = quat.mul(br.transpose(0, 2, 1), delta).transpose(0, 2, 1)
             other = slice(R4, n_pose)
             base[:, other] += wcol[:, other] * (lay[:, other] - rest_cols[None, R4:n_pose])
             curves = slice(n_pose, None)
             base[:, curves] += wcol[:, curves] * lay[:, curves]
+        self._fac[...] = saved
         B[...] = base
-
-    # 6 ----------------------------------------------------------------------------
-    def _finish(self) -> None:
-        lp = self.local_pose
-        self._l2m.set_local_trs(lp.translations, lp.rotations, None if self._rigid else lp.scales)
-        self._l2m.run()

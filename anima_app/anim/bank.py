@@ -27,11 +27,18 @@ How each interpolation maps onto the grid:
   Hermite segment with the exact end values and one-sided derivatives. ``exact[c]`` says
   which clips are reproduced exactly.
 
-Columns: only channels that vary somewhere (over time in a clip, or between clips) are
-sampled; the rest are one fixed pose (``fixed``). A column is a component of a joint's
-rotation (4), translation (3) or scale (3), or a float curve. Rotation columns come first
-(``rot_joints``, 4 each), then translations, scales, curves. ``col_dest`` maps each pose
-column to its place in a (J, 10) pose row laid out as t(3) r(4) s(3).
+Rotation rows are sign-aligned at build: each row's polynomial is negated (the same
+rotations) if it would leave the rest rotation's hemisphere at its midpoint, so samples of
+different clips can be summed without a per-sample sign test. (Only a joint turned about
+180 degrees from its rest orientation is ambiguous, as it is for any hemisphere test.)
+
+Columns, component-major (struct of arrays, so that every elementwise call runs along
+joints, never along a 4-wide quaternion axis): the rotations of all J joints as x(J), y(J),
+z(J), w(J); then the translations of the joints whose translation varies somewhere (over
+time in a clip, or between clips) as x(T), y(T), z(T); then varying scales x(S), y(S), z(S);
+then the float curves. Channels that never vary are one fixed pose (``fixed``, (J, 10) with
+t(3) r(4) s(3) per joint, and ``fixed_soa``, (10, J)). ``col_dest`` maps each pose column to
+its place in a component-major pose row (10, J) flattened: ``component * J + joint``.
 """
 
 from __future__ import annotations
@@ -246,6 +253,7 @@ class ClipBank:
     col_dest: np.ndarray  # (n_pose_cols,) flat index into a (J, 10) pose row
     coef: np.ndarray  # (rows, 4, n_cols) power-basis coefficients
     fixed: np.ndarray  # (J, 10) values of the channels that never vary
+    fixed_soa: np.ndarray  # (10, J) the same, component-major
     linear_rotation_error: float = 0.0  # worst nlerp-vs-slerp angle (rad) over LINEAR rotation tracks
     _index: dict[str, int] = field(default_factory=dict, repr=False)
 
@@ -298,23 +306,32 @@ class ClipBank:
                     grid,
                     False,
                 )[:, :, 0]
+        # sign alignment, precomputed: flip each row's rotation polynomial (all 4 coefficients,
+        # the same rotations) so that mid-row it lies in the rest rotation's hemisphere; then
+        # quaternions of different clips of a joint can be summed as they are.
+        rq = pose_tab[:, :, :, 3:7]  # (rows, 4 coefs, J, 4)
+        mid = rq[:, 0] + 0.5 * rq[:, 1] + 0.25 * rq[:, 2] + 0.125 * rq[:, 3]
+        flip = np.sum(mid * skeleton.rest_rotations[None], axis=-1) < 0.0  # (rows, J)
+        rq *= np.where(flip, -1.0, 1.0)[:, None, :, None]
         # which channels vary: any slope, or a constant that differs from the first row's
         fixed = pose_tab[0, 0].copy() if total else rest.copy()
         varies = np.any(pose_tab[:, 1:] != 0.0, axis=(0, 1)) | np.any(pose_tab[:, 0] != fixed, axis=0)
-        rot_j = np.nonzero(np.any(varies[:, 3:7], axis=1))[0]
+        rot_j = np.arange(J)  # all rotations: a contiguous block the blend writes in one copy
         tr_j = np.nonzero(np.any(varies[:, 0:3], axis=1))[0]
         sc_j = np.nonzero(np.any(varies[:, 7:10], axis=1))[0]
-        dest = np.concatenate(
+        # component-major: (component, joint) pairs, component outer
+        src = np.concatenate(
             [
-                (rot_j[:, None] * POSE_WIDTH + np.arange(3, 7)).ravel(),
-                (tr_j[:, None] * POSE_WIDTH + np.arange(0, 3)).ravel(),
-                (sc_j[:, None] * POSE_WIDTH + np.arange(7, 10)).ravel(),
+                (rot_j[None, :] * POSE_WIDTH + np.arange(3, 7)[:, None]).ravel(),
+                (tr_j[None, :] * POSE_WIDTH + np.arange(0, 3)[:, None]).ravel(),
+                (sc_j[None, :] * POSE_WIDTH + np.arange(7, 10)[:, None]).ravel(),
             ]
-        ).astype(np.intp)
+        ).astype(np.intp)  # index into a (J, 10) row
+        dest = ((src % POSE_WIDTH) * J + src // POSE_WIDTH).astype(np.intp)  # into a (10, J) row
         cjoint = np.concatenate(
-            [np.repeat(rot_j, 4), np.repeat(tr_j, 3), np.repeat(sc_j, 3), J + np.arange(len(curve_names))]
+            [np.tile(rot_j, 4), np.tile(tr_j, 3), np.tile(sc_j, 3), J + np.arange(len(curve_names))]
         ).astype(np.intp)
-        coef = np.concatenate((pose_tab.reshape(total, 4, J * POSE_WIDTH)[:, :, dest], curve_tab), axis=2)
+        coef = np.concatenate((pose_tab.reshape(total, 4, J * POSE_WIDTH)[:, :, src], curve_tab), axis=2)
         fixed_rot = fixed[:, 3:7]
         fixed[:, 3:7] = quat.normalize(fixed_rot)
         bank = ClipBank(
@@ -338,6 +355,7 @@ class ClipBank:
             col_dest=dest,
             coef=np.ascontiguousarray(coef),
             fixed=fixed,
+            fixed_soa=np.ascontiguousarray(fixed.T),
             linear_rotation_error=lin_err,
             _index={n: i for i, n in enumerate(names)},
         )
@@ -417,9 +435,9 @@ class ClipBank:
         cols = self.sample_columns(clip_ids, phases)
         M = cols.shape[0]
         J = self.skeleton.num_joints
-        flat = np.broadcast_to(self.fixed.reshape(-1), (M, J * POSE_WIDTH)).copy()
+        flat = np.broadcast_to(self.fixed_soa.reshape(-1), (M, J * POSE_WIDTH)).copy()
         flat[:, self.col_dest] = cols[:, : self.n_pose_cols]
-        full = flat.reshape(M, J, POSE_WIDTH)
+        full = flat.reshape(M, POSE_WIDTH, J).transpose(0, 2, 1)
         full[..., 3:7] = quat.normalize(full[..., 3:7])
         pose = Pose(full[..., 0:3].copy(), full[..., 3:7].copy(), full[..., 7:10].copy())
         return pose, cols[:, self.n_pose_cols :].copy()

@@ -131,69 +131,74 @@ class Blend2DDirectional:
         self._Q = Q
         self._cache: dict[int, dict[str, np.ndarray]] = {}
 
-    def _buffers(self, N: int) -> dict[str, np.ndarray]:
-        b = self._cache.get(N)
-        if b is None:
-            Q = self._Q
-            f = np.zeros((N, 2 * Q + 2))
-            f[:, 2 * Q + 1] = 1.0
-            b = {
-                "f": f,
-                "dc": np.empty((N, 2 * Q)),
-                "lin": np.empty((N, max(len(self._pairs), 1))),
-                "g": np.empty((N, Q)),
-                "h": np.empty((N, Q)),
-                "s": np.empty((N, 1)),
-                "r2": np.empty((N, 1)),
-            }
-            self._cache[N] = b
-        return b
+    def evaluator(self, N: int, out: np.ndarray, r_out: np.ndarray | None = None):
+        """A function ``ev(p)`` writing the weights of ``p`` (N, 2) into ``out`` (N, P), any
+        strides (for example a slice of a bigger table), and |p| into ``r_out`` (N,).
 
-    def weights(
-        self, p: np.ndarray, out: np.ndarray | None = None, r_out: np.ndarray | None = None
-    ) -> np.ndarray:
+        All buffers and views are made here, once; a call is about twenty numpy calls.
+        """
+        Q = self._Q
+        c = self.center
+        others = self.others
+        F = 2 * Q + 2
+        f = np.zeros((N, F))
+        f[:, 2 * Q + 1] = 1.0
+        theta, abs_theta, r = f[:, :Q], f[:, Q : 2 * Q], f[:, 2 * Q]
+        dc = np.empty((N, 2 * Q))
+        dc_dot, dc_cross = dc[:, :Q], dc[:, Q:]
+        n_pairs = max(len(self._pairs), 1)
+        K = self._K.copy()
+        K[2 * Q + 1] -= EPS  # influences below EPS are zero: folded into the constant term
+        lin = np.empty((N, n_pairs))
+        lin3 = lin.reshape(N, Q, max(Q - 1, 1))
+        g = np.empty((N, Q))
+        m4 = self._m / 4.0
+        center = out[:, c]
+        tail = bool(np.all(others == np.arange(c + 1, c + 1 + Q))) if c == 0 else False
+        h = out[:, 1:] if tail else np.empty((N, Q))
+        ssum = np.empty((N, 1))
+        D = self._D
+        has_pairs = bool(self._pairs)
+        mul, add, div, mn, mx = np.multiply, np.add, np.divide, np.minimum, np.maximum
+        mn_red, mx_red, add_red = np.minimum.reduce, np.maximum.reduce, np.add.reduce
+        one_eps = 1.0 - EPS
+        r_b = r[:, None]
+
+        def ev(p: np.ndarray) -> np.ndarray:
+            np.matmul(p, D, out=dc)
+            np.arctan2(dc_cross, dc_dot, out=theta)
+            np.absolute(theta, out=abs_theta)
+            np.hypot(p[:, 0], p[:, 1], out=r)
+            # influence of child i against the origin child: 4 r / (|p_i| (theta_i^2 + 4))
+            mul(theta, theta, out=g)
+            mul(g, m4, out=g)
+            add(g, self._m, out=g)
+            div(r_b, g, out=g)
+            mx_red(g, axis=1, out=center)
+            np.subtract(one_eps, center, out=center)  # the origin child's: 1 - max_i g_i
+            mx(center, 0.0, out=center)
+            if has_pairs:
+                np.matmul(f, K, out=lin)
+                mn_red(lin3, axis=2, out=h)
+                mn(h, g, out=h)
+            else:
+                h[...] = g
+            mn(h, one_eps, out=h)
+            mx(h, 0.0, out=h)
+            if not tail:
+                out[:, others] = h
+            add_red(out, axis=1, keepdims=True, out=ssum)
+            div(out, ssum, out=out)
+            if r_out is not None:
+                r_out[...] = r
+            return out
+
+        return ev
+
+    def weights(self, p: np.ndarray, out: np.ndarray | None = None, r_out: np.ndarray | None = None) -> np.ndarray:
         """p (N, 2) -> weights (N, P). ``r_out`` (N,), if given, receives |p|."""
         p = np.asarray(p, dtype=np.float64).reshape(-1, 2)
         N = p.shape[0]
         if out is None:
             out = np.empty((N, self.P))
-        Q = self._Q
-        b = self._buffers(N)
-        f = b["f"]
-        theta = f[:, :Q]
-        abs_theta = f[:, Q : 2 * Q]
-        r = f[:, 2 * Q]
-        dc = b["dc"]
-        np.matmul(p, self._D, out=dc)
-        np.arctan2(dc[:, Q:], dc[:, :Q], out=theta)
-        np.absolute(theta, out=abs_theta)
-        np.hypot(p[:, 0], p[:, 1], out=r)
-        if r_out is not None:
-            r_out[...] = r
-        # pairs with the origin: g_i = 4 r / (|p_i| (theta_i^2 + 4)) is child i's influence
-        # against the origin child; the origin child's against i is 1 - g_i.
-        g = b["g"]
-        np.multiply(theta, theta, out=g)
-        g += 4.0
-        g *= self._m
-        np.divide(np.multiply(r[:, None], 4.0, out=b["r2"]), g, out=g)
-        h = b["h"]
-        if self._pairs:
-            lin = b["lin"]
-            np.matmul(f, self._K, out=lin)
-            np.minimum.reduce(lin.reshape(N, Q, Q - 1), axis=2, out=h)
-            np.minimum(h, g, out=h)
-        else:
-            h[...] = g
-        np.minimum(h, 1.0, out=h)
-        np.subtract(h, EPS, out=h)
-        np.maximum(h, 0.0, out=h)
-        center = out[:, self.center]
-        np.max(g, axis=1, out=center)
-        np.subtract(1.0 - EPS, center, out=center)
-        np.maximum(center, 0.0, out=center)
-        out[:, self.others] = h
-        s = b["s"]
-        np.add.reduce(out, axis=1, keepdims=True, out=s)
-        np.divide(out, s, out=out)
-        return out
+        return self.evaluator(N, out, r_out)(p)

@@ -1,31 +1,36 @@
 """The batched local->model job for a fixed skeleton and number of characters.
 
 ``LocalToModelJob(skeleton, n)`` owns preallocated buffers for ``n`` characters and turns
-local TRS poses (n, J, ...) into model matrices (n, J, 4, 4) with a fixed number of numpy
-calls. Matrices are kept as struct-of-arrays 3x4 affine blocks, shape (3, 4, n*J + 1): the
-element axes lead, so each step is a few big elementwise calls rather than many tiny 4x4
-matmuls (numpy's stacked 4x4 matmul costs ~140 ns a matrix here; the elementwise form ~30 ns).
-The extra last column is an identity sentinel that roots point to.
+local TRS poses into model matrices (n, J, 4, 4) with a fixed number of numpy calls. Its
+input buffers are component-major views a caller can write straight into (``in_t``
+(3, n, J), ``in_q`` (4, n, J), ``in_s`` (3, n, J)); ``set_local_trs`` copies (n, J, ...)
+arrays in for callers that have them. Matrices are struct-of-arrays 3x4 affine blocks,
+shape (3, 4, n*J + 1): the element axes lead, so each step is a few long elementwise
+calls rather than many tiny 4x4 matmuls (numpy's stacked 4x4 matmul costs ~140 ns a matrix
+here; the elementwise form ~30 ns). The extra last column is an identity that roots point to.
 
-Two schedules, both exact to rounding (same products, possibly associated differently):
+Schedules, all exact to rounding (the same products, possibly associated differently):
 
 - ``"doubling"`` (pointer jumping): every joint composes with its 2^k-th ancestor's running
   product, k = 0, 1, 2, ...; ceil(log2(depth + 1)) steps (4 for the 49-bone humanoid) of 4
   numpy calls each. Fewest calls: best for few characters.
 - ``"levels"``: one step per hierarchy level (parents first), touching each joint once;
   least arithmetic: best for many characters.
+- ``"rigid"`` (every local scale is 1): model rotations by pointer doubling on quaternions
+  (per step one gather, one outer product, one (4, 16) matrix product), then the model
+  translations in a single matrix product, since given the model rotations they are
+  linear: ``t_model = A @ (R_parent_model t_local)``, A the constant ancestor matrix.
 
-- ``"rigid"`` (no scale: every local scale is 1): model rotations by pointer doubling on
-  quaternions (each step one gather, one outer product, one (4, 16) matrix product), then
-  model translations in one matrix product, because given the model rotations they are
-  linear: ``t_model = A @ (R_parent_model t_local)`` with A the constant ancestor matrix.
+- ``"rigid-levels"``: the same rigid scheme with the rotations composed level by level
+  (joints kept in breadth-first order, characters innermost, so a level is a contiguous
+  block): least arithmetic, for many characters.
 
-``"auto"`` picks doubling below ``AUTO_LEVELS_FROM`` characters, levels above (measured
-crossover, see docs/performance.md).
+``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``) "rigid"
+below ``AUTO_LEVELS_FROM`` characters and "rigid-levels" from there; otherwise "doubling"
+and "levels" likewise (measured crossover, see docs/performance.md).
 
-Local rotations must be unit quaternions: the rotation block is built as one matrix
-product of the quaternion outer product q q^T with a constant (12, 16) map, using
-x^2 + y^2 + z^2 + w^2 = 1 for the identity part.
+Local rotations must be unit quaternions: rotation blocks are built as one matrix product of
+the quaternion outer product q q^T with a constant map, using x^2 + y^2 + z^2 + w^2 = 1.
 """
 
 from __future__ import annotations
@@ -41,37 +46,18 @@ def _quat_outer_to_matrix() -> np.ndarray:
     """(12, 16) map from vec(q q^T) (q = x, y, z, w) to a 3x4 block [R | 0], R of unit q."""
     X, Y, Z, W = range(4)
     M = np.zeros((3, 4, 4, 4))
-
-    def add(i, k, a, b, c):
-        M[i, k, a, b] += c
-
-    # R = I*(x2+y2+z2+w2) + 2 * (...) written entry by entry
-    for i in range(3):
+    for i in range(3):  # I * (x2 + y2 + z2 + w2)
         for q in range(4):
-            add(i, i, q, q, 1.0)
-    add(0, 0, Y, Y, -2.0)
-    add(0, 0, Z, Z, -2.0)  # noqa: E702
-    add(1, 1, X, X, -2.0)
-    add(1, 1, Z, Z, -2.0)  # noqa: E702
-    add(2, 2, X, X, -2.0)
-    add(2, 2, Y, Y, -2.0)  # noqa: E702
-    add(0, 1, X, Y, 2.0)
-    add(0, 1, W, Z, -2.0)  # noqa: E702
-    add(0, 2, X, Z, 2.0)
-    add(0, 2, W, Y, 2.0)  # noqa: E702
-    add(1, 0, X, Y, 2.0)
-    add(1, 0, W, Z, 2.0)  # noqa: E702
-    add(1, 2, Y, Z, 2.0)
-    add(1, 2, W, X, -2.0)  # noqa: E702
-    add(2, 0, X, Z, 2.0)
-    add(2, 0, W, Y, -2.0)  # noqa: E702
-    add(2, 1, Y, Z, 2.0)
-    add(2, 1, W, X, 2.0)  # noqa: E702
+            M[i, i, q, q] += 1.0
+    for i, k, a, b, c in (
+        (0, 0, Y, Y, -2), (0, 0, Z, Z, -2), (1, 1, X, X, -2), (1, 1, Z, Z, -2),
+        (2, 2, X, X, -2), (2, 2, Y, Y, -2), (0, 1, X, Y, 2), (0, 1, W, Z, -2),
+        (0, 2, X, Z, 2), (0, 2, W, Y, 2), (1, 0, X, Y, 2), (1, 0, W, Z, 2),
+        (1, 2, Y, Z, 2), (1, 2, W, X, -2), (2, 0, X, Z, 2), (2, 0, W, Y, -2),
+        (2, 1, Y, Z, 2), (2, 1, W, X, 2),
+    ):  # fmt: skip
+        M[i, k, a, b] += c
     return M.reshape(12, 16)
-
-
-QQ_TO_34 = _quat_outer_to_matrix()
-QQ_TO_R9 = np.ascontiguousarray(QQ_TO_34.reshape(3, 4, 16)[:, :3].reshape(9, 16))
 
 
 def _hamilton() -> np.ndarray:
@@ -89,16 +75,30 @@ def _hamilton() -> np.ndarray:
     return H.reshape(4, 16)
 
 
+QQ_TO_34 = _quat_outer_to_matrix()
+QQ_TO_R9 = np.ascontiguousarray(QQ_TO_34.reshape(3, 4, 16)[:, :3].reshape(9, 16))
 HAMILTON = _hamilton()
+
+
+def _doubling_steps(pflat: np.ndarray, depth: int) -> list[np.ndarray]:
+    steps = []
+    p = pflat
+    reach = 1
+    while reach <= depth:
+        steps.append(p)
+        p = p[p]
+        reach *= 2
+    return steps
 
 
 class LocalToModelJob:
     """Preallocated local->model for ``n`` characters of one skeleton (see module doc)."""
 
-    def __init__(self, skeleton: Skeleton, n: int, method: str = "auto"):
+    def __init__(self, skeleton: Skeleton, n: int, method: str = "auto", rigid: bool = False):
         if method == "auto":
-            method = "doubling" if n < AUTO_LEVELS_FROM else "levels"
-        if method not in ("doubling", "levels", "rigid"):
+            few = n < AUTO_LEVELS_FROM
+            method = ("rigid" if few else "rigid-levels") if rigid else ("doubling" if few else "levels")
+        if method not in ("doubling", "levels", "rigid", "rigid-levels"):
             raise ValueError(f"unknown local->model method {method!r}")
         self.method = method
         self.skeleton = skeleton
@@ -112,35 +112,25 @@ class LocalToModelJob:
         base = (np.arange(n, dtype=np.intp) * J)[:, None]
         pflat = np.where(parents[None, :] >= 0, base + parents[None, :], sent).reshape(-1)
         pflat = np.concatenate((pflat, [sent])).astype(np.intp)
-        # buffers: local (3,4,X+1), model ping-pong, product scratch
-        self.local = np.zeros((3, 4, X + 1))
-        self._a = np.zeros((3, 4, X + 1))
-        self._b = np.zeros((3, 4, X + 1))
-        for buf in (self.local, self._a, self._b):
-            buf[0, 0, sent] = buf[1, 1, sent] = buf[2, 2, sent] = 1.0
+        depth = int(skeleton.depth.max(initial=0))
+        # inputs, component-major: quaternions (4, X+1) with an identity sentinel, t, s
         self._q = np.zeros((4, X + 1))
-        self._q[3, sent] = 1.0
+        self._q[3] = 1.0
+        self._t = np.zeros((3, X))
+        self._s = np.ones((3, X))
+        self.in_q = self._q[:, :X].reshape(4, n, J)
+        self.in_t = self._t.reshape(3, n, J)
+        self.in_s = self._s.reshape(3, n, J)
         self._qq = np.empty((4, 4, X + 1))
-        self._local12 = self.local.reshape(12, X + 1)
-        self._local_t = self.local[:, 3, :X]
-        self._local_r = self.local[:, :3, :X]
-        self._q_body = self._q[:, :X]
         self._qq16 = self._qq.reshape(16, X + 1)
-        self._qq_a = self._q[:, None, :]
-        self._qq_b = self._q[None, :, :]
-        if method in ("doubling", "rigid"):
-            steps = []
-            p = pflat
-            depth = int(skeleton.depth.max(initial=0))
-            reach = 1
-            while reach <= depth:
-                steps.append(p)
-                p = p[p]
-                reach *= 2
-            self._steps = steps
-            self._gather = np.empty((3, 4, X + 1))
-            self._prod = np.empty((3, 3, 4, X + 1))
+        self.model_matrices = np.zeros((n, J, 4, 4))
+        self.model_matrices[..., 3, 3] = 1.0
+        self._out34 = self.model_matrices[..., :3, :].transpose(2, 3, 0, 1)  # (3, 4, n, J) view
+        if method == "rigid-levels":
+            self._init_rigid_levels(skeleton, n)
+            return
         if method == "rigid":
+            self._steps = _doubling_steps(pflat, depth)
             self._pflat = pflat
             self._qa = np.zeros((4, X + 1))
             self._qb = np.zeros((4, X + 1))
@@ -148,12 +138,13 @@ class LocalToModelJob:
             self._qg = np.empty((4, X + 1))
             self._qg_a = self._qg[:, None, :]
             self._R = np.empty((9, X + 1))
+            self._R_out = self._R[:, :X].reshape(3, 3, n, J)
             self._Rg = np.empty((9, X + 1))
             self._Rg3 = self._Rg[:, :X].reshape(3, 3, X)
-            self._tl = np.empty((3, X))
-            self._tl_b = self._tl[None]
+            self._tl_b = self._t[None]
             self._rt = np.empty((3, 3, X))
             self._u = np.empty((3, n, J))
+            self._u3 = self._u.reshape(3, X)
             self._u2 = self._u.reshape(3 * n, J)
             anc = np.zeros((J, J))
             for j in range(J):  # once, at construction
@@ -164,55 +155,130 @@ class LocalToModelJob:
             self._ancT = np.ascontiguousarray(anc.T)
             self._tm = np.empty((3, n, J))
             self._tm2 = self._tm.reshape(3 * n, J)
-        elif method == "levels":
+            return
+        self.local = np.zeros((3, 4, X + 1))
+        self._a = np.zeros((3, 4, X + 1))
+        self._b = np.zeros((3, 4, X + 1))
+        for buf in (self.local, self._a, self._b):
+            buf[0, 0, sent] = buf[1, 1, sent] = buf[2, 2, sent] = 1.0
+        self._local12 = self.local.reshape(12, X + 1)
+        self._local_t3 = self.local[:, 3, :X].reshape(3, n, J)
+        self._local_r3 = self.local[:, :3, :X].reshape(3, 3, n, J)
+        self._qq_a = self._q[:, None, :]
+        self._qq_b = self._q[None, :, :]
+        self.scaled = True
+        if method == "doubling":
+            self._steps = _doubling_steps(pflat, depth)
+            self._gather = np.empty((3, 4, X + 1))
+            self._prod = np.empty((3, 3, 4, X + 1))
+            self._g3 = self._gather[:, :3, None, :]
+        else:
             lv = []
             for level in skeleton.levels[1:]:
                 idx = (base + level[None, :]).reshape(-1).astype(np.intp)
                 lv.append((idx, pflat[idx]))
             self._levels = lv
-            self._levels_root = (base + skeleton.levels[0][None, :]).reshape(-1) if skeleton.levels else None
-        self.model_matrices = np.zeros((n, J, 4, 4))
-        self.model_matrices[..., 3, 3] = 1.0
-        self._out34 = self.model_matrices[..., :3, :].transpose(2, 3, 0, 1)  # (3, 4, n, J) view
-        self._result = self._a
+
+    def _init_rigid_levels(self, skeleton: Skeleton, n: int) -> None:
+        J = self.J
+        order = np.argsort(skeleton.depth, kind="stable").astype(np.intp)  # BFS position -> joint
+        pos = np.empty(J, dtype=np.intp)
+        pos[order] = np.arange(J)
+        parents = skeleton.parents.astype(np.intp)
+        par_bfs = np.where(parents[order] >= 0, pos[np.maximum(parents[order], 0)], -1)
+        depth_bfs = skeleton.depth[order]
+        bounds = [(int(np.searchsorted(depth_bfs, d)), int(np.searchsorted(depth_bfs, d, "right")))
+                  for d in range(int(depth_bfs.max(initial=0)) + 1)]
+        self._order, self._pos = order, pos
+        self._ql = np.zeros((4, J, n))
+        self._qm = np.zeros((4, J, n))
+        self._tlb = np.zeros((3, J, n))
+        r0 = bounds[0][1]  # roots are the first r0 positions
+        self._r0 = r0
+        widest = max((b - a for a, b in bounds[1:]), default=1)
+        self._lv = []
+        for a, b in bounds[1:]:
+            nl = b - a
+            self._lv.append((
+                par_bfs[a:b].copy(),
+                np.empty((4, nl, n)),
+                np.empty((4, 4, nl, n)),
+                self._ql[None, :, a:b],
+                self._qm[:, a:b].reshape(4, nl * n),
+            ))
+        del widest
+        self._qqJ = np.empty((4, 4, J * n))
+        self._qmf = self._qm.reshape(4, J * n)
+        self._RJ = np.empty((9, J, n))
+        self._RJf = self._RJ.reshape(9, J * n)
+        self._RgJ = np.zeros((9, J, n))
+        self._RgJ[[0, 4, 8], :r0] = 1.0  # roots: identity parent
+        self._par_nonroot = par_bfs[r0:].copy()
+        self._rtJ = np.empty((3, 3, J, n))
+        self._uJ = np.empty((3, J, n))
+        anc = np.zeros((J, J))
+        for b in range(J):  # once, at construction (BFS positions)
+            k = b
+            while k >= 0:
+                anc[b, k] = 1.0
+                k = int(par_bfs[k])
+        self._ancJ = anc
+        self._tmJ = np.empty((3, J, n))
+
+    def _run_rigid_levels(self) -> np.ndarray:
+        ql, qm = self._ql, self._qm
+        ql[...] = self.in_q.transpose(0, 2, 1)[:, self._order]
+        r0 = self._r0
+        qm[:, :r0] = ql[:, :r0]
+        mul, mm, H = np.multiply, np.matmul, HAMILTON
+        for par, g, outer, ql_lv, qm_out in self._lv:
+            qm.take(par, axis=1, out=g)
+            mul(g[:, None], ql_lv, out=outer)
+            mm(H, outer.reshape(16, -1), out=qm_out)
+        qq = self._qqJ
+        mul(self._qmf[:, None, :], self._qmf[None, :, :], out=qq)
+        mm(QQ_TO_R9, qq.reshape(16, -1), out=self._RJf)
+        self._RJ.take(self._par_nonroot, axis=1, out=self._RgJ[:, r0:])
+        self._tlb[...] = self.in_t.transpose(0, 2, 1)[:, self._order]
+        mul(self._RgJ.reshape(3, 3, self.J, self.n), self._tlb[None], out=self._rtJ)
+        np.add.reduce(self._rtJ, axis=1, out=self._uJ)
+        mm(self._ancJ, self._uJ, out=self._tmJ)
+        out = self._out34
+        out[:, :3] = self._RJ.reshape(3, 3, self.J, self.n)[:, :, self._pos].transpose(0, 1, 3, 2)
+        out[:, 3] = self._tmJ[:, self._pos].transpose(0, 2, 1)
+        return self.model_matrices
 
     # -- inputs ------------------------------------------------------------------------
     def set_local_trs(self, t: np.ndarray, r: np.ndarray, s: np.ndarray | None = None) -> None:
-        """Local translations (n, J, 3), unit rotations (n, J, 4) and optional scales (n, J, 3)."""
-        X = self.X
-        if self.method == "rigid":
-            if s is not None and not np.all(s == 1.0):
-                raise ValueError("the rigid local->model job takes no scales")
-            self._qa[:, :X] = r.reshape(X, 4).T
-            self._tl[...] = t.reshape(X, 3).T
-            return
-        self._q_body[...] = r.reshape(X, 4).T
-        np.multiply(self._qq_a, self._qq_b, out=self._qq)
-        np.matmul(QQ_TO_34, self._qq16, out=self._local12)
+        """Copy in local translations (n, J, 3), unit rotations (n, J, 4), scales (n, J, 3)."""
+        self.in_t[...] = t.transpose(2, 0, 1)
+        self.in_q[...] = r.transpose(2, 0, 1)
         if s is not None:
-            self._local_r *= s.reshape(X, 3).T[None, :, :]
-        self._local_t[...] = t.reshape(X, 3).T
-
-    def set_local_matrices(self, m: np.ndarray) -> None:
-        """Local matrices (n, J, 4, 4) (affine)."""
-        self.local[:, :, : self.X] = m[..., :3, :].reshape(self.X, 3, 4).transpose(1, 2, 0)
+            if self.method.startswith("rigid") and not np.all(s == 1.0):
+                raise ValueError("the rigid local->model job takes no scales")
+            self.in_s[...] = s.transpose(2, 0, 1)
 
     # -- the job -----------------------------------------------------------------------
     def run(self) -> np.ndarray:
-        """Compute model matrices; returns ``model_matrices`` (n, J, 4, 4), filled in place."""
+        """Model matrices of the current inputs; returns ``model_matrices`` (n, J, 4, 4)."""
         if self.method == "rigid":
             return self._run_rigid()
+        if self.method == "rigid-levels":
+            return self._run_rigid_levels()
+        np.multiply(self._qq_a, self._qq_b, out=self._qq)
+        np.matmul(QQ_TO_34, self._qq16, out=self._local12)
+        self._local_r3 *= self.in_s[None]
+        self._local_t3[...] = self.in_t
         if self.method == "doubling":
             src = self.local
-            dst = self._a
-            other = self._b
-            g = self._gather
-            prod = self._prod
+            dst, other = self._a, self._b
+            g, prod, g3 = self._gather, self._prod, self._g3
             if not self._steps:
                 dst[...] = src
+                src = dst
             for p in self._steps:
                 src.take(p, axis=2, out=g)
-                np.multiply(g[:, :3, None, :], src[None, :, :, :], out=prod)
+                np.multiply(g3, src[None, :, :, :], out=prod)
                 np.add.reduce(prod, axis=1, out=dst)
                 dst[:, 3] += g[:, 3]
                 src = dst
@@ -227,30 +293,28 @@ class LocalToModelJob:
                 c = np.add.reduce(ap[:, :3, None, :] * al[None, :, :, :], axis=1)
                 c[:, 3] += ap[:, 3]
                 res[:, :, idx] = c
-        self._result = res
         self._out34[...] = res[:, :, : self.X].reshape(3, 4, self.n, self.J)
         return self.model_matrices
 
     def _run_rigid(self) -> np.ndarray:
-        X = self.X
-        src, dst = self._qa, self._qb
-        g = self._qg
         qq = self._qq
+        g = self._qg
+        src, dst, other = self._q, self._qa, self._qb  # the input stays intact
         for p in self._steps:
             src.take(p, axis=1, out=g)
             np.multiply(self._qg_a, src[None, :, :], out=qq)
             np.matmul(HAMILTON, self._qq16, out=dst)
-            src, dst = dst, src
-        if src is not self._qa:  # keep the local rotations' buffer for the next frame's input
-            self._qa, self._qb = self._qb, self._qa
+            src = dst
+            dst, other = other, dst
         # model rotation matrices, and each joint's parent's
         np.multiply(src[:, None, :], src[None, :, :], out=qq)
         np.matmul(QQ_TO_R9, self._qq16, out=self._R)
         self._R.take(self._pflat, axis=1, out=self._Rg)
         # u = R_parent t_local; t_model = ancestors @ u (one product for all characters)
         np.multiply(self._Rg3, self._tl_b, out=self._rt)
-        np.add.reduce(self._rt, axis=1, out=self._u.reshape(3, X))
+        np.add.reduce(self._rt, axis=1, out=self._u3)
         np.matmul(self._u2, self._ancT, out=self._tm2)
-        self._out34[:, :3] = self._R[:, :X].reshape(3, 3, self.n, self.J)
-        self._out34[:, 3] = self._tm
+        out = self._out34
+        out[:, :3] = self._R_out
+        out[:, 3] = self._tm
         return self.model_matrices
