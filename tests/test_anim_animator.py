@@ -557,3 +557,31 @@ def test_parameter_api_errors(bank, player):
     assert g.state_name(2, "Movement") == "Movement" and g.state_name(0, 1) == "Aim"
     with pytest.raises(JobError):
         AnimatorGroup(player, bank, 0)
+
+
+def test_vectorised_state_machine_matches_python(bank, player, monkeypatch):
+    """The state machine's two implementations (per character in Python, and all characters
+    at once in numpy, used from VECTOR_SM_FROM characters) fire the same transitions."""
+    import anima_app.anim.animator as animator_mod
+
+    n = 12
+    script = param_script(n, 260, seed=9)
+    monkeypatch.setattr(animator_mod, "VECTOR_SM_FROM", 10**9)
+    py = play(AnimatorGroup(player, bank, n), script)
+    monkeypatch.setattr(animator_mod, "VECTOR_SM_FROM", 1)
+    vec = play(AnimatorGroup(player, bank, n), script)
+    for a, b in zip(py, vec):
+        assert a[4] == b[4]
+        assert np.array_equal(a[0], b[0])
+
+
+def test_vectorised_state_machine_exit_time_and_interruption(bank, monkeypatch):
+    import anima_app.anim.animator as animator_mod
+
+    monkeypatch.setattr(animator_mod, "VECTOR_SM_FROM", 1)
+    test_exit_time_window_in_a_loop(bank)
+    test_exit_time_beyond_one_loop_and_non_cyclic(bank)
+    test_interruption(bank, True)
+    test_interruption(bank, False)
+    test_priority_and_order(bank)
+    test_trigger_is_consumed(bank)

@@ -34,12 +34,13 @@ from math import floor
 import numpy as np
 
 from ..errors import AnimatorError, JobError
-from .bank import POSE_WIDTH, ClipBank
+from .bank import ClipBank
 from .blendspace import Blend1D, Blend2DDirectional
 from .controller import ANY_STATE, AnimatorDef, check_thresholds
 from .local_to_model import LocalToModelJob
 from .pose import Pose
 
+VECTOR_SM_FROM = 16  # characters: from here the state machine runs vectorised (see docs/performance.md)
 SPEED_EPS = 1e-4  # m/s added to both speeds of a speed-matched rate (rate 1 when standing)
 _OP_CODE = {"greater": 0, "less": 1, "true": 2, "set": 2, "false": 3}
 
@@ -242,6 +243,46 @@ class AnimatorGroup:
             for s, lst in per_state.items():
                 merged = sorted(lst + any_list, key=lambda kt: kt[0])
                 self._cands[s] = [t for _, t in merged]
+        self._build_transition_tables()
+
+    def _build_transition_tables(self) -> None:
+        """Dense tables of the candidate transitions of every state, for the vectorised state
+        machine: condition k of candidate c of state s holds when ``sign * x > thr``."""
+        tlist: list[_TransitionInfo] = []
+        index: dict[int, int] = {}
+        for lst in self._cands:
+            for t in lst:
+                if id(t) not in index:
+                    index[id(t)] = len(tlist)
+                    tlist.append(t)
+        self._tlist = tlist
+        Kc = max((len(lst) for lst in self._cands), default=0)
+        Cm = max((len(t.conds) for t in tlist), default=0)
+        self._Kc, self._Cm = Kc, Cm
+        S1 = self.S + 1
+        T1 = len(tlist) + 1  # + a dummy that never fires
+        dummy = len(tlist)
+        cand = np.full((S1, max(Kc, 1)), dummy, dtype=np.intp)
+        for s, lst in enumerate(self._cands):
+            cand[s, : len(lst)] = [index[id(t)] for t in lst]
+        col = np.full((T1, max(Cm, 1)), self._ones_col, dtype=np.intp)
+        sign = np.zeros((T1, max(Cm, 1)))
+        thr = np.full((T1, max(Cm, 1)), -1.0)  # padding: 0 > -1 holds
+        ext = np.full(T1, np.nan)
+        target = np.full(T1, -1, dtype=np.intp)
+        self_ok = np.zeros(T1, dtype=bool)
+        for i, t in enumerate(tlist):
+            for k, (c, op, v) in enumerate(t.conds):
+                col[i, k] = c
+                sign[i, k], thr[i, k] = {0: (1.0, v), 1: (-1.0, -v), 2: (1.0, 0.5), 3: (-1.0, -0.5)}[op]
+            ext[i] = np.nan if t.exit_time is None else t.exit_time
+            target[i] = t.target
+            self_ok[i] = t.self_loop or t.allow_self
+        thr[dummy, 0] = 1.0  # 0 > 1 never holds
+        self._t_cand, self._t_col, self._t_sign, self._t_thr = cand, col, sign, thr
+        self._t_exit, self._t_target, self._t_self_ok = ext, target, self_ok
+        self._t_has_exit = ~np.isnan(ext)
+        self._t_exit0 = np.where(np.isnan(ext), 0.0, ext)
 
     def _bind_masks(self):
         bank, sk = self.bank, self.skeleton
@@ -286,6 +327,7 @@ class AnimatorGroup:
         self._lw_clip = any(la.weight_parameter and self.param_types[self._param_col[la.weight_parameter]] == "float"
                             for la in self.defn.layers)
         self._sm_layers = [li for li, la in enumerate(self.defn.layers) if la.transitions]
+        self._sm_layers_arr = np.array(self._sm_layers, dtype=np.intp)
 
     # ------------------------------------------------------------------ allocation
     def _alloc(self, N: int, l2m_method: str):
@@ -330,7 +372,8 @@ class AnimatorGroup:
         self.ramp = np.zeros((N, L))
         self.layer_weights = np.zeros((N, L))
         self._slot_leaf = np.zeros((N, L, 2, W), dtype=np.intp)
-        self._slot_leaf_flat = self._slot_leaf.reshape(-1)
+        self._slot_info = np.zeros((N, L, 2, W, 2))  # per slot: (rows - 1, first row) of its clip
+        self._slot_info_flat = self._slot_info.reshape(-1, 2)
         self._loop_slot = np.zeros((N, L, 2))
         self._n_fading = 0
         self._any_snap = False
@@ -347,6 +390,8 @@ class AnimatorGroup:
         self._target = np.zeros((N, L))
         self._F = np.broadcast_to(self._mask_cols, (N, L, n_cols)).copy()
         self._F_flat = self._F.reshape(N * L, n_cols)
+        self._F_joint = self._F_flat[:, :J]  # rotation columns share their joint's factor
+        self._F_rest = self._F_flat[:, 4 * J :]
         self._F_trivial = True  # no override layer carries weight: every sample weight is per row
         self._b = np.zeros((N, L, n_cols))
         self._blended = np.zeros((N, n_cols))
@@ -393,6 +438,8 @@ class AnimatorGroup:
         self._rows_all = np.arange(N)
         self._n_all = np.arange(N, dtype=np.intp)
         self.last_sample_count = 0
+        self._state_base2 = (np.arange(N, dtype=np.intp) * S1)[:, None]
+        self._n_idx3 = np.arange(N, dtype=np.intp)[:, None, None, None]
         self._pw = np.empty((N * L * 2 * W, 4))
         self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
         self._pw_exp = np.arange(4.0)
@@ -513,7 +560,9 @@ class AnimatorGroup:
     def _states_changed(self, idx) -> None:
         """Refresh the per-slot tables of characters ``idx`` after their states changed."""
         st = self.states[idx]
-        self._slot_leaf[idx] = st[..., None] * self.W + np.arange(self.W)
+        leaf = st[..., None] * self.W + np.arange(self.W)
+        self._slot_leaf[idx] = leaf
+        self._slot_info[idx] = self._leaf_info[leaf]
         self._loop_slot[idx] = self._loop_flat[st]
 
     # ------------------------------------------------------------------ the frame
@@ -624,6 +673,40 @@ class AnimatorGroup:
 
     # 3 ----------------------------------------------------------------------------
     def _state_machine(self) -> list:
+        if self.n >= VECTOR_SM_FROM and self._sm_layers:
+            return self._state_machine_vectorised()
+        return self._state_machine_python()
+
+    def _state_machine_vectorised(self) -> list:
+        """The same rules as ``_state_machine_python``, evaluated for all characters at once."""
+        li = self._sm_layers_arr
+        st = self.states[:, li, 0] - self._state_base2  # (N, L') state ids
+        cand = self._t_cand[st]  # (N, L', Kc) transition ids
+        # conditions: sign * param > thr, all of them
+        x = self.params[self._n_idx3, self._t_col[cand]]  # (N, L', Kc, Cm)
+        x *= self._t_sign[cand]
+        ok = np.all(x > self._t_thr[cand], axis=3)
+        # exit time: frac(tau) on looping states when e < 1, else tau itself
+        e = self._t_exit0[cand]
+        tau = self.tau[:, li, 0][..., None]
+        loop = self._loop_state[st][..., None] > 0.0
+        frac_mode = loop & (e < 1.0)
+        val = np.where(frac_mode, tau - np.floor(tau), tau)
+        ok &= ~self._t_has_exit[cand] | (val >= e)
+        # not to the state it is in, unless a self-transition
+        ok &= (self._t_target[cand] != st[..., None]) | self._t_self_ok[cand]
+        if self._n_fading:
+            ok &= ((self.fade[:, li] >= 1.0) | self.interruptible[:, li])[..., None]
+        hit = ok.any(axis=2)
+        if not hit.any():
+            return []
+        first = ok.argmax(axis=2)
+        fired = []
+        for n, k in zip(*np.nonzero(hit)):
+            fired.append((int(n), int(li[k]), self._tlist[int(cand[n, k, first[n, k]])]))
+        return fired
+
+    def _state_machine_python(self) -> list:
         fired = []
         cands = self._cands
         S1 = self.S1
@@ -722,14 +805,15 @@ class AnimatorGroup:
         nz = np.flatnonzero(self._slot_w_flat)
         w = self._slot_w_flat.take(nz)
         q = nz // self.W  # flat (n, l, slot)
-        leaf = self._slot_leaf_flat.take(nz)
+        info = self._slot_info_flat.take(nz, axis=0)
         self._phases()
         ph = self._phase_flat.take(q)
-        return q, leaf, ph, w
+        return q, info, ph, w
 
-    def _sample(self, leaf, ph, w):
-        """Weighted samples: row m is w_m times leaf m's columns at its phase (M, n_cols)."""
-        info = self._leaf_info.take(leaf, axis=0)
+    def _sample(self, info, ph, w):
+        """Weighted samples: row m is w_m times its clip's columns at its phase (M, n_cols).
+
+        ``info`` (M, 2) holds each sample's clip (rows - 1, first row)."""
         x = ph * info[:, 0]
         x += info[:, 1]
         row = x.astype(np.intp)
@@ -749,24 +833,25 @@ class AnimatorGroup:
         n = np.einsum("mcj,mcj->mj", Yr, Yr)
         np.sqrt(n, out=n)
         np.divide(w[:, None], n, out=n)
-        Yr *= n[:, None, :]
         if not self._F_trivial:
-            Y *= self._F_flat.take(q // 2, axis=0)
+            nl = q // 2
+            n *= self._F_joint.take(nl, axis=0)
+            Y[:, self._R4 :] *= self._F_rest.take(nl, axis=0)
+        Yr *= n[:, None, :]
 
     def _blend(self) -> None:
         N = self.n
         lw = self.layer_weights
         fac = self._fac
         np.multiply(self.fade, lw, out=self._fac0)
-        np.subtract(1.0, self.fade, out=self._fac1)
-        self._fac1 *= lw
+        np.subtract(lw, self._fac0, out=self._fac1)
         if self._any_snap:
             self._fac1 *= 1.0 - self.snap_active
         if self._additive_layers:
             fac[:, self._additive_layers, :] = 0.0
-        q, leaf, ph, w = self._plan()
+        q, info, ph, w = self._plan()
         self.last_sample_count = w.size
-        Y = self._sample(leaf, ph, w)
+        Y = self._sample(info, ph, w)
         self._weigh(Y, q, w)
         B = self._blended
         if N == 1:
@@ -823,9 +908,8 @@ class AnimatorGroup:
             k = np.nonzero(wrow > 0.0)[0]
             if k.size == 0:
                 continue
-            leaf = self._slot_leaf[n, li, slot, k]
             w = wrow[k] * fw
-            Y = self._sample(leaf, np.full(k.size, ph_all[n, li, slot]), w)
+            Y = self._sample(self._slot_info[n, li, slot, k], np.full(k.size, ph_all[n, li, slot]), w)
             Yr = Y[:, : self._R4].reshape(-1, 4, self.J)
             Yr *= (w[:, None] / np.sqrt(np.sum(Yr * Yr, axis=1)))[:, None, :]
             out += Y.sum(axis=0)
@@ -863,8 +947,8 @@ class AnimatorGroup:
             fac[:, li, 1] = (1.0 - self.fade[:, li]) * self.layer_weights[:, li] * (1.0 - self.snap_active[:, li])
             if not np.any(fac > 0.0):
                 continue
-            q, leaf, ph, w = self._plan()
-            Y = self._sample(leaf, ph, w)
+            q, info, ph, w = self._plan()
+            Y = self._sample(info, ph, w)
             Yr = Y[:, :R4].reshape(-1, 4, J)
             Yr *= (w[:, None] / np.sqrt(np.sum(Yr * Yr, axis=1)))[:, None, :]
             n_of = q // (self.L * 2)
