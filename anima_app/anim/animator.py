@@ -33,6 +33,7 @@ from math import floor
 
 import numpy as np
 
+from .. import blas
 from ..errors import AnimatorError, JobError
 from .bank import ClipBank
 from .blendspace import Blend1D, Blend2DDirectional
@@ -40,7 +41,7 @@ from .controller import ANY_STATE, AnimatorDef, check_thresholds
 from .local_to_model import LocalToModelJob
 from .pose import Pose
 
-VECTOR_SM_FROM = 16  # characters: from here the state machine runs vectorised (see docs/performance.md)
+VECTOR_SM_FROM = 32  # characters: from here the state machine runs vectorised (see docs/performance.md)
 SPEED_EPS = 1e-4  # m/s added to both speeds of a speed-matched rate (rate 1 when standing)
 _OP_CODE = {"greater": 0, "less": 1, "true": 2, "set": 2, "false": 3}
 
@@ -92,7 +93,13 @@ class _TransitionInfo:
 class AnimatorGroup:
     """N characters playing one controller on one clip bank. See the module docstring."""
 
-    def __init__(self, defn: AnimatorDef, bank: ClipBank, n: int, l2m_method: str = "auto"):
+    def __init__(self, defn: AnimatorDef, bank: ClipBank, n: int, l2m_method: str = "auto",
+                 blas_threads: int | None = 1):
+        """``blas_threads``: the animator sets numpy's OpenBLAS to this many threads (see
+        ``anima_app.blas``: threaded mid-size matrix products are many times slower on a busy
+        machine); None leaves BLAS alone."""
+        if blas_threads is not None:
+            blas.limit_threads(blas_threads)
         if n < 1:
             raise JobError(f"an animator group needs at least one character, got {n}")
         self.defn = defn
@@ -283,6 +290,22 @@ class AnimatorGroup:
         self._t_exit, self._t_target, self._t_self_ok = ext, target, self_ok
         self._t_has_exit = ~np.isnan(ext)
         self._t_exit0 = np.where(np.isnan(ext), 0.0, ext)
+        # the same per state: (S1, Kc, F) with fields sign (Cm), thr (Cm), param column (Cm),
+        # exit time (0 without), frac-mode flag, target (-1: any target allowed), for one gather
+        Cm1 = max(Cm, 1)
+        F = 3 * Cm1 + 3
+        table = np.zeros((S1, max(Kc, 1), F))
+        table[..., :Cm1] = sign[cand]
+        table[..., Cm1 : 2 * Cm1] = thr[cand]
+        table[..., 2 * Cm1 : 3 * Cm1] = col[cand]
+        table[..., 3 * Cm1] = self._t_exit0[cand]
+        loop = np.array([1.0 if s.loop else 0.0 for s in self.states_info] + [0.0])
+        table[..., 3 * Cm1 + 1] = (loop[:, None] > 0.0) & self._t_has_exit[cand] & (self._t_exit0[cand] < 1.0)
+        table[..., 3 * Cm1 + 2] = np.where(self_ok[cand], -1, target[cand])  # a self-loop never equals
+        table[:, :, 3 * Cm1 + 2][cand == dummy] = -1
+        self._sm_table = table
+        self._sm_Cm = Cm1
+        self._sm_tid = cand
 
     def _bind_masks(self):
         bank, sk = self.bank, self.skeleton
@@ -439,7 +462,8 @@ class AnimatorGroup:
         self._n_all = np.arange(N, dtype=np.intp)
         self.last_sample_count = 0
         self._state_base2 = (np.arange(N, dtype=np.intp) * S1)[:, None]
-        self._n_idx3 = np.arange(N, dtype=np.intp)[:, None, None, None]
+        self._param_base4 = (np.arange(N, dtype=np.intp) * (self.P + 1))[:, None, None, None]
+        self._params_flat = self.params.reshape(-1)
         self._pw = np.empty((N * L * 2 * W, 4))
         self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
         self._pw_exp = np.arange(4.0)
@@ -678,23 +702,24 @@ class AnimatorGroup:
         return self._state_machine_python()
 
     def _state_machine_vectorised(self) -> list:
-        """The same rules as ``_state_machine_python``, evaluated for all characters at once."""
+        """The same rules as ``_state_machine_python``, evaluated for all characters at once.
+
+        One gather of the per-state candidate table gives every candidate's conditions
+        (``sign * x > thr``), exit time, target and self-transition flag."""
         li = self._sm_layers_arr
         st = self.states[:, li, 0] - self._state_base2  # (N, L') state ids
-        cand = self._t_cand[st]  # (N, L', Kc) transition ids
-        # conditions: sign * param > thr, all of them
-        x = self.params[self._n_idx3, self._t_col[cand]]  # (N, L', Kc, Cm)
-        x *= self._t_sign[cand]
-        ok = np.all(x > self._t_thr[cand], axis=3)
-        # exit time: frac(tau) on looping states when e < 1, else tau itself
-        e = self._t_exit0[cand]
+        tab = self._sm_table.take(st, axis=0)  # (N, L', Kc, F)
+        Cm = self._sm_Cm
+        flat = tab[..., 2 * Cm : 3 * Cm].astype(np.intp)
+        flat += self._param_base4
+        x = self._params_flat.take(flat)
+        x *= tab[..., :Cm]
+        ok = np.all(x > tab[..., Cm : 2 * Cm], axis=3)
+        e = tab[..., 3 * Cm]
         tau = self.tau[:, li, 0][..., None]
-        loop = self._loop_state[st][..., None] > 0.0
-        frac_mode = loop & (e < 1.0)
-        val = np.where(frac_mode, tau - np.floor(tau), tau)
-        ok &= ~self._t_has_exit[cand] | (val >= e)
-        # not to the state it is in, unless a self-transition
-        ok &= (self._t_target[cand] != st[..., None]) | self._t_self_ok[cand]
+        val = np.where(tab[..., 3 * Cm + 1] > 0.0, tau - np.floor(tau), tau)  # frac on loops when e < 1
+        ok &= val >= e
+        ok &= tab[..., 3 * Cm + 2] != st[..., None]
         if self._n_fading:
             ok &= ((self.fade[:, li] >= 1.0) | self.interruptible[:, li])[..., None]
         hit = ok.any(axis=2)
@@ -703,7 +728,8 @@ class AnimatorGroup:
         first = ok.argmax(axis=2)
         fired = []
         for n, k in zip(*np.nonzero(hit)):
-            fired.append((int(n), int(li[k]), self._tlist[int(cand[n, k, first[n, k]])]))
+            tid = int(self._sm_tid[st[n, k], first[n, k]])
+            fired.append((int(n), int(li[k]), self._tlist[tid]))
         return fired
 
     def _state_machine_python(self) -> list:
