@@ -465,6 +465,8 @@ class AnimatorGroup:
         self._param_base4 = (np.arange(N, dtype=np.intp) * (self.P + 1))[:, None, None, None]
         self._params_flat = self.params.reshape(-1)
         self._pw = np.empty((N * L * 2 * W, 4))
+        self._buffers: dict[str, np.ndarray] = {}
+        self._n2 = np.empty((N, J))
         self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
         self._pw_exp = np.arange(4.0)
 
@@ -610,7 +612,7 @@ class AnimatorGroup:
             b = self._tree_bufs[s.index]
             w = b["w"]
             x = b["x"]
-            params.take(s.param_cols, axis=1, out=x)
+            params.take(s.param_cols, axis=1, out=x, mode="clip")
             r = b["r"]
             if s.kind == "blend1d":
                 s.blend.weights(x[:, 0], out=w)
@@ -644,14 +646,14 @@ class AnimatorGroup:
 
     # 2 ----------------------------------------------------------------------------
     def _layer_targets(self, out: np.ndarray) -> np.ndarray:
-        self.params.take(self._lw_col, axis=1, out=out)
+        self.params.take(self._lw_col, axis=1, out=out, mode="clip")
         if self._lw_clip:
             np.clip(out, 0.0, 1.0, out=out)
         out *= self._lw_const
         return out
 
     def _advance(self, dt: float) -> None:
-        v = self._v_flat.take(self.states, out=self._v)
+        v = self._v_flat.take(self.states, out=self._v, mode="clip")
         v *= dt
         self.tau += v
         if self._n_fading:
@@ -826,7 +828,7 @@ class AnimatorGroup:
 
     def _plan(self):
         """Every non-zero (leaf, phase, weight) sample of the slot factors in ``_fac``."""
-        slot_w = self._W_flat.take(self.states, axis=0, out=self._slot_w)
+        slot_w = self._W_flat.take(self.states, axis=0, out=self._slot_w, mode="clip")
         slot_w *= self._fac_b
         nz = np.flatnonzero(self._slot_w_flat)
         w = self._slot_w_flat.take(nz)
@@ -848,21 +850,24 @@ class AnimatorGroup:
         pw = self._pw[:M]
         np.power(x[:, None], self._pw_exp, out=pw)  # 1, s, s^2, s^3
         pw *= w[:, None]
-        g = self.bank.coef.take(row, axis=0)
-        Y = np.matmul(pw[:, None, :], g)
-        return Y.reshape(M, self.bank.n_cols)
+        C = self.bank.n_cols
+        g = self.bank.coef.take(row, axis=0, out=self._work("g", M, (4, C)), mode="clip")
+        Y = self._work("Y", M, (C,))
+        np.matmul(pw[:, None, :], g, out=Y[:, None, :])
+        return Y
 
     def _weigh(self, Y: np.ndarray, q: np.ndarray, w: np.ndarray) -> None:
         """Rotations of each weighted sample to w * q / |q|; masks as per-column weights."""
         M = Y.shape[0]
         Yr = Y[:, : self._R4].reshape(M, 4, self.J)
-        n = np.einsum("mcj,mcj->mj", Yr, Yr)
+        n = np.einsum("mcj,mcj->mj", Yr, Yr, out=self._work("n", M, (self.J,)))
         np.sqrt(n, out=n)
         np.divide(w[:, None], n, out=n)
         if not self._F_trivial:
             nl = q // 2
-            n *= self._F_joint.take(nl, axis=0)
-            Y[:, self._R4 :] *= self._F_rest.take(nl, axis=0)
+            n *= self._F_joint.take(nl, axis=0, out=self._work("fj", M, (self.J,)), mode="clip")
+            fr = self._work("fr", M, (self._F_rest.shape[1],))
+            Y[:, self._R4 :] *= self._F_rest.take(nl, axis=0, out=fr, mode="clip")
         Yr *= n[:, None, :]
 
     def _blend(self) -> None:
@@ -901,16 +906,26 @@ class AnimatorGroup:
         starts = np.searchsorted(n_of, self._rows_all)
         rank = self._arange_m[: n_of.size] - starts.take(n_of)
         K = int(rank.max()) + 1
-        buf = np.zeros((N * K, Y.shape[1]))
+        buf = self._work("pad", N * K, (Y.shape[1],))
+        buf[...] = 0.0
         n_of *= K
         n_of += rank
         buf[n_of] = Y
         np.add.reduce(buf.reshape(N, K, -1), axis=1, out=B)
 
+    def _work(self, name: str, rows: int, tail: tuple[int, ...]) -> np.ndarray:
+        """A (rows, *tail) view of a buffer kept between frames, grown (x1.5) when too small:
+        the per-frame arrays are allocated once, not every frame (and so never page-fault)."""
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape[0] < rows:
+            cap = max(rows, int(1.5 * (buf.shape[0] if buf is not None else rows)), 8)
+            buf = self._buffers[name] = np.empty((cap,) + tail)
+        return buf[:rows]
+
     def _write_pose(self, B: np.ndarray) -> None:
         N, J = self.n, self.J
         Br = B[:, : self._R4].reshape(N, 4, J)
-        n2 = np.einsum("ncj,ncj->nj", Br, Br)
+        n2 = np.einsum("ncj,ncj->nj", Br, Br, out=self._n2)
         np.sqrt(n2, out=n2)
         Br /= n2[:, None, :]
         self._in_q[...] = Br

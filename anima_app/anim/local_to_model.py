@@ -176,7 +176,9 @@ class LocalToModelJob:
             lv = []
             for level in skeleton.levels[1:]:
                 idx = (base + level[None, :]).reshape(-1).astype(np.intp)
-                lv.append((idx, pflat[idx]))
+                k = idx.size
+                lv.append((idx, pflat[idx], np.empty((3, 4, k)), np.empty((3, 4, k)), np.empty((3, 3, 4, k)),
+                           np.empty((3, 4, k))))
             self._levels = lv
 
     def _init_rigid_levels(self, skeleton: Skeleton, n: int) -> None:
@@ -224,28 +226,32 @@ class LocalToModelJob:
                 k = int(par_bfs[k])
         self._ancJ = anc
         self._tmJ = np.empty((3, J, n))
+        self._Rskel = np.empty((9, J, n))
+        self._tskel = np.empty((3, J, n))
 
     def _run_rigid_levels(self) -> np.ndarray:
         ql, qm = self._ql, self._qm
-        ql[...] = self.in_q.transpose(0, 2, 1)[:, self._order]
+        np.take(self.in_q.transpose(0, 2, 1), self._order, axis=1, out=ql, mode="clip")
         r0 = self._r0
         qm[:, :r0] = ql[:, :r0]
         mul, mm, H = np.multiply, np.matmul, HAMILTON
         for par, g, outer, ql_lv, qm_out in self._lv:
-            qm.take(par, axis=1, out=g)
+            qm.take(par, axis=1, out=g, mode="clip")
             mul(g[:, None], ql_lv, out=outer)
             mm(H, outer.reshape(16, -1), out=qm_out)
         qq = self._qqJ
         mul(self._qmf[:, None, :], self._qmf[None, :, :], out=qq)
         mm(QQ_TO_R9, qq.reshape(16, -1), out=self._RJf)
-        self._RJ.take(self._par_nonroot, axis=1, out=self._RgJ[:, r0:])
-        self._tlb[...] = self.in_t.transpose(0, 2, 1)[:, self._order]
+        self._RJ.take(self._par_nonroot, axis=1, out=self._RgJ[:, r0:], mode="clip")
+        np.take(self.in_t.transpose(0, 2, 1), self._order, axis=1, out=self._tlb, mode="clip")
         mul(self._RgJ.reshape(3, 3, self.J, self.n), self._tlb[None], out=self._rtJ)
         np.add.reduce(self._rtJ, axis=1, out=self._uJ)
         mm(self._ancJ, self._uJ, out=self._tmJ)
         out = self._out34
-        out[:, :3] = self._RJ.reshape(3, 3, self.J, self.n)[:, :, self._pos].transpose(0, 1, 3, 2)
-        out[:, 3] = self._tmJ[:, self._pos].transpose(0, 2, 1)
+        self._RJ.take(self._pos, axis=1, out=self._Rskel, mode="clip")  # back to skeleton order
+        self._tmJ.take(self._pos, axis=1, out=self._tskel, mode="clip")
+        out[:, :3] = self._Rskel.reshape(3, 3, self.J, self.n).transpose(0, 1, 3, 2)
+        out[:, 3] = self._tskel.transpose(0, 2, 1)
         return self.model_matrices
 
     # -- inputs ------------------------------------------------------------------------
@@ -277,7 +283,7 @@ class LocalToModelJob:
                 dst[...] = src
                 src = dst
             for p in self._steps:
-                src.take(p, axis=2, out=g)
+                src.take(p, axis=2, out=g, mode="clip")
                 np.multiply(g3, src[None, :, :, :], out=prod)
                 np.add.reduce(prod, axis=1, out=dst)
                 dst[:, 3] += g[:, 3]
@@ -287,10 +293,11 @@ class LocalToModelJob:
         else:
             res = self._a
             res[...] = self.local
-            for idx, pidx in self._levels:
-                ap = res.take(pidx, axis=2)
-                al = res.take(idx, axis=2)
-                c = np.add.reduce(ap[:, :3, None, :] * al[None, :, :, :], axis=1)
+            for idx, pidx, ap, al, prod, c in self._levels:
+                res.take(pidx, axis=2, out=ap, mode="clip")
+                res.take(idx, axis=2, out=al, mode="clip")
+                np.multiply(ap[:, :3, None, :], al[None, :, :, :], out=prod)
+                np.add.reduce(prod, axis=1, out=c)
                 c[:, 3] += ap[:, 3]
                 res[:, :, idx] = c
         self._out34[...] = res[:, :, : self.X].reshape(3, 4, self.n, self.J)
@@ -301,7 +308,7 @@ class LocalToModelJob:
         g = self._qg
         src, dst, other = self._q, self._qa, self._qb  # the input stays intact
         for p in self._steps:
-            src.take(p, axis=1, out=g)
+            src.take(p, axis=1, out=g, mode="clip")
             np.multiply(self._qg_a, src[None, :, :], out=qq)
             np.matmul(HAMILTON, self._qq16, out=dst)
             src = dst
@@ -309,7 +316,7 @@ class LocalToModelJob:
         # model rotation matrices, and each joint's parent's
         np.multiply(src[:, None, :], src[None, :, :], out=qq)
         np.matmul(QQ_TO_R9, self._qq16, out=self._R)
-        self._R.take(self._pflat, axis=1, out=self._Rg)
+        self._R.take(self._pflat, axis=1, out=self._Rg, mode="clip")
         # u = R_parent t_local; t_model = ancestors @ u (one product for all characters)
         np.multiply(self._Rg3, self._tl_b, out=self._rt)
         np.add.reduce(self._rt, axis=1, out=self._u3)

@@ -9,7 +9,10 @@ velocity also drifts a little every frame, so nothing can be cached between fram
 
 The character is ``scenes/characters/cowboy.glb`` when it and its loader exist, otherwise
 the synthetic humanoid of ``anim.synthetic`` (49 bones, the player's 11 clips).
-Figures: median over repeats of (time of ``--frames`` updates) / frames / N, with p95.
+Figures: median over repeats of (time of ``--frames`` updates) / frames / N, with p95, in
+wall-clock time and in CPU time of this process (``time.process_time``: the same work minus
+the time the process waited for a core, which on a shared, oversubscribed machine is most
+of the difference; both are printed).
 """
 
 from __future__ import annotations
@@ -90,6 +93,15 @@ def _apply(group, p: dict[str, np.ndarray]) -> None:
     group.set_bool("aim_right", p["aim_right"])
 
 
+def _loadavg() -> float | None:
+    try:
+        import os
+
+        return float(os.getloadavg()[0])
+    except (OSError, AttributeError):
+        return None
+
+
 def active_clips(group) -> float:
     """Mean number of (clip, time) samples per character in the last update."""
     return float(group.last_sample_count) / group.n
@@ -129,8 +141,10 @@ def run(args: argparse.Namespace) -> dict:
         col_s = group.parameter_column("speed")
         moving = args.params == "moving"
         samples = []
+        cpu = []
         counts_active = []
         for rep in range(args.repeats + 2):
+            c0 = time.process_time()
             t0 = time.perf_counter()
             for f in range(args.frames):
                 if moving:
@@ -143,18 +157,22 @@ def run(args: argparse.Namespace) -> dict:
                     np.hypot(px, pz, out=group.params[:, col_s])
                 group.update(dt)
             el = time.perf_counter() - t0
+            ce = time.process_time() - c0
             if rep >= 2:  # two warm-up repeats
                 samples.append(el / args.frames / n * 1e6)
+                cpu.append(ce / args.frames / n * 1e6)
                 counts_active.append(active_clips(group))
         group.params[:, col_x] = vx
         group.params[:, col_z] = vz
         s = np.asarray(samples)
         med, p95 = float(np.median(s)), float(np.percentile(s, 95))
         act = float(np.mean(counts_active))
-        rows.append([n, med, p95, med * n / 1000.0, act])
+        cmed = float(np.median(cpu))
+        rows.append([n, med, p95, cmed, med * n / 1000.0, act])
         figures["results"][str(n)] = {
             "us_per_char_median": med,
             "us_per_char_p95": p95,
+            "cpu_us_per_char_median": cmed,
             "ms_per_update": med * n / 1000.0,
             "samples_per_char": act,
         }
@@ -162,5 +180,7 @@ def run(args: argparse.Namespace) -> dict:
         f"animator update, {label}: {skeleton.num_joints} joints, {len(defn.layers)} layers "
         f"({args.controller}), params {args.params}, {args.frames} frames x {args.repeats} repeats"
     )
-    print(format_table(["N", "us/char (median)", "us/char (p95)", "ms/update", "clips/char"], rows))
+    print(format_table(["N", "us/char (median)", "us/char (p95)", "cpu us/char (median)", "ms/update",
+                        "clips/char"], rows))
+    figures["load_average"] = _loadavg()
     return figures
