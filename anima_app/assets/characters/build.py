@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...anim.pose import Pose, local_to_model
-from ...anim.skeleton import Skeleton
 from ...mathx import transform
 from ..model import Material, Model, Primitive, Skin
 from . import body, clothes, hats, props
@@ -115,11 +114,11 @@ def block_weights(rig: Rig, b: Block) -> tuple[np.ndarray, np.ndarray]:
         hips = rig.p("Hips")
         knee_y = rig.p("LeftLowerLeg")[1]
 
-        def half_width(y):
-            return np.interp(-y, -rows[:, 0], rows[:, 3])
+        def centre_z(y):
+            return np.interp(-y, -rows[:, 0], 0.5 * (rows[:, 1] - rows[:, 2]))
 
         cols, W = skirt_weights(b.positions, sk.index("Hips"), sk.index("LeftUpperLeg"),
-                                sk.index("RightUpperLeg"), hips[1] + 0.06, knee_y, half_width)
+                                sk.index("RightUpperLeg"), hips[1] + 0.06, knee_y, centre_z)
         return to_influences(cols, W)
     cols = np.array([sk.index(n) for n in b.bones], dtype=np.int64)
     if cols.size == 1:
@@ -217,23 +216,15 @@ def rest_model_matrices(rig: Rig) -> np.ndarray:
 
 
 def to_model(spec: CharacterSpec, cm: CharacterMesh, clips=()) -> Model:
-    bones = cm.rig.skeleton
+    sk = cm.rig.skeleton
     inv_bind = transform.inverse_affine(rest_model_matrices(cm.rig))
-    J = bones.num_joints
-    # the skinned mesh hangs on its own root node with no transform (glTF's rule for
-    # skinned meshes), after the 49 bones so that bone indices are the humanoid order
-    sk = Skeleton(
-        names=bones.names + (spec.name,),
-        parents=np.concatenate((bones.parents, [-1])),
-        rest_translations=np.concatenate((bones.rest_translations, np.zeros((1, 3)))),
-        rest_rotations=np.concatenate((bones.rest_rotations, [[0.0, 0.0, 0.0, 1.0]])),
-        rest_scales=np.concatenate((bones.rest_scales, np.ones((1, 3)))),
-    )
+    J = sk.num_joints
     skin = Skin(name=f"{spec.name}_skin", joints=np.arange(J, dtype=np.int32), inverse_bind=inv_bind,
                 skeleton_root=0)
+    # the glTF writer hangs a skinned mesh on its own root node without a transform
     prim = Primitive(
         name=f"{spec.name}_body",
-        node=J,
+        node=0,
         positions=cm.positions,
         indices=cm.indices,
         normals=cm.normals,
@@ -249,7 +240,7 @@ def to_model(spec: CharacterSpec, cm: CharacterMesh, clips=()) -> Model:
         blk_rigid = -1
         b = next((b for b in cm.blocks if b.part == name.split("#")[0]), None)
         if b is not None and b.rigid is not None:
-            blk_rigid = bones.index(b.rigid)
+            blk_rigid = sk.index(b.rigid)
         parts[name] = [int(a), int(n), int(blk_rigid)]
     extras = {
         "character": spec.name,
@@ -259,3 +250,24 @@ def to_model(spec: CharacterSpec, cm: CharacterMesh, clips=()) -> Model:
     }
     return Model(name=spec.name, skeleton=sk, skins=(skin,), primitives=(prim,), clips=tuple(clips),
                  materials=(mat,), extras=extras)
+
+
+@dataclass(frozen=True, eq=False)
+class Built:
+    """A built character: the runtime model, its mesh with part ranges, and the
+    locomotion solves (foot tracks, hips drop) by clip name."""
+
+    spec: CharacterSpec
+    model: Model
+    mesh: CharacterMesh
+    locomotion: dict
+
+
+def build_character(spec: CharacterSpec) -> Built:
+    """Mesh, skeleton, weights and every clip of one character (deterministic)."""
+    from .clips import make_clips
+
+    cm = assemble(spec)
+    results: dict = {}
+    clips = make_clips(cm.rig, spec, results)
+    return Built(spec, to_model(spec, cm, clips), cm, results)

@@ -22,7 +22,8 @@ COWBOY = CharacterSpec(
         revolvers=True,
         spurs=True,
     ),
-    gait=Gait(walk_speed=1.4, walk_fps=66.0, run_speed=3.5, run_cycle=0.70, guns=True),
+    gait=Gait(walk_speed=1.4, walk_fps=66.0, run_speed=3.5, run_cycle=0.70, back_speed=1.0, back_cycle=1.0,
+             strafe_speed=0.85, strafe_cycle=0.76, guns=True),
 )
 
 TOWNSWOMAN = CharacterSpec(
@@ -78,7 +79,7 @@ TOWNSWOMAN = CharacterSpec(
         boot_top=0.10,
     ),
     gait=Gait(walk_speed=1.4, walk_fps=70.0, run_speed=3.0, run_cycle=0.68, back_speed=1.0, back_cycle=1.05,
-              strafe_speed=0.9, strafe_cycle=0.78, step_width=0.15, toe_out_deg=5.0, bob=0.017,
+              strafe_speed=0.8, strafe_cycle=0.74, step_width=0.15, toe_out_deg=5.0, bob=0.017,
               arm_swing=0.85, lean_deg=1.5),
 )
 
@@ -171,8 +172,8 @@ BANDIT = CharacterSpec(
         revolvers=True,
         spurs=True,
     ),
-    gait=Gait(walk_speed=2.2, walk_fps=84.0, run_speed=4.2, run_cycle=0.66, back_speed=1.3, back_cycle=1.0,
-              strafe_speed=1.1, strafe_cycle=0.76, arm_swing=1.15, lean_deg=5.0, step_width=0.20, bob=0.024,
+    gait=Gait(walk_speed=2.2, walk_fps=96.0, run_speed=4.0, run_cycle=0.66, back_speed=1.2, back_cycle=0.95,
+              strafe_speed=0.95, strafe_cycle=0.74, arm_swing=1.15, lean_deg=5.0, step_width=0.20, bob=0.024,
               crouch=0.030, guns=True),
 )
 

@@ -46,12 +46,19 @@ def segment_weights(P: np.ndarray, bones: np.ndarray, seg_a: np.ndarray, seg_b: 
 
 
 def skirt_weights(P: np.ndarray, hips: int, left: int, right: int, y_waist: float, y_knee: float,
-                  half_width, g_max: float = 0.62) -> tuple[np.ndarray, np.ndarray]:
-    """(V, 3) weights over (hips, left upper leg, right upper leg) for skirt vertices."""
+                  centre_z, g_max: float = 0.45) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) weights over (hips, left upper leg, right upper leg) for skirt vertices.
+
+    The legs' share ``g`` grows smoothly from 0 at the waist to ``g_max`` at the knee and
+    below; it is split between the legs by the vertex's angle around the skirt's axis,
+    uniformly in angle (all the left leg's at the left side, half and half at the front
+    and back), so the shear between two legs swinging apart spreads evenly over the cloth.
+    The angle (not the position) decides, so the skirt's inner and outer skins, and its
+    rim, move together."""
     f = np.clip((y_waist - P[:, 1]) / max(y_waist - y_knee, 1e-6), 0.0, 1.0)
     g = g_max * f * f * (3.0 - 2.0 * f)
-    xi = np.clip(P[:, 0] / np.maximum(half_width(P[:, 1]), 1e-6), -1.0, 1.0)
-    side = 0.5 * (1.0 + np.sin(0.5 * np.pi * xi))  # 1 on the left (+X) side, 0 on the right
+    ang = np.arctan2(P[:, 0], P[:, 2] - centre_z(P[:, 1]))
+    side = 0.5 + np.arcsin(np.clip(np.sin(ang), -1.0, 1.0)) / np.pi  # 1 on the left (+X) side
     w = np.stack((1.0 - g, g * side, g * (1.0 - side)), axis=1)
     return np.array([hips, left, right]), w
 

@@ -55,7 +55,7 @@ class GaitParams:
     toe_out: float = 6.0
     swing: tuple[Waypoint, ...] = ()
     stance_shift: float | None = None  # along-travel offset of the stance; None: balance reach
-    max_reach: float = 0.985
+    max_reach: float = 0.997
     knee_out: float = 0.18
     lateral_ratio: float = 0.0  # strafes: lateral spread of the feet grows with the step
     extras: dict = field(default_factory=dict)

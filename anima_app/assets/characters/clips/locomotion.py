@@ -95,7 +95,7 @@ def gait_set(spec: CharacterSpec) -> dict[str, tuple[GaitParams, BodyMotion, int
     F = 72
     fps = g.walk_fps
     T = (F - 1) / fps
-    lift_pitch = -48.0 * (1.0 - 0.55 * st)
+    lift_pitch = -52.0 * (1.0 - 0.55 * st)
     walk = GaitParams(
         name="Walk", speed=g.walk_speed, cycle=T, duty=0.60 + 0.06 * st,
         land_pitch=16.0 * (1.0 - 0.6 * st), land_frac=0.18, lift_frac=0.52 + 0.08 * st, lift_pitch=lift_pitch,
@@ -118,8 +118,8 @@ def gait_set(spec: CharacterSpec) -> dict[str, tuple[GaitParams, BodyMotion, int
     Tr = (Fr - 1) / fpsr
     run = GaitParams(
         name="Run", speed=g.run_speed, cycle=Tr, duty=0.36 + 0.08 * st,
-        land_pitch=8.0, land_frac=0.16, lift_frac=0.38, lift_pitch=-42.0 * (1 - 0.4 * st),
-        step_width=0.11 * H, toe_out=4.0, max_reach=0.975, knee_out=0.12,
+        land_pitch=8.0, land_frac=0.16, lift_frac=0.34, lift_pitch=-58.0 * (1 - 0.4 * st),
+        step_width=0.11 * H, toe_out=4.0, max_reach=0.99, knee_out=0.12,
         swing=(
             Waypoint(0.22, -0.06, (0.22 - 0.10 * st) * H, -35.0, 12.0),
             Waypoint(0.45, 0.28, (0.29 - 0.13 * st) * H, -14.0, 0.0),
@@ -165,7 +165,7 @@ def gait_set(spec: CharacterSpec) -> dict[str, tuple[GaitParams, BodyMotion, int
             name=name, speed=g.strafe_speed, cycle=Ts, direction=(dx, 0.0), duty=duty,
             right_phase=delta if dx > 0 else 1.0 - delta,
             land_pitch=4.0, land_frac=0.12, lift_frac=0.60, lift_pitch=-24.0 * (1 - 0.5 * st),
-            step_width=width, toe_out=g.toe_out_deg + 3.0, knee_out=0.10,
+            step_width=width, toe_out=g.toe_out_deg + 3.0, knee_out=0.10, max_reach=0.993,
             swing=(
                 Waypoint(0.30, 0.22, (0.085 - 0.03 * st) * H, -6.0, 6.0),
                 Waypoint(0.62, 0.72, (0.075 - 0.025 * st) * H, 2.0, 0.0),
