@@ -15,6 +15,7 @@ import json
 # benchmark name -> (module, one-line description)
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("anima_app.bench.render", "static test scene frame time, headless"),
+    "casts": ("anima_app.bench.casts", "ray and box casts on the test scene (foot IK queries)"),
 }
 
 
