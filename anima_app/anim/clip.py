@@ -41,8 +41,15 @@ class Track:
     out_tangents: np.ndarray | None = None  # (K, C), CUBICSPLINE only
 
     def __post_init__(self):
-        _check_keys(self.path, self.interpolation, self.times, self.values,
-                    self.in_tangents, self.out_tangents, _WIDTH.get(self.path))
+        _check_keys(
+            self.path,
+            self.interpolation,
+            self.times,
+            self.values,
+            self.in_tangents,
+            self.out_tangents,
+            _WIDTH.get(self.path),
+        )
         for name in ("times", "values", "in_tangents", "out_tangents"):
             a = getattr(self, name)
             if a is not None:
@@ -66,8 +73,9 @@ class CurveTrack:
     out_tangents: np.ndarray | None = None
 
     def __post_init__(self):
-        _check_keys("curve", self.interpolation, self.times, self.values,
-                    self.in_tangents, self.out_tangents, 1)
+        _check_keys(
+            "curve", self.interpolation, self.times, self.values, self.in_tangents, self.out_tangents, 1
+        )
         for name in ("times", "values", "in_tangents", "out_tangents"):
             a = getattr(self, name)
             if a is not None:
@@ -150,9 +158,15 @@ def _segments(times: np.ndarray, t: np.ndarray):
     return k, k + 1, s, dt
 
 
-def sample_keys(interpolation: str, times: np.ndarray, values: np.ndarray,
-                in_tangents: np.ndarray | None, out_tangents: np.ndarray | None,
-                t: np.ndarray, rotation: bool = False) -> np.ndarray:
+def sample_keys(
+    interpolation: str,
+    times: np.ndarray,
+    values: np.ndarray,
+    in_tangents: np.ndarray | None,
+    out_tangents: np.ndarray | None,
+    t: np.ndarray,
+    rotation: bool = False,
+) -> np.ndarray:
     """Evaluate keys at times ``t`` (T,): returns (T, C). Exact glTF semantics."""
     t = np.atleast_1d(np.asarray(t, dtype=np.float64))
     v = values if values.ndim == 2 else values[:, None]
@@ -175,20 +189,30 @@ def sample_keys(interpolation: str, times: np.ndarray, values: np.ndarray,
         h01 = -2 * s3 + 3 * s2
         h11 = s3 - s2
         d = dt[:, None]
-        out = h00[:, None] * v[k0] + h10[:, None] * d * b[k0] + h01[:, None] * v[k1] + h11[:, None] * d * a[k1]
+        out = (
+            h00[:, None] * v[k0] + h10[:, None] * d * b[k0] + h01[:, None] * v[k1] + h11[:, None] * d * a[k1]
+        )
         if rotation:
             out = quat.normalize(out)
     return out
 
 
 def sample_track(track: Track, t: np.ndarray) -> np.ndarray:
-    return sample_keys(track.interpolation, track.times, track.values, track.in_tangents,
-                       track.out_tangents, t, rotation=track.path == "rotation")
+    return sample_keys(
+        track.interpolation,
+        track.times,
+        track.values,
+        track.in_tangents,
+        track.out_tangents,
+        t,
+        rotation=track.path == "rotation",
+    )
 
 
 def sample_curve(curve: CurveTrack, t: np.ndarray) -> np.ndarray:
-    return sample_keys(curve.interpolation, curve.times, curve.values, curve.in_tangents,
-                       curve.out_tangents, t)[:, 0]
+    return sample_keys(
+        curve.interpolation, curve.times, curve.values, curve.in_tangents, curve.out_tangents, t
+    )[:, 0]
 
 
 def sample_clip(clip: Clip, skeleton: Skeleton, times, base: Pose | None = None) -> Pose:
@@ -202,8 +226,12 @@ def sample_clip(clip: Clip, skeleton: Skeleton, times, base: Pose | None = None)
     if base is None:
         pose = Pose.rest(skeleton, (T,))
     else:
-        pose = Pose(*(np.broadcast_to(a, (T,) + a.shape[-2:]).copy()
-                      for a in (base.translations, base.rotations, base.scales)))
+        pose = Pose(
+            *(
+                np.broadcast_to(a, (T,) + a.shape[-2:]).copy()
+                for a in (base.translations, base.rotations, base.scales)
+            )
+        )
     dest = {"translation": pose.translations, "rotation": pose.rotations, "scale": pose.scales}
     for tr in clip.tracks:
         dest[tr.path][:, tr.joint, :] = sample_track(tr, times)

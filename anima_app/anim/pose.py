@@ -41,8 +41,9 @@ class Pose:
         return transform.compose_trs(self.translations, self.rotations, self.scales, out=out)
 
 
-def local_to_model(skeleton: Skeleton, local: np.ndarray, out: np.ndarray | None = None,
-                   root: np.ndarray | None = None) -> np.ndarray:
+def local_to_model(
+    skeleton: Skeleton, local: np.ndarray, out: np.ndarray | None = None, root: np.ndarray | None = None
+) -> np.ndarray:
     """Model-space matrices (..., J, 4, 4) from local matrices (..., J, 4, 4).
 
     One batched matmul per hierarchy level (parents come before children). ``root``

@@ -367,8 +367,12 @@ class PhysicsWorld:
         filt = self._filters.get((mask, None), _MISSING)
         if filt is _MISSING:
             filt = self.query_filter(mask)
-        hit = self.query_pipeline.cast_ray(rp.Ray((x, top, z), _DOWN), top + 1000.0, True, filt)
-        return None if hit is None else top - hit[1]
+        # cast_ray_and_get_normal, not cast_ray: in rapier3d 0.36 the latter lets rays through
+        # a compound exactly where two of its boxes meet (between two stairs steps)
+        hit = self.query_pipeline.cast_ray_and_get_normal(
+            rp.Ray((x, top, z), _DOWN), top + 1000.0, True, filt
+        )
+        return None if hit is None else top - hit[1].toi
 
     def speed_zone_at(self, position, above: float = 0.3, below: float = 0.05) -> SpeedZone | None:
         """The speed zone whose walkable top holds ``position`` (feet, world): inside the top

@@ -38,7 +38,7 @@ from .defs import (
     Step,
     Sun,
 )
-from .layout import BoxPart, HeightfieldPart, cosine_bumps, heading, subtract_rects, wedge
+from .layout import BoxPart, HeightfieldPart, cosine_bumps, heading, subtract_rects, wedge, yaw_matrix
 from .reader import Reader, parse_json, pointer
 
 FORMAT = "anima-scene"
@@ -64,11 +64,12 @@ KIND_KEYS = {
         "convex",
         ("convex", "trimesh", "none"),
     ),
+    # trimesh by default: rapier 0.36's heightfield lets rays through exactly on grid lines
     "heightfield": (
         ("size", "cells", "bumps"),
         ("size", "cells"),
-        "heightfield",
-        ("heightfield", "trimesh", "none"),
+        "trimesh",
+        ("trimesh", "heightfield", "none"),
     ),
 }
 COMMON_KEYS = (
@@ -354,6 +355,7 @@ class _SceneParser:
             elif turn_deg:
                 r.fail(pointer(fpi, "turn_deg"), "a turn needs a landing (set 'landing')")
             flights.append(Flight(tuple(risers), tuple(treads), landing, math.radians(turn_deg)))
+        steps = _close_cracks(steps, width)
         parts = tuple(s.box for s in steps if s.box is not None)
         if not parts:
             r.fail(fp, "the stairs never rise above their base")
@@ -573,3 +575,41 @@ class _SceneParser:
             r.fail(pointer(gp, "end"), f"must be greater than 'start' ({start:g}), got {end:g}")
         fog = Fog(r.color(g["color"], pointer(gp, "color")), start, end)
         return Environment(sun, sky, amb, fog)
+
+
+CRACK_OVERLAP = 0.05  # m a step's box reaches under its taller neighbour
+
+
+def _close_cracks(steps: list[Step], width: float) -> list[Step]:
+    """Extend each step's box a little under its taller (or as tall) neighbour.
+
+    Boxes that only touch leave an f32 crack along their shared face through which a ray can
+    slip. Reaching under the neighbour changes nothing of the solid's shape (the extension is
+    inside the neighbour), but closes the crack. A landing is only extended sideways (after
+    a turn) when it is exactly as deep as the stairs are wide, so that nothing pokes out.
+    """
+    out = list(steps)
+    for i in range(len(out) - 1):
+        a, b = out[i], out[i + 1]
+        if a.box is None or b.box is None:
+            continue
+        u = heading(b.yaw)  # the way from a to b
+        if a.top <= b.top:
+            low, high, direction = i, b, u
+        else:
+            low, high, direction = i + 1, a, -u
+        s = out[low]
+        extent = (
+            abs(float(np.dot(direction, heading(high.yaw)))) * high.depth
+            + abs(float(np.dot(direction, [heading(high.yaw)[2], 0.0, -heading(high.yaw)[0]]))) * high.width
+        )
+        delta = min(CRACK_OVERLAP, 0.5 * extent)
+        local = np.asarray(direction) @ yaw_matrix(s.yaw)  # world -> the box's own axes
+        axis = 0 if abs(local[0]) > abs(local[2]) else 2
+        if axis == 0 and s.is_landing and abs(s.depth - width) > 1e-9:
+            continue
+        he = np.array(s.box.half_extents)
+        he[axis] += 0.5 * delta
+        box = BoxPart(np.asarray(s.box.center) + direction * (0.5 * delta), he, s.box.yaw)
+        out[low] = Step(s.flight, s.index, s.top_center, s.depth, s.width, s.yaw, s.rise, box)
+    return out
