@@ -446,6 +446,16 @@ def test_a_failed_load_leaves_nothing_behind(doc, tmp_path):
         assert np.array_equal(a.bounds[0], b.bounds[0]) and np.array_equal(a.bounds[1], b.bounds[1])
 
 
+def test_the_format_doc_example_loads():
+    import re
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "scene-format.md").read_text()
+    example = re.search(r"```json\n(.*?)```", text, re.S).group(1)
+    s = parse_scene(example, "example.json")
+    assert [e.kind for e in s.elements] == ["box", "stairs", "ramp", "box", "heightfield"]
+    assert s.speed_zones[0].speed == 0.6
+
+
 def test_the_format_doc_names_every_key():
     """docs/scene-format.md documents every key the loader accepts."""
     from anima_app.scene import loader
