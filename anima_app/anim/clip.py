@@ -175,7 +175,8 @@ def sample_keys(interpolation: str, times: np.ndarray, values: np.ndarray,
         h01 = -2 * s3 + 3 * s2
         h11 = s3 - s2
         d = dt[:, None]
-        out = h00[:, None] * v[k0] + h10[:, None] * d * b[k0] + h01[:, None] * v[k1] + h11[:, None] * d * a[k1]
+        out = (h00[:, None] * v[k0] + h10[:, None] * d * b[k0]
+               + h01[:, None] * v[k1] + h11[:, None] * d * a[k1])
         if rotation:
             out = quat.normalize(out)
     return out
@@ -208,3 +209,38 @@ def sample_clip(clip: Clip, skeleton: Skeleton, times, base: Pose | None = None)
     for tr in clip.tracks:
         dest[tr.path][:, tr.joint, :] = sample_track(tr, times)
     return pose
+
+
+def merge_clips(clips, name: str, **kw) -> Clip:
+    """One clip holding the tracks and curves of ``clips`` (e.g. an exporter's one-joint
+    animations that together make one walk). Key times are kept as they are.
+
+    Two tracks on the same joint and path, or two curves of the same name, are ambiguous:
+    JobError naming them. ``kw`` (frame_rate, cyclic, nominal_speed, extras) default to the
+    first clip's.
+    """
+    clips = list(clips)
+    if not clips:
+        raise JobError("merge_clips: no clips to merge")
+    seen: dict[tuple[int, str], str] = {}
+    curves: dict[str, str] = {}
+    tracks, curve_list = [], []
+    for c in clips:
+        for tr in c.tracks:
+            key = (tr.joint, tr.path)
+            if key in seen:
+                raise JobError(f"merge_clips: clips {seen[key]!r} and {c.name!r} both animate the "
+                               f"{tr.path} of joint {tr.joint}")
+            seen[key] = c.name
+            tracks.append(tr)
+        for cu in c.curves:
+            if cu.name in curves:
+                raise JobError(f"merge_clips: clips {curves[cu.name]!r} and {c.name!r} both have "
+                               f"curve {cu.name!r}")
+            curves[cu.name] = c.name
+            curve_list.append(cu)
+    first = clips[0]
+    args = {"frame_rate": first.frame_rate, "cyclic": first.cyclic, "nominal_speed": first.nominal_speed,
+            "extras": dict(first.extras)}
+    args.update(kw)
+    return Clip(name=name, tracks=tuple(tracks), curves=tuple(curve_list), **args)

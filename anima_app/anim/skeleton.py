@@ -59,7 +59,8 @@ class Skeleton:
         for i in range(J):  # once, at construction
             if parents[i] >= 0:
                 depth[i] = depth[parents[i]] + 1
-        levels = tuple(np.nonzero(depth == d)[0].astype(np.intp) for d in range(int(depth.max(initial=-1)) + 1))
+        n_levels = int(depth.max(initial=-1)) + 1
+        levels = tuple(np.nonzero(depth == d)[0].astype(np.intp) for d in range(n_levels))
         for a in (parents, t, r, s, node_index, depth):
             a.setflags(write=False)
         set_ = object.__setattr__

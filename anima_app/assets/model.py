@@ -56,6 +56,8 @@ class Primitive:
     weights: np.ndarray | None = None  # (V, 4) float32, rows sum to 1
     skin: int | None = None
     material: int | None = None
+    mesh_index: int = -1  # glTF mesh and primitive this came from (-1: authored in code)
+    primitive_index: int = -1
 
 
 @dataclass(frozen=True, eq=False)
