@@ -100,6 +100,29 @@ class AccessorReader:
         self._info[index] = inf
         return inf
 
+    def check_bounds(self, index: int) -> None:
+        """Warn when the declared min / max differ from the data (the data is what is used)."""
+        inf = self.info(index)
+        if (inf.min is None and inf.max is None) or not self.has_data(index):
+            return
+        raw = self.read(index, normalize=False).reshape(inf.count, -1).astype(np.float64)
+        if inf.type in MATRIX_N:  # min / max are listed column-major, like the data in the file
+            n = MATRIX_N[inf.type]
+            raw = np.swapaxes(raw.reshape(inf.count, n, n), 1, 2).reshape(inf.count, -1)
+        for key, got in (("min", raw.min(axis=0)), ("max", raw.max(axis=0))):
+            want = getattr(inf, key)
+            if want is None:
+                continue
+            want = want.astype(inf.dtype).astype(np.float64) if inf.dtype.kind == "f" else want
+            if np.any(np.abs(got - want) > 1e-6 * np.maximum(1.0, np.abs(want))):
+                self.doc.warn(f"{inf.where}/{key}", f"declared {key} {want.tolist()} differs from the data's "
+                                                    f"{got.tolist()} (the data is used)")
+
+    def has_data(self, index: int) -> bool:
+        """False for a placeholder accessor (no bufferView, no sparse: all zeros by glTF's rule)."""
+        inf = self.info(index)
+        return inf.view is not None or inf.sparse is not None
+
     # -- data -------------------------------------------------------------------------
     def read(self, index: int, *, normalize: bool = True, usage: str = "vertex") -> np.ndarray:
         """Decoded accessor data: (count, ncomp), or (count, n, n) for matrices.
@@ -157,6 +180,9 @@ class AccessorReader:
         if stride is not None and target == 34963:
             raise doc.error(f"{where}/byteStride",
                             "an index buffer view (target 34963) must not have a byteStride")
+        if stride is not None and stride > length:
+            raise doc.error(f"{where}/byteStride",
+                            f"byteStride {stride} is larger than the view ({length} bytes)")
         if view not in self._views_checked:
             blen = doc.field(doc.items("buffers")[buf], pointer("buffers", buf), "byteLength", "int",
                              required=True, minimum=1)
@@ -166,7 +192,17 @@ class AccessorReader:
             self._views_checked.add(view)
         return buf, off, length, stride
 
-    def _read_view(self, inf: AccessorInfo, usage: str) -> np.ndarray:
+    def check_layout(self, index: int, usage: str = "vertex") -> None:
+        """Every structural rule of accessor ``index`` (no data read): alignment, stride,
+        bounds inside its buffer view, and the sparse substitution's own layout."""
+        inf = self.info(index)
+        if inf.view is not None:
+            self._layout(inf, usage)
+        if inf.sparse is not None:
+            self._sparse_layout(inf)
+
+    def _layout(self, inf: AccessorInfo, usage: str) -> tuple[int, int, int, int]:
+        """(buffer, start byte, step, column bytes) of a checked view-backed accessor."""
         doc = self.doc
         buf, voff, vlen, stride = self.view_info(inf.view)
         vwhere = pointer("bufferViews", inf.view)
@@ -179,6 +215,10 @@ class AccessorReader:
             what = {"animation": "animation sampler", "ibm": "inverse bind matrix", "index": "index"}[usage]
             doc.warn(f"{vwhere}/byteStride", f"{what} data should be tightly packed, but the buffer view has "
                                              f"byteStride {stride} (read with that stride)")
+        n = MATRIX_N.get(inf.type)
+        if n is not None and inf.byte_offset % 4:
+            raise doc.error(f"{inf.where}/byteOffset", f"a matrix accessor's byteOffset ({inf.byte_offset}) "
+                                                       "must be a multiple of 4")
         if (voff + inf.byte_offset) % c:
             raise doc.error(f"{inf.where}/byteOffset",
                             f"data starts at buffer byte {voff + inf.byte_offset}, "
@@ -187,13 +227,18 @@ class AccessorReader:
         if step < esize:
             raise doc.error(f"{vwhere}/byteStride", f"byteStride {step} is smaller than one element of "
                                                     f"accessor {inf.index} ({esize} bytes)")
-        need = inf.byte_offset + step * (inf.count - 1) + esize
+        last = esize if n is None else (n - 1) * colsize + n * c  # no padding after the last column
+        need = inf.byte_offset + step * (inf.count - 1) + last
         if need > vlen:
             raise doc.error(inf.where, f"{inf.count} elements of {esize} bytes (stride {step}) from "
                                        f"byteOffset {inf.byte_offset} need {need} bytes, but buffer view "
                                        f"{inf.view} has {vlen}")
-        data = doc.buffer(buf)
-        start = voff + inf.byte_offset
+        return buf, voff + inf.byte_offset, step, colsize
+
+    def _read_view(self, inf: AccessorInfo, usage: str) -> np.ndarray:
+        buf, start, step, colsize = self._layout(inf, usage)
+        data = self.doc.buffer(buf)
+        c = inf.dtype.itemsize
         n = MATRIX_N.get(inf.type)
         if n is None:
             arr = np.ndarray((inf.count, inf.ncomp), dtype=inf.dtype, buffer=data, offset=start,
@@ -204,7 +249,8 @@ class AccessorReader:
                          strides=(step, colsize, c))
         return np.ascontiguousarray(np.swapaxes(arr, 1, 2))
 
-    def _apply_sparse(self, inf: AccessorInfo, base: np.ndarray) -> np.ndarray:
+    def _sparse_layout(self, inf: AccessorInfo):
+        """Checked sparse parts: (count, (indices view, byte, dtype), (values view, byte))."""
         doc = self.doc
         sw = f"{inf.where}/sparse"
         sp = inf.sparse
@@ -215,26 +261,32 @@ class AccessorReader:
         val = doc.field(sp, sw, "values", "object", required=True)
         iw, vw = f"{sw}/indices", f"{sw}/values"
         ict = doc.field(ind, iw, "componentType", "int", required=True, enum=SPARSE_INDEX_TYPES)
-        idx = self._raw(ind, iw, COMPONENT_TYPES[ict], count, 1)[:, 0].astype(np.int64)
+        esize, _ = self.element_size(inf)
+        if MATRIX_N.get(inf.type) and esize != inf.ncomp * inf.dtype.itemsize:
+            raise doc.error(vw, "sparse matrices with padded columns are not supported")
+        ilay = self._packed_layout(ind, iw, COMPONENT_TYPES[ict], count, 1)
+        vlay = self._packed_layout(val, vw, inf.dtype, count, inf.ncomp)
+        return count, ilay, vlay, iw
+
+    def _apply_sparse(self, inf: AccessorInfo, base: np.ndarray) -> np.ndarray:
+        doc = self.doc
+        count, ilay, vlay, iw = self._sparse_layout(inf)
+        idx = self._packed(ilay, count, 1)[:, 0].astype(np.int64)
         if np.any(np.diff(idx) <= 0):
             k = int(np.nonzero(np.diff(idx) <= 0)[0][0]) + 1
             raise doc.error(iw, f"sparse index {k} ({idx[k]}) does not increase strictly")
         if idx[-1] >= inf.count:
             raise doc.error(iw, f"sparse index {int(idx[-1])} is out of range (accessor count {inf.count})")
-        esize, _ = self.element_size(inf)
-        shape = self._shape(inf)
-        if MATRIX_N.get(inf.type) and esize != inf.ncomp * inf.dtype.itemsize:
-            raise doc.error(vw, "sparse matrices with padded columns are not supported")
-        vals = self._raw(val, vw, inf.dtype, count, inf.ncomp)
-        if MATRIX_N.get(inf.type):
-            n = MATRIX_N[inf.type]
+        vals = self._packed(vlay, count, inf.ncomp)
+        n = MATRIX_N.get(inf.type)
+        if n:
             vals = np.swapaxes(vals.reshape(count, n, n), 1, 2)
         out = np.array(base)
-        out[idx] = vals.reshape((count,) + shape)
+        out[idx] = vals.reshape((count,) + self._shape(inf))
         return out
 
-    def _raw(self, obj: dict, where: str, dtype: np.dtype, count: int, ncomp: int) -> np.ndarray:
-        """Tightly packed data of a sparse indices / values object."""
+    def _packed_layout(self, obj: dict, where: str, dtype: np.dtype, count: int, ncomp: int):
+        """(buffer, start byte, dtype) of a checked, tightly packed sparse indices / values part."""
         doc = self.doc
         view = doc.ref(obj, where, "bufferView", "bufferViews", required=True)
         off = doc.field(obj, where, "byteOffset", "int", default=0, minimum=0)
@@ -248,8 +300,11 @@ class AccessorReader:
         need = off + count * ncomp * dtype.itemsize
         if need > vlen:
             raise doc.error(where, f"{count} elements need {need} bytes, but buffer view {view} has {vlen}")
-        data = doc.buffer(buf)
-        flat = np.frombuffer(data, dtype=dtype, count=count * ncomp, offset=voff + off)
+        return buf, voff + off, dtype
+
+    def _packed(self, layout, count: int, ncomp: int) -> np.ndarray:
+        buf, start, dtype = layout
+        flat = np.frombuffer(self.doc.buffer(buf), dtype=dtype, count=count * ncomp, offset=start)
         return flat.reshape(count, ncomp).copy()
 
 

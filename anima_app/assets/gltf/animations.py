@@ -65,13 +65,6 @@ def _read_sampler(doc: Document, acc: AccessorReader, aw: str, samplers: list, s
                                        f"{inp.describe()}")
     if inp.min is None or inp.max is None:
         doc.warn(pointer("accessors", ii), "animation input accessor has no min / max (the data is used)")
-    times = acc.read(ii, usage="animation")[:, 0].astype(np.float64)
-    if times.shape[0] > 1 and np.any(np.diff(times) <= 0):
-        k = int(np.nonzero(np.diff(times) <= 0)[0][0]) + 1
-        raise doc.error(pointer("accessors", ii), f"key time {k} ({times[k]:.9g}) is not greater than the "
-                                                  f"one before it ({times[k - 1]:.9g})")
-    if times[0] < 0:
-        doc.warn(pointer("accessors", ii), f"key times start at {times[0]:.6g} < 0 (kept)")
     want_type, want_ct = _OUTPUT[path]
     out = acc.info(oi)
     if out.type != want_type or out.component_type not in want_ct or \
@@ -79,19 +72,36 @@ def _read_sampler(doc: Document, acc: AccessorReader, aw: str, samplers: list, s
         raise doc.error(f"{sw}/output", f"{path} values must be {want_type} FLOAT"
                                         f"{' or normalized 8/16-bit integers' if len(want_ct) > 1 else ''}; "
                                         f"accessor {oi} is {out.describe()}")
-    K = times.shape[0]
+    K = inp.count
     per = 3 if interp == "CUBICSPLINE" else 1
-    values = acc.read(oi, usage="animation").astype(np.float64)
     if path == "weights":
-        if values.shape[0] % (K * per):
-            raise doc.error(f"{sw}/output", f"{values.shape[0]} weight values are not a multiple of "
+        if out.count % (K * per):
+            raise doc.error(f"{sw}/output", f"{out.count} weight values are not a multiple of "
                                             f"{K * per} ({K} keys{' x 3' if per == 3 else ''})")
-    elif values.shape[0] != K * per:
+    elif out.count != K * per:
         raise doc.error(f"{sw}/output", f"{K} key times need {K * per} output values"
                                         f"{' (in-tangent, value, out-tangent per key)' if per == 3 else ''}, "
-                                        f"accessor {oi} has {values.shape[0]}")
+                                        f"accessor {oi} has {out.count}")
     if interp == "CUBICSPLINE" and K < 2:
         doc.warn(f"{sw}/input", "CUBICSPLINE with a single key: a constant value")
+    if not acc.has_data(ii):
+        doc.warn(f"{sw}/input", f"key-time accessor {ii} has no data (all zeros); its channels are skipped")
+        cache[key] = None
+        return None
+    times = acc.read(ii, usage="animation")[:, 0].astype(np.float64)
+    if K > 1 and np.any(np.diff(times) <= 0):
+        k = int(np.nonzero(np.diff(times) <= 0)[0][0]) + 1
+        raise doc.error(pointer("accessors", ii), f"key time {k} ({times[k]:.9g}) is not greater than the "
+                                                  f"one before it ({times[k - 1]:.9g})")
+    if times[0] < 0:
+        doc.warn(pointer("accessors", ii), f"key times start at {times[0]:.6g} < 0 (kept)")
+    values = acc.read(oi, usage="animation").astype(np.float64)
+    if path == "rotation":
+        q = values if per == 1 else values[1::3]
+        off = np.abs(np.linalg.norm(q, axis=1) - 1.0) > 5e-3  # 8-bit keys are only good to ~1/127
+        if np.any(off):
+            doc.warn(pointer("accessors", oi), f"{int(off.sum())} rotation keys are not unit quaternions "
+                                               "(normalised)")
     cache[key] = (interp, times, values, ii, oi)
     return cache[key]
 
@@ -128,7 +138,12 @@ def _read_animation(doc: Document, acc: AccessorReader, table: NodeTable, ai: in
             raise doc.error(tw, f"channels {targets[(node, path)]} and {ci} both animate the {path} "
                                 f"of node {node}")
         targets[(node, path)] = ci
-        interp, times, values, ii, oi = _read_sampler(doc, acc, aw, samplers, si, path, cache)
+        if node in table.matrix_nodes and path != "weights":
+            doc.warn(tw, f"node {node} is given by a matrix; its decomposed TRS is animated")
+        sampled = _read_sampler(doc, acc, aw, samplers, si, path, cache)
+        if sampled is None:
+            continue
+        interp, times, values, ii, oi = sampled
         if path == "weights":
             cname = table.curve_nodes.get(node)
             if cname is None:
@@ -143,8 +158,6 @@ def _read_animation(doc: Document, acc: AccessorReader, table: NodeTable, ai: in
         if joint is None:
             doc.warn(cw, f"node {node} is not in the scene's hierarchy; channel skipped")
             continue
-        if node in table.matrix_nodes:
-            doc.warn(tw, f"node {node} is given by a matrix; its decomposed TRS is animated")
         tracks.append(_make(doc, cw, Track, joint=joint, path=path, interp=interp, times=times,
                             values=values))
     if skipped_weights:

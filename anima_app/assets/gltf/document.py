@@ -25,7 +25,7 @@ import os
 import re
 import struct
 from pathlib import Path
-from urllib.parse import unquote
+from urllib.parse import unquote, unquote_to_bytes
 
 from ...errors import AssetError
 
@@ -33,6 +33,8 @@ GLB_MAGIC = b"glTF"
 CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 
+COLLECTIONS = ("accessors", "animations", "buffers", "bufferViews", "cameras", "images", "materials",
+               "meshes", "nodes", "samplers", "scenes", "skins", "textures")
 MAX_FILE_BYTES = 1 << 30  # 1 GiB: refuse anything larger before reading it
 MAX_JSON_DEPTH = 64
 _SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.\-]*:")
@@ -222,6 +224,56 @@ class Document:
         self._buffers[index] = data
         return data
 
+    def check_structure(self) -> None:
+        """Top-level collections are arrays of objects; every ``extensions`` value is an object;
+        extensions used but not declared in ``extensionsUsed`` are listed as warnings."""
+        for name in COLLECTIONS:
+            self.items(name)
+        used = self.root.get("extensionsUsed") if isinstance(self.root.get("extensionsUsed"), list) else []
+        undeclared: set[str] = set()
+        stack: list[tuple[object, str]] = [(self.root, "")]
+        while stack:
+            v, at = stack.pop()
+            if isinstance(v, dict):
+                for k, x in v.items():
+                    if k == "extras":
+                        continue
+                    if k == "extensions":
+                        if not isinstance(x, dict):
+                            raise self.error(f"{at}/extensions", f"must be an object, got {_kind(x)}")
+                        for e, ev in x.items():
+                            if not isinstance(ev, dict):
+                                raise self.error(f"{at}/extensions/{_esc(e)}", f"extension {e} must be an "
+                                                                              f"object, got {_kind(ev)}")
+                        undeclared.update(e for e in x if e not in used)
+                    stack.append((x, f"{at}/{_esc(k)}"))
+            elif isinstance(v, list):
+                stack.extend((x, f"{at}/{i}") for i, x in enumerate(v))
+        for e in sorted(undeclared):
+            self.warn("/extensionsUsed", f"extension {e} is used but not declared in extensionsUsed")
+
+    def check_buffer(self, index: int) -> None:
+        """Eager check of a buffer: resolve its data now, except for a buffer without data
+        (no uri outside a GLB's buffer 0: a placeholder) or with a non-relative URI, which
+        are only an error if something uses them."""
+        where = pointer("buffers", index)
+        b = self.items("buffers")[index]
+        self.field(b, where, "byteLength", "int", required=True, minimum=1)
+        uri = self.field(b, where, "uri", "string")
+        if uri is None and not (self.is_glb and index == 0):
+            self.warn(where, "buffer has no uri (a placeholder without data)")
+        elif uri is not None and is_non_relative(uri):
+            self.warn(f"{where}/uri", f"non-relative URI {uri!r} is not fetched")
+        else:
+            self.buffer(index)
+
+    def buffer_available(self, index: int) -> bool:
+        """False for a placeholder buffer (no data) or one behind a non-relative URI."""
+        uri = self.items("buffers")[index].get("uri")
+        if uri is None:
+            return self.is_glb and index == 0
+        return not (isinstance(uri, str) and is_non_relative(uri))
+
     def read_uri(self, uri: str, where: str, *, max_bytes: int | None = None, kind: str = "buffer") -> bytes:
         """Bytes of a data URI or of a relative file URI (never fetched from a network)."""
         if uri.startswith("data:"):
@@ -230,18 +282,22 @@ class Document:
                 raise self.error(where, "data URI has no ',' before its payload")
             parts = head.split(";")
             mime = parts[0]
+            for k, par in enumerate(parts[1:], 1):
+                last = k == len(parts) - 1
+                if not (par == "base64" and last) and not re.fullmatch(r"[^=\s]+=[^=\s]*", par):
+                    raise self.error(where, f"data URI parameter {par!r} is malformed")
             if kind == "buffer" and mime not in BUFFER_MIME:
                 raise self.error(where, f"buffer data URI has MIME type {mime!r}; expected one of "
                                         f"{list(BUFFER_MIME)}")
-            if "base64" not in parts[1:]:
-                raise self.error(where, "data URI is not base64-encoded (only base64 is supported)")
+            if "base64" not in parts[1:]:  # plain, percent-encoded bytes
+                return unquote_to_bytes(payload)
             if max_bytes is not None and len(payload) > 4 * ((max_bytes + 2) // 3) + 4:
                 raise self.error(where, f"data URI holds more than the declared {max_bytes} bytes")
             try:
                 return base64.b64decode(payload, validate=True)
             except (binascii.Error, ValueError) as exc:
                 raise self.error(where, f"data URI is not valid base64 ({exc})") from None
-        if _SCHEME.match(uri) or uri.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:[\\/]", uri):
+        if is_non_relative(uri):
             raise self.error(where, f"URI {uri!r} is not relative; only data URIs and files beside the "
                                     "asset are read (nothing is fetched)")
         if not uri or uri.startswith("#") or ":" in uri.split("/")[0]:
@@ -261,6 +317,12 @@ class Document:
                 return fh.read(max_bytes if max_bytes is not None else -1)
         except OSError as exc:
             raise self.error(where, f"cannot read {rel!r} ({exc.strerror or exc})") from None
+
+
+def is_non_relative(uri: str) -> bool:
+    """True for a URI with a scheme (http:, file: ...) or an absolute path."""
+    return bool(_SCHEME.match(uri) and not uri.startswith("data:")) or uri.startswith(("/", "\\")) \
+        or bool(re.match(r"^[A-Za-z]:[\\/]", uri))
 
 
 def _esc(key: str) -> str:

@@ -1,7 +1,9 @@
 """Materials (base colour factor and texture, alpha mode, double-sidedness) and images.
 
-Only images that a material's base-colour texture uses are decoded (Pillow, to RGBA8):
-PNG and JPEG, and WebP through EXT_texture_webp. An image comes from a data URI, a file
+``Model.images`` holds the images that a material's base-colour texture uses, decoded
+(Pillow, to RGBA8): PNG and JPEG, and WebP through EXT_texture_webp. ``check_all`` also
+decodes every other image whose bytes are PNG / JPEG / WebP (a broken one is refused) and
+checks every texture's references. An image comes from a data URI, a file
 beside the asset, or a buffer view with a ``mimeType``. Broken references, an undecodable
 image, or one over ``MAX_PIXELS`` is refused (AssetError at ``/images/i``).
 """
@@ -15,7 +17,7 @@ import numpy as np
 
 from ..model import Material
 from .accessors import AccessorReader
-from .document import Document, pointer
+from .document import Document, is_non_relative, pointer
 
 MAX_PIXELS = 1 << 26  # 8192 x 8192
 IMAGE_MIME = {"image/png": "PNG", "image/jpeg": "JPEG", "image/webp": "WEBP"}
@@ -28,6 +30,7 @@ class MaterialReader:
         self.acc = acc
         self.images: list[np.ndarray] = []
         self._image_slot: dict[int, int] = {}
+        self._pixels: dict[int, np.ndarray | None] = {}
 
     def read_all(self) -> list[Material]:
         return [self._material(i, m) for i, m in enumerate(self.doc.items("materials"))]
@@ -79,11 +82,50 @@ class MaterialReader:
             doc.warn(tw, "texture has no image source we can decode; untextured")
             return None
         if src not in self._image_slot:
-            self.images.append(self._image(src))
+            rgba = self.decoded(src, required=True)
+            self.images.append(rgba)
             self._image_slot[src] = len(self.images) - 1
         return self._image_slot[src]
 
-    def _image(self, i: int) -> np.ndarray:
+    def check_all(self) -> None:
+        """Eager checks of every texture and image (used or not): references, URIs, and
+        decoding of each image whose bytes are PNG, JPEG or WebP."""
+        for t, tex in enumerate(self.doc.items("textures")):
+            tw = pointer("textures", t)
+            self.doc.ref(tex, tw, "sampler", "samplers")
+            self.doc.ref(tex, tw, "source", "images")
+            ext = tex.get("extensions")
+            webp = ext.get("EXT_texture_webp") if isinstance(ext, dict) else None
+            if isinstance(webp, dict):
+                self.doc.ref(webp, f"{tw}/extensions/EXT_texture_webp", "source", "images")
+        for i in range(len(self.doc.items("images"))):
+            self.decoded(i, required=False)
+
+    def decoded(self, i: int, *, required: bool) -> np.ndarray | None:
+        """RGBA8 pixels of image i (cached). An unrecognised format is refused when the image
+        is ``required`` (a material uses it), else a warning and None."""
+        if i in self._pixels:
+            return self._pixels[i]
+        doc = self.doc
+        w = pointer("images", i)
+        uri = doc.items("images")[i].get("uri")
+        if not required and isinstance(uri, str) and is_non_relative(uri):
+            doc.warn(f"{w}/uri", f"non-relative URI {uri!r} is not fetched")
+            self._pixels[i] = None
+            return None
+        data = self._image_bytes(i)
+        if not data.startswith((b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff")) and \
+                not (data[:4] == b"RIFF" and data[8:12] == b"WEBP"):
+            if required:
+                raise doc.error(w, "image data is not PNG, JPEG or WebP")
+            doc.warn(w, "image format not recognised (not PNG, JPEG or WebP); not decoded")
+            self._pixels[i] = None
+            return None
+        rgba = self._decode(w, data)
+        self._pixels[i] = rgba
+        return rgba
+
+    def _image_bytes(self, i: int) -> bytes:
         doc = self.doc
         w = pointer("images", i)
         img = doc.items("images")[i]
@@ -109,6 +151,10 @@ class MaterialReader:
             data = doc.read_uri(uri, f"{w}/uri", kind="image")
         if mime is not None and mime not in IMAGE_MIME:
             raise doc.error(f"{w}/mimeType", f"image MIME type {mime!r} is not one of {list(IMAGE_MIME)}")
+        return data
+
+    def _decode(self, w: str, data: bytes) -> np.ndarray:
+        doc = self.doc
         from PIL import Image
 
         try:

@@ -78,6 +78,7 @@ class MeshReader:
         mw = pointer("meshes", mesh)
         m = doc.items("meshes")[mesh]
         prims = doc.field(m, mw, "primitives", "array", required=True, length=(1, 1 << 16))
+        self.targets_count(mesh)
         out = []
         for p in range(len(prims)):
             key = (mesh, p)
@@ -112,23 +113,24 @@ class MeshReader:
         count = None
         for name in attrs:
             ai = doc.ref(attrs, aw, name, "accessors", required=True)
-            sem = _semantic(name)
-            if sem is None:
-                if not name.startswith("_"):
-                    doc.warn(f"{aw}/{name}", f"attribute {name!r} is not a glTF semantic; ignored")
-                continue
             inf = acc.info(ai)
             if count is None:
                 count = inf.count
             elif inf.count != count:
-                raise doc.error(f"{aw}/{name}",
+                raise doc.error(f"{aw}/{_esc(name)}",
                                 f"accessor {ai} has {inf.count} elements, other attributes {count}")
+            if inf.component_type == 5125:
+                raise doc.error(f"{aw}/{_esc(name)}", "vertex attributes cannot be UNSIGNED_INT")
+            self._check_vertex_alignment(f"{aw}/{_esc(name)}", inf)
+            if _semantic(name) is None:
+                if not name.startswith("_"):
+                    doc.warn(f"{aw}/{_esc(name)}", f"attribute {name!r} is not a glTF semantic; ignored")
+                continue
             refs[name] = ai
-        targets = doc.field(prim, pw, "targets", "array")
-        if targets and mesh not in self._warned_morph:
-            self._warned_morph.add(mesh)
-            doc.warn(pointer("meshes", mesh), "morph targets are ignored")
+        self._check_targets(pw, prim, attrs, count, mesh)
         if mode not in (4, 5, 6):
+            for name in refs:  # still check the formats: the data is there, even if we skip it
+                self._format(f"{aw}/{name}", _semantic(name)[0], refs[name])
             doc.warn(pw, f"{MODES[mode]} primitive skipped (only triangles are drawn)")
             return None
         if "POSITION" not in refs:
@@ -144,8 +146,7 @@ class MeshReader:
         def read(name: str, sem: str) -> np.ndarray | None:
             if name not in refs:
                 return None
-            inf = self._format(f"{aw}/{name}", sem, refs[name])
-            self._check_vertex_alignment(f"{aw}/{name}", inf)
+            self._format(f"{aw}/{name}", sem, refs[name])
             return acc.read(refs[name], usage="vertex")
 
         pos = read("POSITION", "POSITION").astype(np.float32)
@@ -193,6 +194,46 @@ class MeshReader:
         d.indices = self._indices(pw, index_acc, mode, V)
         return d
 
+    def targets_count(self, mesh: int) -> int:
+        """Number of morph targets of mesh (equal for all its primitives, checked)."""
+        doc = self.doc
+        mw = pointer("meshes", mesh)
+        m = doc.items("meshes")[mesh]
+        prims = doc.field(m, mw, "primitives", "array", required=True, length=(1, 1 << 16))
+        counts = []
+        for p, prim in enumerate(prims):
+            t = doc.field(prim, f"{mw}/primitives/{p}", "targets", "array", default=[]) \
+                if isinstance(prim, dict) else []
+            counts.append(len(t))
+        if len(set(counts)) > 1:
+            raise doc.error(f"{mw}/primitives",
+                            f"primitives have different numbers of morph targets {counts}")
+        weights = doc.field(m, mw, "weights", "numbers")
+        if weights is not None and len(weights) != counts[0]:
+            raise doc.error(f"{mw}/weights", f"{len(weights)} weights for {counts[0]} morph targets")
+        return counts[0]
+
+    def _check_targets(self, pw: str, prim: dict, attrs: dict, count: int | None, mesh: int) -> None:
+        doc, acc = self.doc, self.acc
+        targets = doc.field(prim, pw, "targets", "array")
+        if not targets:
+            return
+        if mesh not in self._warned_morph:
+            self._warned_morph.add(mesh)
+            doc.warn(pointer("meshes", mesh), "morph targets are ignored")
+        for t, tgt in enumerate(targets):
+            tw = f"{pw}/targets/{t}"
+            if not isinstance(tgt, dict):
+                raise doc.error(tw, "morph target must be an object")
+            for name in tgt:
+                ai = doc.ref(tgt, tw, name, "accessors", required=True)
+                n = acc.info(ai).count
+                if count is not None and n != count:
+                    raise doc.error(f"{tw}/{_esc(name)}", f"morph target accessor {ai} has {n} elements, "
+                                                          f"the primitive {count}")
+                if name not in attrs:
+                    doc.warn(f"{tw}/{_esc(name)}", f"morph target attribute {name!r} is not in the primitive")
+
     def _check_vertex_alignment(self, where: str, inf) -> None:
         if inf.view is None:
             return
@@ -239,6 +280,10 @@ class MeshReader:
                                           f"{idx.size % 3} ignored")
             tri = idx[: idx.size - idx.size % 3].reshape(-1, 3)
         return np.ascontiguousarray(tri.reshape(-1), dtype=np.uint32)
+
+
+def _esc(key: str) -> str:
+    return str(key).replace("~", "~0").replace("/", "~1")
 
 
 def _fmt(ct: int, normalized: bool) -> str:

@@ -20,7 +20,7 @@ from ...anim.clip import merge_clips
 from ...anim.pose import Pose, local_to_model
 from ...errors import AssetError, JobError
 from ..model import Model, Skin
-from .accessors import AccessorReader
+from .accessors import COMPONENT_TYPES, TYPE_SIZES, AccessorReader
 from .animations import read_clips
 from .document import Document, pointer, read_document
 from .materials import MaterialReader
@@ -59,12 +59,14 @@ def _load(path: Path, merge: bool, skip_meshes: bool) -> Model:
     table = build_node_table(doc, skins_json)
     skins = _read_skins(doc, acc, table, skins_json)
     primitives, materials, images = [], [], []
+    meshes = MeshReader(doc, acc)
+    mats = MaterialReader(doc, acc)
     if not skip_meshes:
-        primitives = _read_primitives(doc, acc, table, skins)
-        mats = MaterialReader(doc, acc)
+        primitives = _read_primitives(doc, table, skins, meshes)
         materials = mats.read_all()
         images = mats.images
     clips = read_clips(doc, acc, table)
+    _check_unused(doc, acc, meshes, mats, skip_meshes)
     if merge and len(clips) > 1:
         try:
             clips = [merge_clips(clips, path.stem)]
@@ -133,9 +135,7 @@ def _read_skins(doc: Document, acc: AccessorReader, table: NodeTable, skins_json
         idx = np.asarray(idx, dtype=np.int32)
         K = len(joints)
         ibm_i = doc.ref(s, w, "inverseBindMatrices", "accessors")
-        if ibm_i is None:
-            ibm = np.broadcast_to(np.eye(4), (K, 4, 4)).copy()
-        else:
+        if ibm_i is not None:
             inf = acc.info(ibm_i)
             if inf.type != "MAT4" or inf.component_type != 5126:
                 raise doc.error(f"{w}/inverseBindMatrices",
@@ -148,6 +148,13 @@ def _read_skins(doc: Document, acc: AccessorReader, table: NodeTable, skins_json
             if inf.count > K:
                 doc.warn(f"{w}/inverseBindMatrices", f"{inf.count} inverse bind matrices for {K} joints; the "
                                                      "extra ones are ignored")
+            if not acc.has_data(ibm_i):
+                doc.warn(f"{w}/inverseBindMatrices", f"accessor {ibm_i} has no data (all zeros); identity "
+                                                     "inverse bind matrices used")
+                ibm_i = None
+        if ibm_i is None:
+            ibm = np.broadcast_to(np.eye(4), (K, 4, 4)).copy()
+        else:
             ibm = acc.read(ibm_i, usage="ibm")[:K].astype(np.float64)
             last = np.abs(ibm[:, 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=1)
             if np.any(last > 1e-6):
@@ -196,10 +203,9 @@ def _fallback_joint(skel, node: int, skin: Skin) -> int:
     return int(np.argmin(skel.depth[skin.joints]))
 
 
-def _read_primitives(doc: Document, acc: AccessorReader, table: NodeTable, skins: list[Skin]):
+def _read_primitives(doc: Document, table: NodeTable, skins: list[Skin], meshes: MeshReader):
     skel = table.skeleton
     nodes = doc.items("nodes")
-    meshes = MeshReader(doc, acc)
     out = []
     for i, n in enumerate(skel.node_index.tolist()):
         node = nodes[n]
@@ -224,6 +230,55 @@ def _read_primitives(doc: Document, acc: AccessorReader, table: NodeTable, skins
                                               "drawn rigidly")
             out.append(make_primitive(d, i, None, None, None))
     return out
+
+
+def _check_unused(doc: Document, acc: AccessorReader, meshes: MeshReader, mats: MaterialReader,
+                  skip_meshes: bool) -> None:
+    """Check what the model does not use too, so that a broken file is refused even when the
+    broken part is unused: every buffer, buffer view and accessor (and, unless skip_meshes,
+    every accessor's data, mesh, texture and image). Unknown enum values in unused objects
+    only warn, as in the Khronos validator (a later glTF version may define them)."""
+    for name in ("buffers", "bufferViews", "accessors", "meshes", "materials", "textures", "images",
+                 "nodes", "skins", "animations", "scenes", "samplers", "cameras"):
+        if name in doc.root and isinstance(doc.root[name], list) and not doc.root[name]:
+            doc.warn(pointer(name), "empty array (glTF wants at least one element, or the property left out)")
+    doc.check_structure()
+    for b in range(len(doc.items("buffers"))):
+        doc.check_buffer(b)
+    for v in range(len(doc.items("bufferViews"))):
+        acc.view_info(v)
+    for i, a in enumerate(doc.items("accessors")):
+        if a.get("type", "SCALAR") not in TYPE_SIZES or a.get("componentType", 5126) not in COMPONENT_TYPES:
+            doc.warn(pointer("accessors", i), "accessor type or componentType unknown; accessor not checked")
+            continue
+        inf = acc.info(i)
+        acc.check_layout(i)
+        if skip_meshes:
+            continue
+        views = [inf.view] if inf.view is not None else []
+        if inf.sparse is not None:
+            for key in ("indices", "values"):
+                part = inf.sparse.get(key)
+                if isinstance(part, dict) and isinstance(part.get("bufferView"), int):
+                    views.append(part["bufferView"])
+        nviews = len(doc.items("bufferViews"))
+        bufs = [acc.view_info(v)[0] for v in views if isinstance(v, int) and 0 <= v < nviews]
+        if all(doc.buffer_available(b) for b in bufs):
+            acc.read(i)
+            acc.check_bounds(i)
+    if skip_meshes:
+        return
+    for m in range(len(doc.items("meshes"))):
+        meshes.primitives_of(m)
+    for n, node in enumerate(doc.items("nodes")):
+        w = doc.field(node, pointer("nodes", n), "weights", "numbers")
+        if w is None:
+            continue
+        if node.get("mesh") is None:
+            doc.warn(pointer("nodes", n, "weights"), "morph weights on a node without a mesh; ignored")
+        elif len(w) != (nt := meshes.targets_count(node["mesh"])):
+            raise doc.error(pointer("nodes", n, "weights"), f"{len(w)} weights for {nt} morph targets")
+    mats.check_all()
 
 
 def _check_finite(doc: Document, table: NodeTable) -> None:

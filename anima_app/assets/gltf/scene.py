@@ -148,17 +148,9 @@ def build_node_table(doc: Document, skins: list[dict], *, skip_curves: bool = Tr
     scene_idx = doc.ref(doc.root, "", "scene", "scenes")
     if scene_idx is None and scenes:
         scene_idx = 0
+    scene_roots = [_scene_roots(doc, s, scene, parent) for s, scene in enumerate(scenes)]
     if scene_idx is not None:
-        sw = pointer("scenes", scene_idx)
-        roots = doc.field(scenes[scene_idx], sw, "nodes", "ints", default=[], minimum=0)
-        seen = set()
-        for k, r in enumerate(roots):
-            doc.check_ref(r, f"{sw}/nodes/{k}", "nodes")
-            if parent[r] >= 0:
-                raise doc.error(f"{sw}/nodes/{k}", f"node {r} is not a root node (its parent is {parent[r]})")
-            if r in seen:
-                raise doc.error(f"{sw}/nodes/{k}", f"node {r} is listed twice in the scene")
-            seen.add(r)
+        roots = scene_roots[scene_idx]
     else:
         roots = [n for n in range(N) if parent[n] < 0]
         if roots:
@@ -208,6 +200,20 @@ def build_node_table(doc: Document, skins: list[dict], *, skip_curves: bool = Tr
         node_index=np.asarray(order, dtype=np.int32),
     )
     return NodeTable(skeleton=skeleton, skel_of=skel_of, curve_nodes=curve_nodes, matrix_nodes=matrix_nodes)
+
+
+def _scene_roots(doc: Document, s: int, scene: dict, parent: np.ndarray) -> list[int]:
+    sw = pointer("scenes", s)
+    roots = doc.field(scene, sw, "nodes", "ints", default=[], minimum=0)
+    seen = set()
+    for k, r in enumerate(roots):
+        doc.check_ref(r, f"{sw}/nodes/{k}", "nodes")
+        if parent[r] >= 0:
+            raise doc.error(f"{sw}/nodes/{k}", f"node {r} is not a root node (its parent is {parent[r]})")
+        if r in seen:
+            raise doc.error(f"{sw}/nodes/{k}", f"node {r} is listed twice in the scene")
+        seen.add(r)
+    return roots
 
 
 def _check_loops(doc: Document, parent: np.ndarray) -> None:
