@@ -8,5 +8,6 @@ See docs/gltf.md.
 """
 
 from .reader import SUPPORTED_REQUIRED, load_gltf, merge_animations
+from .writer import glb_bytes, write_glb
 
-__all__ = ["SUPPORTED_REQUIRED", "load_gltf", "merge_animations"]
+__all__ = ["SUPPORTED_REQUIRED", "glb_bytes", "load_gltf", "merge_animations", "write_glb"]
