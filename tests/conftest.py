@@ -1,11 +1,17 @@
 """Shared test fixtures.
 
-``shared_dir`` is ../shared (third-party test data); tests that need it skip with a clear
-reason where it is absent.
+``shared_dir`` is ../shared (third-party test data), or $ANIMA_SHARED, or /work/shared;
+tests that need it skip with a clear reason where none of them exists.
+``gltf_validator`` runs the Khronos glTF-Validator (npm, under .ci/node_modules or
+/work/main/.ci/node_modules) through node; it skips with the reason when either is absent.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -14,8 +20,39 @@ ROOT = Path(__file__).resolve().parent.parent
 SHARED = ROOT.parent / "shared"
 
 
+def _shared_candidates() -> list[Path]:
+    out = [SHARED]
+    if os.environ.get("ANIMA_SHARED"):
+        out.append(Path(os.environ["ANIMA_SHARED"]))
+    out.append(Path("/work/shared"))
+    return out
+
+
 @pytest.fixture(scope="session")
 def shared_dir() -> Path:
-    if not (SHARED / "assets").is_dir():
-        pytest.skip(f"third-party test data not found at {SHARED} (../shared is absent)")
-    return SHARED
+    for cand in _shared_candidates():
+        if (cand / "assets").is_dir():
+            return cand
+    pytest.skip(f"third-party test data not found (looked in {[str(c) for c in _shared_candidates()]})")
+
+
+@pytest.fixture(scope="session")
+def gltf_validator():
+    """A function FILE(s) -> list of validator reports (dicts), one per file."""
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed: the Khronos glTF-Validator cannot run")
+    dirs = [ROOT / ".ci" / "node_modules", Path("/work/main/.ci/node_modules")]
+    mods = next((d for d in dirs if (d / "gltf-validator" / "package.json").is_file()), None)
+    if mods is None:
+        pytest.skip(f"npm package gltf-validator not found in {[str(d) for d in dirs]} (.ci/run installs it)")
+    runner = ROOT / "tests" / "validate_gltf.mjs"
+
+    def validate(*files) -> list[dict]:
+        res = subprocess.run([node, str(runner), str(mods), *map(str, files)], capture_output=True, text=True,
+                             timeout=120, check=False)
+        if res.returncode != 0:
+            raise RuntimeError(f"validator failed: {res.stderr.strip()}")
+        return [json.loads(line) for line in res.stdout.splitlines() if line.strip()]
+
+    return validate
