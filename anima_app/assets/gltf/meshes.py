@@ -72,6 +72,7 @@ class MeshReader:
         self.quantized = isinstance(used, list) and "KHR_mesh_quantization" in used
         self._cache: dict[tuple[int, int], Decoded | None] = {}
         self._warned_morph: set[int] = set()
+        self.helper_meshes: set[int] = set()  # meshes of curve-helper nodes: checked, not reported
 
     def primitives_of(self, mesh: int) -> list[Decoded]:
         doc = self.doc
@@ -131,7 +132,8 @@ class MeshReader:
         if mode not in (4, 5, 6):
             for name in refs:  # still check the formats: the data is there, even if we skip it
                 self._format(f"{aw}/{name}", _semantic(name)[0], refs[name])
-            doc.warn(pw, f"{MODES[mode]} primitive skipped (only triangles are drawn)")
+            if mesh not in self.helper_meshes:
+                doc.warn(pw, f"{MODES[mode]} primitive skipped (only triangles are drawn)")
             return None
         if "POSITION" not in refs:
             doc.warn(aw, "primitive without POSITION skipped")
@@ -218,7 +220,7 @@ class MeshReader:
         targets = doc.field(prim, pw, "targets", "array")
         if not targets:
             return
-        if mesh not in self._warned_morph:
+        if mesh not in self._warned_morph and mesh not in self.helper_meshes:
             self._warned_morph.add(mesh)
             doc.warn(pointer("meshes", mesh), "morph targets are ignored")
         for t, tgt in enumerate(targets):

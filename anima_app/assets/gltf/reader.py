@@ -60,6 +60,7 @@ def _load(path: Path, merge: bool, skip_meshes: bool) -> Model:
     skins = _read_skins(doc, acc, table, skins_json)
     primitives, materials, images = [], [], []
     meshes = MeshReader(doc, acc)
+    meshes.helper_meshes = {doc.items("nodes")[n]["mesh"] for n in table.curve_nodes}
     mats = MaterialReader(doc, acc)
     if not skip_meshes:
         primitives = _read_primitives(doc, table, skins, meshes)
