@@ -312,6 +312,9 @@ class Document:
             raise self.error(where, f"{rel!r} is not a regular file")
         if st.st_size > MAX_FILE_BYTES:
             raise self.error(where, f"{rel!r} is {st.st_size} bytes, over the {MAX_FILE_BYTES}-byte limit")
+        if max_bytes is not None and st.st_size < max_bytes:
+            raise self.error(where.rsplit("/", 1)[0] + "/byteLength",
+                             f"declares {max_bytes} bytes but {rel!r} holds {st.st_size}")
         try:
             with open(target, "rb") as fh:
                 return fh.read(max_bytes if max_bytes is not None else -1)
