@@ -39,6 +39,7 @@ TYPE_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9
 MATRIX_N = {"MAT2": 2, "MAT3": 3, "MAT4": 4}
 SPARSE_INDEX_TYPES = (5121, 5123, 5125)
 MAX_COMPONENTS = 1 << 26  # 64 Mi components per accessor (256 MiB as float32)
+MAX_TOTAL_COMPONENTS = 1 << 27  # decoded over all accessors of a file (accessors may alias one view)
 
 
 class AccessorInfo:
@@ -58,6 +59,8 @@ class AccessorReader:
         self._info: dict[int, AccessorInfo] = {}
         self._data: dict[tuple[int, bool], np.ndarray] = {}
         self._views_checked: set[int] = set()
+        self._views: dict[int, tuple] = {}
+        self._decoded = 0
         self._stride_warned: set[tuple[int, str]] = set()
 
     # -- header -----------------------------------------------------------------------
@@ -132,11 +135,15 @@ class AccessorReader:
         forbids a byteStride (still read, with a warning).
         """
         inf = self.info(index)
-        key = (index, normalize)
+        key = (index, normalize and inf.normalized)
         got = self._data.get(key)
         if got is not None:
             return got
         doc = self.doc
+        self._decoded += inf.count * inf.ncomp
+        if self._decoded > MAX_TOTAL_COMPONENTS:
+            raise doc.error(inf.where, f"decoding this accessor takes the file over {MAX_TOTAL_COMPONENTS} "
+                                       "decoded components in all")
         if inf.view is not None:
             base = self._read_view(inf, usage)
         else:
@@ -167,6 +174,9 @@ class AccessorReader:
 
     def view_info(self, view: int) -> tuple[int, int, int, int | None]:
         """(buffer, byteOffset, byteLength, byteStride) of a checked buffer view."""
+        got = self._views.get(view)
+        if got is not None:
+            return got
         doc = self.doc
         where = pointer("bufferViews", view)
         v = doc.items("bufferViews")[view]
@@ -190,6 +200,7 @@ class AccessorReader:
                 raise doc.error(where, f"bytes {off}..{off + length} run past the end of buffer {buf} "
                                        f"({blen} bytes)")
             self._views_checked.add(view)
+        self._views[view] = (buf, off, length, stride)
         return buf, off, length, stride
 
     def check_layout(self, index: int, usage: str = "vertex") -> None:

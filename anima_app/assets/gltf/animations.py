@@ -26,7 +26,7 @@ from ...anim.clip import Clip, CurveTrack, Track
 from ...errors import JobError
 from .accessors import AccessorReader
 from .curves import clip_metadata
-from .document import Document, pointer
+from .document import MAX_ITEMS, Document, pointer
 from .scene import NodeTable
 
 PATHS = ("translation", "rotation", "scale", "weights")
@@ -41,17 +41,16 @@ _OUTPUT = {
 
 
 def read_clips(doc: Document, acc: AccessorReader, table: NodeTable) -> list[Clip]:
-    clips = []
-    for ai, anim in enumerate(doc.items("animations")):
-        clips.append(_read_animation(doc, acc, table, ai, anim))
-    return clips
+    cache: dict = {}
+    anims = doc.items("animations")
+    total = sum(len(a["channels"]) for a in anims if isinstance(a.get("channels"), list))
+    if total > MAX_ITEMS:
+        raise doc.error("/animations", f"{total} animation channels are more than the {MAX_ITEMS} supported")
+    return [_read_animation(doc, acc, table, ai, anim, cache) for ai, anim in enumerate(anims)]
 
 
 def _read_sampler(doc: Document, acc: AccessorReader, aw: str, samplers: list, si: int, path: str,
                   cache: dict):
-    key = (si, path)
-    if key in cache:
-        return cache[key]
     sw = f"{aw}/samplers/{si}"
     s = samplers[si]
     if not isinstance(s, dict):
@@ -59,6 +58,9 @@ def _read_sampler(doc: Document, acc: AccessorReader, aw: str, samplers: list, s
     interp = doc.field(s, sw, "interpolation", "string", default="LINEAR", enum=INTERPOLATIONS)
     ii = doc.ref(s, sw, "input", "accessors", required=True)
     oi = doc.ref(s, sw, "output", "accessors", required=True)
+    key = (ii, oi, interp, path)  # samplers sharing accessors (across animations too) are read once
+    if key in cache:
+        return cache[key]
     inp = acc.info(ii)
     if inp.type != "SCALAR" or inp.component_type != 5126 or inp.normalized:
         raise doc.error(f"{sw}/input", f"key times must be a SCALAR FLOAT accessor; accessor {ii} is "
@@ -106,7 +108,8 @@ def _read_sampler(doc: Document, acc: AccessorReader, aw: str, samplers: list, s
     return cache[key]
 
 
-def _read_animation(doc: Document, acc: AccessorReader, table: NodeTable, ai: int, anim: dict) -> Clip:
+def _read_animation(doc: Document, acc: AccessorReader, table: NodeTable, ai: int, anim: dict,
+                    cache: dict) -> Clip:
     aw = pointer("animations", ai)
     name = doc.field(anim, aw, "name", "string") or f"animation_{ai}"
     channels = doc.field(anim, aw, "channels", "array", required=True)
@@ -114,7 +117,6 @@ def _read_animation(doc: Document, acc: AccessorReader, table: NodeTable, ai: in
     tracks: list[Track] = []
     curves: list[CurveTrack] = []
     targets: dict[tuple[int, str], int] = {}
-    cache: dict = {}
     skipped_weights = 0
     for ci, ch in enumerate(channels):
         cw = f"{aw}/channels/{ci}"

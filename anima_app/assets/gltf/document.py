@@ -35,15 +35,15 @@ CHUNK_BIN = 0x004E4942
 
 COLLECTIONS = ("accessors", "animations", "buffers", "bufferViews", "cameras", "images", "materials",
                "meshes", "nodes", "samplers", "scenes", "skins", "textures")
+MAX_ITEMS = 1 << 16  # per top-level array (and animation channels in all): characters have thousands
 MAX_FILE_BYTES = 1 << 30  # 1 GiB: refuse anything larger before reading it
-MAX_JSON_DEPTH = 64
 _SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.\-]*:")
 BUFFER_MIME = ("application/octet-stream", "application/gltf-buffer")
 
 
 def pointer(*parts) -> str:
     """A JSON pointer (RFC 6901) from path parts: pointer("nodes", 3, "a/b") -> /nodes/3/a~1b."""
-    return "".join("/" + str(p).replace("~", "~0").replace("/", "~1") for p in parts)
+    return "/" + "/".join(map(_esc, parts)) if parts else ""
 
 
 def _finite_float(text: str) -> float:
@@ -55,19 +55,6 @@ def _finite_float(text: str) -> float:
 
 def _no_constant(name: str):
     raise ValueError(f"{name} is not valid JSON")
-
-
-def _depth_ok(v, limit: int) -> bool:
-    stack = [(v, 1)]
-    while stack:
-        x, d = stack.pop()
-        if d > limit:
-            return False
-        if isinstance(x, dict):
-            stack.extend((y, d + 1) for y in x.values())
-        elif isinstance(x, list):
-            stack.extend((y, d + 1) for y in x)
-    return True
 
 
 class Document:
@@ -101,6 +88,8 @@ class Document:
             got = []
         elif not isinstance(v, list):
             raise self.error(pointer(name), f"must be an array, got {_kind(v)}")
+        elif len(v) > MAX_ITEMS:
+            raise self.error(pointer(name), f"{len(v)} {name} are more than the {MAX_ITEMS} supported")
         else:
             for i, x in enumerate(v):
                 if not isinstance(x, dict):
@@ -117,12 +106,12 @@ class Document:
         Ranges apply to numbers and to each element of ints/numbers; ``length`` is an
         exact length or a (min, max) pair for arrays.
         """
-        at = f"{where}/{_esc(key)}"
-        if key not in obj or obj[key] is None and not required:
-            if required:
-                raise self.error(where or "/", f"required property {key!r} is missing")
+        v = obj.get(key)
+        if v is None and not required:
             return default
-        v = obj[key]
+        if key not in obj:
+            raise self.error(where or "/", f"required property {key!r} is missing")
+        at = f"{where}/{_esc(key)}"
         if kind == "int":
             v = self._int(v, at)
         elif kind == "number":
@@ -144,10 +133,20 @@ class Document:
                 if not lo <= len(v) <= hi:
                     want = f"{lo}" if lo == hi else f"{lo}..{hi}"
                     raise self.error(at, f"must have {want} elements, has {len(v)}")
+            plain = all(type(x) is int or type(x) is float for x in v)  # fast path, no bools
             if kind == "ints":
-                v = [self._int(x, f"{at}/{i}") for i, x in enumerate(v)]
+                if plain and all(type(x) is int and -(2**53) <= x <= 2**53 for x in v):
+                    v = list(v)
+                else:
+                    v = [self._int(x, f"{at}/{i}") for i, x in enumerate(v)]
             elif kind == "numbers":
-                v = [self._num(x, f"{at}/{i}") for i, x in enumerate(v)]
+                if plain:
+                    v = [float(x) for x in v]
+                    if not all(map(math.isfinite, v)):
+                        bad = next(i for i, x in enumerate(v) if not math.isfinite(x))
+                        raise self.error(f"{at}/{bad}", "number is not finite")
+                else:
+                    v = [self._num(x, f"{at}/{i}") for i, x in enumerate(v)]
         else:  # pragma: no cover - programming error
             raise ValueError(kind)
         vals = v if kind in ("ints", "numbers") else ([v] if kind in ("int", "number") else [])
@@ -231,24 +230,24 @@ class Document:
             self.items(name)
         used = self.root.get("extensionsUsed") if isinstance(self.root.get("extensionsUsed"), list) else []
         undeclared: set[str] = set()
-        stack: list[tuple[object, str]] = [(self.root, "")]
+        # (value, path as a tuple of keys): the pointer string is only built for an error
+        stack: list[tuple[object, tuple]] = [(self.root, ())]
         while stack:
             v, at = stack.pop()
             if isinstance(v, dict):
-                for k, x in v.items():
-                    if k == "extras":
-                        continue
-                    if k == "extensions":
-                        if not isinstance(x, dict):
-                            raise self.error(f"{at}/extensions", f"must be an object, got {_kind(x)}")
-                        for e, ev in x.items():
-                            if not isinstance(ev, dict):
-                                raise self.error(f"{at}/extensions/{_esc(e)}", f"extension {e} must be an "
-                                                                              f"object, got {_kind(ev)}")
-                        undeclared.update(e for e in x if e not in used)
-                    stack.append((x, f"{at}/{_esc(k)}"))
-            elif isinstance(v, list):
-                stack.extend((x, f"{at}/{i}") for i, x in enumerate(v))
+                ext = v.get("extensions")
+                if ext is not None or "extensions" in v:
+                    if not isinstance(ext, dict):
+                        raise self.error(pointer(*at, "extensions"), f"must be an object, got {_kind(ext)}")
+                    for e, ev in ext.items():
+                        if not isinstance(ev, dict):
+                            raise self.error(pointer(*at, "extensions", e),
+                                             f"extension {e} must be an object, got {_kind(ev)}")
+                    undeclared.update(e for e in ext if e not in used)
+                stack.extend((x, at + (k,)) for k, x in v.items()
+                             if k != "extras" and isinstance(x, dict | list))
+            else:
+                stack.extend((x, at + (i,)) for i, x in enumerate(v) if isinstance(x, dict | list))
         for e in sorted(undeclared):
             self.warn("/extensionsUsed", f"extension {e} is used but not declared in extensionsUsed")
 
@@ -328,8 +327,9 @@ def is_non_relative(uri: str) -> bool:
         or bool(re.match(r"^[A-Za-z]:[\\/]", uri))
 
 
-def _esc(key: str) -> str:
-    return str(key).replace("~", "~0").replace("/", "~1")
+def _esc(key) -> str:
+    key = str(key)
+    return key.replace("~", "~0").replace("/", "~1") if ("~" in key or "/" in key) else key
 
 
 def _kind(v) -> str:
@@ -353,10 +353,10 @@ def parse_json(path: Path, data: bytes, where_base: int = 0):
     except json.JSONDecodeError as exc:
         raise AssetError(path, f"byte {where_base + exc.pos} (line {exc.lineno}, column {exc.colno})",
                          f"invalid JSON: {exc.msg}") from None
-    except (ValueError, RecursionError) as exc:
+    except RecursionError:
+        raise AssetError(path, f"byte {where_base}", "invalid JSON: nested too deeply") from None
+    except ValueError as exc:
         raise AssetError(path, f"byte {where_base}", f"invalid JSON: {exc}") from None
-    if not _depth_ok(value, MAX_JSON_DEPTH):
-        raise AssetError(path, "/", f"JSON nests deeper than {MAX_JSON_DEPTH} levels")
     return value
 
 

@@ -31,6 +31,8 @@ from ...mathx import quat, transform
 from . import curves
 from .document import Document, pointer
 
+MAX_DEPTH = 1000  # hierarchy levels (characters have tens); each level is one batched step per pose
+
 
 @dataclass
 class NodeTable:
@@ -95,7 +97,8 @@ def build_node_table(doc: Document, skins: list[dict], *, skip_curves: bool = Tr
         ch = doc.field(node, w, "children", "ints", default=[], minimum=0)
         seen = set()
         for k, c in enumerate(ch):
-            doc.check_ref(c, f"{w}/children/{k}", "nodes")
+            if not 0 <= c < N:
+                doc.check_ref(c, f"{w}/children/{k}", "nodes")
             if c in seen:
                 raise doc.error(f"{w}/children/{k}", f"node {c} is listed twice among the children")
             seen.add(c)
@@ -190,6 +193,13 @@ def build_node_table(doc: Document, skins: list[dict], *, skip_curves: bool = Tr
 
     skel_of = {n: i for i, n in enumerate(order)}
     parents = np.array([skel_of.get(int(parent[n]), -1) for n in order], dtype=np.int32)
+    depth = np.zeros(len(order), dtype=np.int64)
+    for i, p in enumerate(parents.tolist()):  # parents come first
+        if p >= 0:
+            depth[i] = depth[p] + 1
+            if depth[i] > MAX_DEPTH:
+                raise doc.error(pointer("nodes", order[i]), f"the node hierarchy is more than {MAX_DEPTH} "
+                                                            "levels deep; not supported")
     idx = np.asarray(order, dtype=np.intp)
     skeleton = Skeleton(
         names=tuple(names[n] for n in order),
