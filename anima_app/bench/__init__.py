@@ -15,6 +15,7 @@ import json
 # benchmark name -> (module, one-line description)
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("anima_app.bench.render", "static test scene frame time, headless"),
+    "gltf-load": ("anima_app.bench.gltf_load", "glTF load time per file, and CPU skinning of one pose"),
 }
 
 
