@@ -116,7 +116,9 @@ class AccessorReader:
             want = getattr(inf, key)
             if want is None:
                 continue
-            want = want.astype(inf.dtype).astype(np.float64) if inf.dtype.kind == "f" else want
+            if inf.dtype.kind == "f":
+                with np.errstate(over="ignore"):  # a bound beyond float32 becomes inf: a mismatch
+                    want = want.astype(inf.dtype).astype(np.float64)
             if np.any(np.abs(got - want) > 1e-6 * np.maximum(1.0, np.abs(want))):
                 self.doc.warn(f"{inf.where}/{key}", f"declared {key} {want.tolist()} differs from the data's "
                                                     f"{got.tolist()} (the data is used)")
