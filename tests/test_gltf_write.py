@@ -256,4 +256,12 @@ def test_writer_refuses_what_glTF_cannot_hold(tmp_path):
                      clips=(Clip("c", m.clips[1].tracks, extras={"anima": 1}),))
     with pytest.raises(AssetError, match="reserved"):
         write_glb(reserved, tmp_path / "x.glb")
+    two_roots = Skeleton(names=("a", "b"), parents=np.array([-1, -1]), rest_translations=np.zeros((2, 3)),
+                         rest_rotations=quat.identity((2,)), rest_scales=np.ones((2, 3)))
+    split = Model(name="x", skeleton=two_roots,
+                  skins=(Skin("s", joints=np.array([0, 1], np.int32),
+                              inverse_bind=np.tile(np.eye(4), (2, 1, 1))),))
+    with pytest.raises(AssetError, match="common root") as info:
+        write_glb(split, tmp_path / "x.glb")
+    assert info.value.where == "/skins/0/joints"
     assert not (tmp_path / "x.glb").exists(), "nothing is written when the model cannot be stored"

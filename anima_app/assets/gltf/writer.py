@@ -18,7 +18,8 @@ Data is cleaned to what the validator demands: unit quaternions (CUBICSPLINE rot
 values too; tangents are kept), unit normals, skin weights summing to 1 in float32 with
 joint 0 wherever the weight is 0 and duplicate joints of a vertex merged, exact min / max
 on positions and key times. Key-time arrays shared by several tracks are written once.
-What cannot be written (non-JSON extras, an empty clip, two tracks on one joint property)
+What cannot be written (non-JSON extras, an empty clip, two tracks on one joint property,
+a skin whose joints have no common root)
 is an ``AssetError`` naming the output file and the JSON pointer it would have had.
 """
 
@@ -157,8 +158,15 @@ def glb_bytes(model: Model, path: str | Path = "<memory>") -> bytes:
     roots = [i for i in range(J) if skel.parents[i] < 0]
 
     # skins
+    top = np.arange(J)
+    for i in range(J):  # each joint's root (parents come first)
+        if skel.parents[i] >= 0:
+            top[i] = top[skel.parents[i]]
     skins = []
-    for sk in model.skins:
+    for si, sk in enumerate(model.skins):
+        if len(set(top[sk.joints].tolist())) > 1:
+            raise fail(f"/skins/{si}/joints", f"skin {sk.name!r} has joints under different roots; glTF "
+                                              "requires a common root (give the skeleton one root first)")
         ibm = np.asarray(sk.inverse_bind, np.float64).copy()
         ibm[:, 3, :] = (0.0, 0.0, 0.0, 1.0)
         cm = np.swapaxes(ibm, 1, 2).reshape(-1, 16)  # column-major
