@@ -196,8 +196,9 @@ def _print_summary(info: dict) -> None:
     print(f"  clips: {len(info['clips'])}")
     for c in info["clips"]:
         curves = f", curves {', '.join(c['curves'])}" if c["curves"] else ""
-        meta = [k for k, on in (("cyclic", c["cyclic"]), (f"{c['nominal_speed']:g} m/s", c["nominal_speed"]),
-                                (f"{c['frame_rate']:g} fps", c["frame_rate"])) if on]
+        meta = (["cyclic"] if c["cyclic"] else []) \
+            + ([f"{c['nominal_speed']:g} m/s"] if c["nominal_speed"] else []) \
+            + ([f"{c['frame_rate']:g} fps"] if c["frame_rate"] else [])
         curves += f" [{', '.join(meta)}]" if meta else ""
         start = f" (keys from {c['start']:.4g} s)" if c["start"] > 0 else ""
         print(f"    #{c['index']} {c['name']}: {c['duration']:.4g} s{start}, {c['channels']} channels "
