@@ -95,3 +95,16 @@ def test_bad_times_are_a_usage_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main(["check-asset", str(p), "--pose", "0", "--times", "0,x"])
     assert info.value.code == 2 and "comma-separated numbers" in capsys.readouterr().err
+
+
+def test_authored_clips_show_curves_and_metadata(tmp_path, capsys):
+    from test_gltf_write import authored_model
+
+    from anima_app.assets.gltf import write_glb
+
+    path = write_glb(authored_model(), tmp_path / "authored.glb")
+    assert main(["check-asset", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "curves IKLeftFootWeight, IKRightFootWeight [cyclic, 1.4 m/s, 30 fps]" in out
+    assert "#1 Idle: 2 s, 1 channels (rotation 1), LINEAR, curves IKLeftFootWeight\n" in out
+    assert "rigid on Spine" in out and "problems: 0 (none)" in out
