@@ -41,15 +41,8 @@ class Track:
     out_tangents: np.ndarray | None = None  # (K, C), CUBICSPLINE only
 
     def __post_init__(self):
-        _check_keys(
-            self.path,
-            self.interpolation,
-            self.times,
-            self.values,
-            self.in_tangents,
-            self.out_tangents,
-            _WIDTH.get(self.path),
-        )
+        _check_keys(self.path, self.interpolation, self.times, self.values,
+                    self.in_tangents, self.out_tangents, _WIDTH.get(self.path))
         for name in ("times", "values", "in_tangents", "out_tangents"):
             a = getattr(self, name)
             if a is not None:
@@ -73,9 +66,8 @@ class CurveTrack:
     out_tangents: np.ndarray | None = None
 
     def __post_init__(self):
-        _check_keys(
-            "curve", self.interpolation, self.times, self.values, self.in_tangents, self.out_tangents, 1
-        )
+        _check_keys("curve", self.interpolation, self.times, self.values,
+                    self.in_tangents, self.out_tangents, 1)
         for name in ("times", "values", "in_tangents", "out_tangents"):
             a = getattr(self, name)
             if a is not None:
@@ -158,15 +150,9 @@ def _segments(times: np.ndarray, t: np.ndarray):
     return k, k + 1, s, dt
 
 
-def sample_keys(
-    interpolation: str,
-    times: np.ndarray,
-    values: np.ndarray,
-    in_tangents: np.ndarray | None,
-    out_tangents: np.ndarray | None,
-    t: np.ndarray,
-    rotation: bool = False,
-) -> np.ndarray:
+def sample_keys(interpolation: str, times: np.ndarray, values: np.ndarray,
+                in_tangents: np.ndarray | None, out_tangents: np.ndarray | None,
+                t: np.ndarray, rotation: bool = False) -> np.ndarray:
     """Evaluate keys at times ``t`` (T,): returns (T, C). Exact glTF semantics."""
     t = np.atleast_1d(np.asarray(t, dtype=np.float64))
     v = values if values.ndim == 2 else values[:, None]
@@ -189,30 +175,21 @@ def sample_keys(
         h01 = -2 * s3 + 3 * s2
         h11 = s3 - s2
         d = dt[:, None]
-        out = (
-            h00[:, None] * v[k0] + h10[:, None] * d * b[k0] + h01[:, None] * v[k1] + h11[:, None] * d * a[k1]
-        )
+        out = (h00[:, None] * v[k0] + h10[:, None] * d * b[k0]
+               + h01[:, None] * v[k1] + h11[:, None] * d * a[k1])
         if rotation:
             out = quat.normalize(out)
     return out
 
 
 def sample_track(track: Track, t: np.ndarray) -> np.ndarray:
-    return sample_keys(
-        track.interpolation,
-        track.times,
-        track.values,
-        track.in_tangents,
-        track.out_tangents,
-        t,
-        rotation=track.path == "rotation",
-    )
+    return sample_keys(track.interpolation, track.times, track.values, track.in_tangents,
+                       track.out_tangents, t, rotation=track.path == "rotation")
 
 
 def sample_curve(curve: CurveTrack, t: np.ndarray) -> np.ndarray:
-    return sample_keys(
-        curve.interpolation, curve.times, curve.values, curve.in_tangents, curve.out_tangents, t
-    )[:, 0]
+    return sample_keys(curve.interpolation, curve.times, curve.values, curve.in_tangents,
+                       curve.out_tangents, t)[:, 0]
 
 
 def sample_clip(clip: Clip, skeleton: Skeleton, times, base: Pose | None = None) -> Pose:
@@ -226,13 +203,44 @@ def sample_clip(clip: Clip, skeleton: Skeleton, times, base: Pose | None = None)
     if base is None:
         pose = Pose.rest(skeleton, (T,))
     else:
-        pose = Pose(
-            *(
-                np.broadcast_to(a, (T,) + a.shape[-2:]).copy()
-                for a in (base.translations, base.rotations, base.scales)
-            )
-        )
+        pose = Pose(*(np.broadcast_to(a, (T,) + a.shape[-2:]).copy()
+                      for a in (base.translations, base.rotations, base.scales)))
     dest = {"translation": pose.translations, "rotation": pose.rotations, "scale": pose.scales}
     for tr in clip.tracks:
         dest[tr.path][:, tr.joint, :] = sample_track(tr, times)
     return pose
+
+
+def merge_clips(clips, name: str, **kw) -> Clip:
+    """One clip holding the tracks and curves of ``clips`` (e.g. an exporter's one-joint
+    animations that together make one walk). Key times are kept as they are.
+
+    Two tracks on the same joint and path, or two curves of the same name, are ambiguous:
+    JobError naming them. ``kw`` (frame_rate, cyclic, nominal_speed, extras) default to the
+    first clip's.
+    """
+    clips = list(clips)
+    if not clips:
+        raise JobError("merge_clips: no clips to merge")
+    seen: dict[tuple[int, str], str] = {}
+    curves: dict[str, str] = {}
+    tracks, curve_list = [], []
+    for c in clips:
+        for tr in c.tracks:
+            key = (tr.joint, tr.path)
+            if key in seen:
+                raise JobError(f"merge_clips: clips {seen[key]!r} and {c.name!r} both animate the "
+                               f"{tr.path} of joint {tr.joint}")
+            seen[key] = c.name
+            tracks.append(tr)
+        for cu in c.curves:
+            if cu.name in curves:
+                raise JobError(f"merge_clips: clips {curves[cu.name]!r} and {c.name!r} both have "
+                               f"curve {cu.name!r}")
+            curves[cu.name] = c.name
+            curve_list.append(cu)
+    first = clips[0]
+    args = {"frame_rate": first.frame_rate, "cyclic": first.cyclic, "nominal_speed": first.nominal_speed,
+            "extras": dict(first.extras)}
+    args.update(kw)
+    return Clip(name=name, tracks=tuple(tracks), curves=tuple(curve_list), **args)
