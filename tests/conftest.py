@@ -56,3 +56,27 @@ def gltf_validator():
         return [json.loads(line) for line in res.stdout.splitlines() if line.strip()]
 
     return validate
+
+
+@pytest.fixture(scope="session")
+def built_characters():
+    """The four authored characters, built once per session: name -> Built (model, mesh,
+    locomotion solves). See anima_app.assets.characters."""
+    from anima_app.assets.characters.build import build_character
+    from anima_app.assets.characters.roster import CHARACTERS
+
+    return {name: build_character(spec) for name, spec in CHARACTERS.items()}
+
+
+@pytest.fixture(scope="session")
+def node_modules():
+    """(node executable, node_modules folder) for tests that run npm packages; skips with
+    the reason when node or the folder (.ci/node_modules, /work/main/.ci/node_modules) is absent."""
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("node is not installed")
+    dirs = [ROOT / ".ci" / "node_modules", Path("/work/main/.ci/node_modules")]
+    mods = next((d for d in dirs if d.is_dir()), None)
+    if mods is None:
+        pytest.skip(f"no node_modules folder in {[str(d) for d in dirs]} (.ci/run installs it)")
+    return node, mods

@@ -135,7 +135,7 @@ def legs(rig: Rig, out: Outfit) -> list[Block]:
         th = p.thigh
         ca = p.calf
         # hint +Z: u = front, v = -X; the lateral side is -v for the left leg, +v for the right
-        def row(s, r, front=1.0, back=1.0, lat=1.0, med=1.0):
+        def row(s, r, front=1.0, back=1.0, lat=1.0, med=1.0, sg=sg):
             lat_r, med_r = r * lat, r * med
             vp, vn = (med_r, lat_r) if sg > 0 else (lat_r, med_r)
             return (s, r * front, r * back, vp, vn)
@@ -144,8 +144,10 @@ def legs(rig: Rig, out: Outfit) -> list[Block]:
         s_boot = L1 + (knee[1] - boot_top_y) + 0.03
         if out.skirt:
             # stockings from below the knee: the skirt covers the rest
-            st = [row(L1 + 0.02, kr * 0.95), row(L1 + 0.045, ca * 0.97), row(L1 + 0.09, ca, back=1.12),
-                  row(L1 + 0.16, ca * 0.95, back=1.08), row(s_boot, p.ankle_r * 1.2)]
+            # stockings from mid-shin: the skirt covers the rest, and a knee lifted in a run
+            # stays under it
+            st = [row(L1 + 0.15, ca * 0.92, back=1.06), row(L1 + 0.20, ca * 0.88, back=1.04),
+                  row(s_boot, p.ankle_r * 1.2)]
             blocks.append(tube(f"leg_{side[0]}", pts, st, [0, 0, 1], LEG_N, pal.skin,
                                (f"{side}UpperLeg", f"{side}LowerLeg"), cap_start=0.0, cap_end=None))
         else:
@@ -249,7 +251,7 @@ def arms(rig: Rig, out: Outfit) -> list[Block]:
         r1, er, fr, wr = p.upper_arm_r, p.elbow_r, p.forearm_r, p.wrist_r
         sl = 1.08 if out.long_sleeves else 1.0
 
-        def row(s, r, up=1.0, down=1.0):
+        def row(s, r, up=1.0, down=1.0, side=side):
             # v = a x t points down (palm side) on the left arm and up on the right one
             vp, vn = (r * down, r * up) if side == "Left" else (r * up, r * down)
             return (s, r, r, vp, vn)
@@ -451,21 +453,44 @@ def face(rig: Rig, out: Outfit, rings) -> list[Block]:
 
 
 def beard(rig: Rig, out: Outfit, rings) -> list[Block]:
-    from .mesh import shell
-    Rr = np.array(rings)
-    sel = Rr[(Rr[:, 0] <= Rr[3, 0] + 1e-9)]
-    C = np.stack((np.zeros(len(sel)), sel[:, 0] - 0.006, sel[:, 4] + 0.004), axis=1)
-    C[0, 1] -= 0.02
-    d = np.tile([0.0, 1.0, 0.0], (len(sel), 1))
-    u, v = ring_frames(d, [0.0, 0.0, 1.0])
+    """A full beard over the jaw and chin, tapering to a point below the chin, leaving the
+    cheeks above the mouth bare (the moustache covers the upper lip)."""
     from .chains import blob_point
+    from .mesh import shell
+    p = rig.props
+    hh = p.head_size[1]
+    chin_y = p.chin * p.height
+    Rr = np.array(rings)
+
+    def at(y):
+        return [float(np.interp(y, Rr[:, 0], Rr[:, k])) for k in range(1, 5)]
+
+    fs = [0.0, 0.08, 0.17, 0.26, 0.34]
+    rows = [(chin_y - 0.040, (0.016, 0.020, 0.012, Rr[0, 4] + 0.6 * Rr[0, 2]))]
+    for f in fs:
+        y = chin_y + f * 2 * hh
+        w, fr, bk, zc = at(y)
+        grow = 0.013 - 0.011 * f / 0.34
+        rows.append((y, (w + grow, fr + grow, bk, zc)))
+    C = np.array([[0.0, y, e[3]] for y, e in rows])
+    d = np.tile([0.0, 1.0, 0.0], (len(rows), 1))
+    u, v = ring_frames(d, [0.0, 0.0, 1.0])
+    ext = [e for _, e in rows]
+    # the beard's outline: the upper rings dip at the front, below the lower lip, and rise
+    # along the jaw to the sideburns
+    dip = [0.0, 0.0, 0.0, 0.35, 0.75, 0.95]
 
     def prof(r, th):
-        w = sel[r, 1] + 0.008
-        x, y = blob_point(th, sel[r, 2] + 0.010, sel[r, 3], w, w, 2.2)
-        return (x, y)
+        w, fr, bk, _ = ext[r]
+        x, y = blob_point(th, fr, bk, w, w, 2.2)
+        drop = -dip[r] * (rows[r][0] - (chin_y + 0.15 * 2 * hh)) * max(0.0, np.cos(th)) ** 2
+        return (x, y, min(drop, 0.0))
 
-    arcs = [(-1.6, 1.6)] * len(sel)
-    blk = shell("beard", C, u, v, prof, arcs, 0.008, 11, out.palette.hair, bones=("Head", "Jaw"))
+    arcs = [(-2.6, 2.6), (-1.95, 1.95), (-1.8, 1.8), (-1.72, 1.72), (-1.66, 1.66), (-1.62, 1.62)]
+    blk = shell("beard", C, u, v, prof, arcs, 0.008, 13, out.palette.hair, bones=("Head", "Jaw"))
     blk.meta["transfer"] = "head"
-    return [blk]
+    my = chin_y + 0.215 * 2 * hh
+    w, fr, bk, zc = at(my)
+    mouth = box("mouth", [0.0, my, zc + fr + 0.006], np.eye(3), [0.015, 0.0028, 0.003], out.palette.lips,
+                rigid="Jaw")
+    return [blk, mouth]

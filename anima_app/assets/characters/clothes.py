@@ -138,7 +138,6 @@ def neckerchief(rig: Rig, out: Outfit, shirt: Block) -> list[Block]:
     blocks = [thick_tube("neckerchief", C, u, v, prof, 0.010, pal.neckerchief,
                          bones=("UpperChest", "Neck"), meta={"transfer": "neck"})]
     y = nk[1] - 0.030
-    z = S.front_z(0.0, y - 0.03, 0.006)
     tri = np.array([[-0.045, 0.0], [0.045, 0.0], [0.0, -0.075]])
     z_top = S.front_z(0.0, y + 0.010, 0.004)
     z_bot = S.front_z(0.0, y - 0.065, 0.004)
@@ -183,18 +182,23 @@ def bandana_mask(rig: Rig, out: Outfit) -> list[Block]:
     blocks = [shell("bandana", C, U, V, prof, arcs, 0.006, 19, pal.neckerchief, bones=("Head", "Jaw"))]
     blocks[0].meta["transfer"] = "head"
     # the flap hanging below the chin, and the knot at the back
-    fz = C[0, 2] + data[0][1] + off + 0.004
-    tri = np.array([[-0.06, 0.0], [0.06, 0.0], [0.0, -0.085]])
-    n = np.array([0.0, -0.35, 1.0])
+    fz = C[0, 2] + data[0][1] + off - 0.004
+    tri = np.array([[-0.055, 0.0], [0.055, 0.0], [0.0, -0.080]])
+    n = np.array([0.0, 0.10, 1.0])
     n /= np.linalg.norm(n)
     ux = np.array([1.0, 0.0, 0.0])
     vy = np.cross(n, ux)
     blocks.append(prism("bandana_flap", tri, [0.0, ys[0] + 0.012, fz], ux, vy, 0.005, pal.neckerchief,
                         bones=("Head", "Neck")))
     ky = ys[3]
-    kb = data[3][2] + data[3][3]
-    blocks.append(box("bandana_knot", [0.0, ky, -kb - off - 0.004], np.eye(3), [0.012, 0.012, 0.008],
+    kz = data[3][3] - data[3][2] - off - 0.004  # centre z minus the back half depth
+    blocks.append(box("bandana_knot", [0.0, ky, kz], np.eye(3), [0.013, 0.012, 0.009],
                       pal.neckerchief, rigid="Head"))
+    for sg in (1.0, -1.0):  # the knot's two loose ends
+        ax = np.array([[np.cos(0.35 * sg), -np.sin(0.35 * sg), 0.0], [np.sin(0.35 * sg), np.cos(0.35 * sg), 0.0],
+                       [0.0, 0.0, 1.0]])
+        blocks.append(box(f"bandana_end_{'L' if sg > 0 else 'R'}", [0.012 * sg, ky - 0.026, kz - 0.002], ax,
+                          [0.008, 0.022, 0.003], pal.neckerchief, rigid="Head"))
     return blocks
 
 
@@ -256,7 +260,7 @@ def hair(rig: Rig, out: Outfit, style: str) -> list[Block]:
     if style == "short":
         fs, opens = [0.40, 0.52, 0.64, 0.76, 0.86], [1.35, 1.20, 1.05, 0.80, 0.60]
     elif style == "fringe":
-        fs, opens = [0.36, 0.46, 0.56, 0.64], [1.55, 1.45, 1.40, 1.40]
+        fs, opens = [0.36, 0.46, 0.56, 0.64], [1.95, 1.85, 1.80, 1.85]
     elif style == "bun":
         fs, opens = [0.38, 0.50, 0.62, 0.74, 0.84, 0.92], [1.45, 1.30, 1.05, 0.70, 0.40, 0.30]
     else:

@@ -2,8 +2,7 @@
 120 degree bend, skirt stretch, counts. The tests assert on them and
 ``anima build-assets --report`` prints them (docs/characters.md quotes them).
 
-Skinning here is plain linear blend skinning on the CPU, batched over poses: skin matrix
-= model matrix @ inverse bind, vertex = sum of weight * skin matrix @ rest position.
+Skinning is the shared batched CPU linear blend skinning (``anim.skinning``).
 """
 
 from __future__ import annotations
@@ -12,7 +11,8 @@ import numpy as np
 
 from ...anim.clip import Clip, sample_clip, sample_curve
 from ...anim.pose import Pose, local_to_model
-from ...mathx import quat
+from ...anim.skinning import skin_positions
+from ...mathx import quat, transform
 from .build import CharacterMesh, rest_model_matrices
 from .clips.kit import ArmRig, LegRig
 
@@ -20,19 +20,13 @@ PLANTED = 1e-3  # a foot counts as planted while its IK weight curve is below th
 
 
 def skin(cm: CharacterMesh, model: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """Skinned positions (..., V, 3) for model matrices (..., J, 4, 4)."""
-    inv = np.linalg.inv(rest_model_matrices(cm.rig))
-    S = np.asarray(model) @ inv
-    P = cm.positions.astype(np.float64)
-    Jn = cm.joints.astype(np.int64)
-    W = cm.weights.astype(np.float64)
+    """Skinned positions (..., V, 3) for model matrices (..., J, 4, 4) (the shared CPU
+    skinning of ``anim.skinning``), optionally of the vertices in ``mask`` only."""
+    skin_mats = np.asarray(model) @ transform.inverse_affine(rest_model_matrices(cm.rig))
+    P, Jn, W = cm.positions, cm.joints, cm.weights
     if mask is not None:
         P, Jn, W = P[mask], Jn[mask], W[mask]
-    out = np.zeros(S.shape[:-3] + P.shape)
-    for k in range(Jn.shape[1]):
-        M = S[..., Jn[:, k], :, :]
-        out += W[:, k:k + 1] * (np.einsum("...vij,vj->...vi", M[..., :3, :3], P) + M[..., :3, 3])
-    return out
+    return skin_positions(skin_mats, P, Jn, W)
 
 
 def clip_model(cm: CharacterMesh, clip: Clip, times) -> np.ndarray:

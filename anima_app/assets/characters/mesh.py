@@ -178,27 +178,27 @@ def shell(part: str, centres, u, v, profile_fn, arcs, thickness: float, n: int, 
     pos = np.concatenate((outer.reshape(-1, 3), inner.reshape(-1, 3)))
     off = R * n
 
-    def O(r, k):  # noqa: N802
+    def oi(r, k):
         return r * n + k
 
-    def I(r, k):  # noqa: N802
+    def ii(r, k):
         return off + r * n + k
 
     tris = []
     for r in range(R - 1):
         for k in range(n - 1):
-            a, b, c, d = O(r, k), O(r, k + 1), O(r + 1, k), O(r + 1, k + 1)
+            a, b, c, d = oi(r, k), oi(r, k + 1), oi(r + 1, k), oi(r + 1, k + 1)
             tris += [(a, b, c), (c, b, d)]
-            a, b, c, d = I(r, k), I(r, k + 1), I(r + 1, k), I(r + 1, k + 1)
+            a, b, c, d = ii(r, k), ii(r, k + 1), ii(r + 1, k), ii(r + 1, k + 1)
             tris += [(a, c, b), (c, d, b)]
         # arc start edge (k = 0) and arc end edge (k = n-1)
-        tris += [(O(r, 0), O(r + 1, 0), I(r, 0)), (I(r, 0), O(r + 1, 0), I(r + 1, 0))]
+        tris += [(oi(r, 0), oi(r + 1, 0), ii(r, 0)), (ii(r, 0), oi(r + 1, 0), ii(r + 1, 0))]
         k = n - 1
-        tris += [(O(r, k), I(r, k), O(r + 1, k)), (I(r, k), I(r + 1, k), O(r + 1, k))]
+        tris += [(oi(r, k), ii(r, k), oi(r + 1, k)), (ii(r, k), ii(r + 1, k), oi(r + 1, k))]
     for k in range(n - 1):  # bottom (r = 0) and top (r = R-1) rims
-        tris += [(O(0, k), I(0, k), O(0, k + 1)), (I(0, k), I(0, k + 1), O(0, k + 1))]
+        tris += [(oi(0, k), ii(0, k), oi(0, k + 1)), (ii(0, k), ii(0, k + 1), oi(0, k + 1))]
         r = R - 1
-        tris += [(O(r, k), O(r, k + 1), I(r, k)), (I(r, k), O(r, k + 1), I(r, k + 1))]
+        tris += [(oi(r, k), oi(r, k + 1), ii(r, k)), (ii(r, k), oi(r, k + 1), ii(r, k + 1))]
     return Block(part, pos, np.array(tris, dtype=np.int64), color, tuple(bones), rigid, True,
                  meta={"rings": R, "ring_size": n, "shell": True})
 
@@ -325,8 +325,8 @@ def sweep_closed(part: str, path, outward, up, profile, color, *, bones=(), rigi
     """A closed ring swept along a closed path (a belt, a hat band, a brim).
 
     ``path`` (M, 3) must advance along ``outward x up`` (for a horizontal loop with up = +Y:
-    from +X toward +Z); ``outward`` and ``up`` (M, 3) give each cross-section's axes; ``profile`` (K, 2) or (M, K, 2) is the cross
-    section in (outward, up), counter-clockwise.
+    from +X toward +Z); ``outward`` and ``up`` (M, 3) give each cross-section's axes;
+    ``profile`` (K, 2) or (M, K, 2) is the cross section in (outward, up), counter-clockwise.
     """
     P = np.asarray(path, dtype=np.float64)
     Uo = np.asarray(outward, dtype=np.float64)

@@ -78,7 +78,7 @@ TOWNSWOMAN = CharacterSpec(
         hair_bun=True,
         boot_top=0.10,
     ),
-    gait=Gait(walk_speed=1.4, walk_fps=70.0, run_speed=3.0, run_cycle=0.68, back_speed=1.0, back_cycle=1.05,
+    gait=Gait(walk_speed=1.4, walk_fps=70.0, run_speed=2.6, run_cycle=0.64, back_speed=1.0, back_cycle=1.05,
               strafe_speed=0.8, strafe_cycle=0.74, step_width=0.15, toe_out_deg=5.0, bob=0.017,
               arm_swing=0.85, lean_deg=1.5),
 )
@@ -131,8 +131,8 @@ OLDMAN = CharacterSpec(
         boot_top=0.14,
     ),
     gait=Gait(walk_speed=0.6, walk_fps=48.0, run_speed=1.5, run_cycle=0.80, back_speed=0.45, back_cycle=1.40,
-              strafe_speed=0.45, strafe_cycle=1.10, stiffness=0.55, arm_swing=0.55, lean_deg=9.0,
-              step_width=0.20, toe_out_deg=10.0, bob=0.008, crouch=0.035),
+              strafe_speed=0.45, strafe_cycle=1.10, stiffness=0.55, arm_swing=0.55, lean_deg=6.0,
+              step_width=0.20, toe_out_deg=10.0, bob=0.008, crouch=0.022),
 )
 
 BANDIT = CharacterSpec(

@@ -15,8 +15,8 @@ from ....mathx import quat
 from ..look import CharacterSpec
 from ..props import barrel_axis
 from ..rig import Rig
-from .kit import ArmRig, PoseBuilder, frame_rotation, qmul, qy, set_arm_ik
 from .keys import bake
+from .kit import POINT, ArmRig, PoseBuilder, frame_rotation, qmul, qy, set_arm_ik, set_fingers
 from .standing import STAND_FPS, stance
 
 AIM_FRAMES = 41
@@ -52,6 +52,8 @@ def aim(rig: Rig, spec: CharacterSpec, side: str):
                              arm.a, arm.t)
     pole = np.array([sg * 0.25, -1.0, -0.1])
     set_arm_ik(pb, arm, wrist, pole, hand_ms)
+    if not spec.gait.guns:  # no revolver: point the finger
+        set_fingers(pb, side, POINT)
     muzzle, _ = barrel_axis(rig, side)
     return bake(f"Aim{side}", pb, STAND_FPS, cyclic=True, nominal_speed=0.0,
                 extras={"technique": "IK + FK", "muzzle_rest": [float(x) for x in muzzle]})

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..look import CharacterSpec
 from ..rig import Rig
+from .keys import bake
 from .kit import (
     GRIP,
     RELAXED,
@@ -27,7 +28,6 @@ from .kit import (
     solve_leg,
     stabilise_head,
 )
-from .keys import bake
 
 JUMP_FRAMES = 31
 JUMP_FPS = 60.0

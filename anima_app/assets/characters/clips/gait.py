@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ....mathx import quat
 from ..rig import Rig
 from .kit import LegRig, foot_rotation, qx
-from ....mathx import quat
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,8 @@ class FootPath:
         wps = g.swing
         ks = [0.0] + [w.s for w in wps] + [1.0]
         al = [along_lift] + [along_lift + w.along * (along_land - along_lift) for w in wps] + [along_land]
-        cr = [cross_lift] + [cross_lift + (cross_land - cross_lift) * w.s + side_out * w.side for w in wps] + [cross_land]
+        cr = ([cross_lift] + [cross_lift + (cross_land - cross_lift) * w.s + side_out * w.side for w in wps]
+              + [cross_land])
         hy = [A_lift[1]] + [self.h0 + w.height for w in wps] + [A_land[1]]
         pt = [p1[1]] + [np.radians(w.pitch_deg) for w in wps] + [p0[0]]
         to = [t1[1]] + [np.radians(w.toes_deg) for w in wps] + [t0[0]]

@@ -273,6 +273,13 @@ GRIP = {  # degrees: (proximal, intermediate, distal) curls around a revolver's 
     "Little": (84.0, 88.0, 40.0),
     "ThumbDir": (0.95, 0.15, 0.29),  # the thumb along the gun's frame, in (a, t, n)
 }
+POINT = {  # the index finger pointing, the others curled, the thumb over them
+    "Thumb": (0.0, 24.0, 20.0),
+    "Index": (3.0, 5.0, 3.0),
+    "Middle": (82.0, 92.0, 45.0),
+    "Little": (86.0, 92.0, 45.0),
+    "ThumbDir": (0.72, -0.05, 0.69),
+}
 RELAXED = {
     "Thumb": (0.0, 12.0, 10.0),
     "Index": (14.0, 20.0, 10.0),

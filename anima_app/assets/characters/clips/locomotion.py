@@ -26,7 +26,8 @@ from ....anim.clip import Clip
 from ....mathx import quat
 from ..look import CharacterSpec, Gait
 from ..rig import Rig
-from .gait import FootPath, FootTrack, GaitParams, Waypoint
+from .gait import FootPath, GaitParams, Waypoint
+from .keys import bake
 from .kit import (
     GRIP,
     RELAXED,
@@ -42,7 +43,6 @@ from .kit import (
     solve_leg,
     stabilise_head,
 )
-from .keys import bake
 
 TWO_PI = 2.0 * np.pi
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..look import CharacterSpec
 from ..rig import Rig
+from .keys import bake
 from .kit import (
     GRIP,
     RELAXED,
@@ -26,7 +27,6 @@ from .kit import (
     solve_leg,
     stabilise_head,
 )
-from .keys import bake
 
 TWO_PI = 2.0 * np.pi
 STILL_FRAMES = 21
