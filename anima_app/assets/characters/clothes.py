@@ -209,7 +209,7 @@ def skirt_rings(rig: Rig):
     hj = rig.p("LeftUpperLeg")[1]
     wx, wz = p.waist
     px, pz = p.pelvis
-    hem = 0.085 * p.height / 1.66
+    hem = 0.165 * p.height / 1.66
     rows = [
         (hips[1] + 0.080, wz + 0.012, wz + 0.012, wx + 0.012),
         (hips[1] + 0.030, pz + 0.016, pz + 0.022, px + 0.014),

@@ -76,7 +76,7 @@ TOWNSWOMAN = CharacterSpec(
         apron=True,
         neckerchief=False,
         hair_bun=True,
-        boot_top=0.10,
+        boot_top=0.125,
     ),
     gait=Gait(walk_speed=1.4, walk_fps=70.0, run_speed=2.6, run_cycle=0.64, back_speed=1.0, back_cycle=1.05,
               strafe_speed=0.8, strafe_cycle=0.74, step_width=0.15, toe_out_deg=5.0, bob=0.017,
