@@ -111,9 +111,11 @@ def torso(rig: Rig, out: Outfit) -> list[Block]:
         u2, v2 = ring_frames(d2, [0.0, 0.0, 1.0])
         R2 = np.array([(r[1], r[2], r[3], r[3]) for r in prow])
         prof2 = blob(TORSO_N, R2[:, 0], R2[:, 1], R2[:, 2], R2[:, 3], 2.4)
-        blocks.append(loft("pelvis", C2, u2, v2, prof2, pal.trousers,
-                           bones=("Hips", "Spine", "LeftUpperLeg", "RightUpperLeg"),
-                           cap_start=0.01, cap_end=0.0))
+        pel = loft("pelvis", C2, u2, v2, prof2, pal.trousers,
+                   bones=("Hips", "Spine", "LeftUpperLeg", "RightUpperLeg"), cap_start=0.01, cap_end=0.0)
+        # the thighs pull the crotch and the seat, not the waistband
+        pel.meta["bone_max_y"] = {"LeftUpperLeg": hj + 0.01, "RightUpperLeg": hj + 0.01}
+        blocks.append(pel)
     return blocks
 
 

@@ -127,6 +127,9 @@ def block_weights(rig: Rig, b: Block) -> tuple[np.ndarray, np.ndarray]:
     for bone, y_min in b.meta.get("bone_min_y", {}).items():
         k = list(b.bones).index(bone)
         W[:, k] *= smoothstep_np((b.positions[:, 1] - y_min) / 0.03)
+    for bone, y_max in b.meta.get("bone_max_y", {}).items():
+        k = list(b.bones).index(bone)
+        W[:, k] *= smoothstep_np((y_max - b.positions[:, 1]) / 0.05)
     bl = b.meta.get("blend_in")
     if bl is not None:
         # normalise, then hand the root of a limb over from its bone to the parent

@@ -246,8 +246,11 @@ def body_upper(pb: PoseBuilder, spec: CharacterSpec, gp: GaitParams, bm: BodyMot
         elbow = np.radians(bm.elbow_deg + (10.0 if g.guns else 0.0)) + np.radians(bm.elbow_amp_deg) * fwd
         wrist = np.radians(bm.wrist_deg) * np.cos(TWO_PI * (ph - 0.10))
         twist = np.radians(bm.twist_deg) + (np.radians(-15.0) if g.guns else 0.0)
+        dev = 0.0
+        if g.guns:  # keep the barrels pointing down and forward, not up, as the forearms rise
+            dev = np.radians(10.0) - np.radians(0.4 * bm.elbow_deg) - 0.35 * np.maximum(flex, 0.0)
         set_arm_swing(pb, arm, flex, abd, elbow, twist=twist, wrist_flex=wrist - (np.radians(12.0) if g.guns else 0.0),
-                      wrist_dev=np.radians(10.0) if g.guns else 0.0,
+                      wrist_dev=dev,
                       clav_up=np.radians(1.0) * np.cos(2 * TWO_PI * ph), clav_fwd=0.12 * (flex - mean))
         set_fingers(pb, s, GRIP if g.guns else RELAXED, np.ones(F))
     stabilise_head(pb, yaw=0.0, pitch=np.radians(bm.head_pitch_deg), keep=bm.head_keep)
