@@ -15,7 +15,7 @@ import pytest
 from anima_app.anim.clip import sample_curve
 from anima_app.anim.skinning import pose_model
 from anima_app.assets.characters.roster import CHARACTERS
-from anima_app.assets.gltf import glb_bytes, load_gltf
+from anima_app.assets.gltf import glb_bytes, load_gltf, write_glb
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = {n: ROOT / "scenes" / "characters" / f"{n}.glb" for n in CHARACTERS}
@@ -27,10 +27,14 @@ def test_committed_files_exist():
 
 
 @pytest.mark.parametrize("name", tuple(CHARACTERS))
-def test_committed_glb_is_what_the_generator_writes(built_characters, name):
-    """Byte-identical: the committed file is up to date and the build is deterministic."""
-    assert glb_bytes(built_characters[name].model) == FILES[name].read_bytes(), (
+def test_committed_glb_is_what_the_generator_writes(built_characters, name, tmp_path):
+    """Rebuilt into a temp dir, each file is byte-identical to the committed one: the
+    committed files are up to date and the build is deterministic."""
+    out = tmp_path / f"{name}.glb"
+    write_glb(built_characters[name].model, out)
+    assert out.read_bytes() == FILES[name].read_bytes(), (
         f"{FILES[name].name} differs from a fresh build: run `anima build-assets` and commit")
+    assert glb_bytes(built_characters[name].model) == out.read_bytes()
 
 
 def test_build_assets_command_rebuilds_identical_files(tmp_path):
@@ -112,3 +116,12 @@ def test_threejs_gltfloader_opens_them(built_characters, node_modules):
             W = pose_model(m, m.clip(c.name), a["probeTime"])
             for bone, p in a["probe"].items():
                 assert np.abs(W[m.skeleton.index(bone), :3, 3] - np.array(p)).max() < 1e-5, (a["name"], bone)
+
+
+def test_build_assets_reports_an_unwritable_folder(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    res = subprocess.run([sys.executable, "-m", "anima_app", "build-assets", "--out", str(blocker / "sub"),
+                          "--only", "oldman"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    assert str(blocker / "sub") in res.stderr and "Traceback" not in res.stderr

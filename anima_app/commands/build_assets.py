@@ -37,12 +37,18 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise AnimaError(f"build-assets: unknown character(s) {unknown}; known: {sorted(CHARACTERS)}")
     out = Path(args.out) if args.out else scenes_dir() / "characters"
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AnimaError(f"build-assets: cannot create the output folder {out}: {exc.strerror or exc}") from None
     figures = {}
     for name in names:
         built = build_character(CHARACTERS[name])
         path = out / f"{name}.glb"
-        write_glb(built.model, path)
+        try:
+            write_glb(built.model, path)
+        except OSError as exc:
+            raise AnimaError(f"build-assets: cannot write {path}: {exc.strerror or exc}") from None
         print(f"wrote {path} ({path.stat().st_size} bytes, {built.mesh.num_triangles} triangles, "
               f"{len(built.model.skins[0].joints)} bones, {len(built.model.clips)} clips)")
         if args.report:
