@@ -508,3 +508,27 @@ def test_leg_rig_geometry(built):
     leg = LegRig(rig, "Left")
     assert 0.38 < leg.L1 < 0.46 and 0.38 < leg.L2 < 0.46
     assert leg.heel_local[2] < 0 < leg.ball_local[2]
+
+
+@pytest.mark.parametrize("name", ("cowboy", "bandit"))
+def test_revolvers_stay_clear_of_the_legs(built, name):
+    """In every clip the guns in the hands keep out of the thighs and shins (capsules
+    around the leg bones, a little fatter than the trousers)."""
+    b = built[name]
+    cm, sk = b.mesh, b.mesh.rig.skeleton
+    gun = np.zeros(cm.positions.shape[0], dtype=bool)
+    for part in cm.part_vertices:
+        if part.split("_")[0] in ("barrel", "cylinder", "gunframe", "grip", "hammer", "guard"):
+            gun |= cm.part_mask(part)
+    assert gun.sum() > 50
+    for c in b.model.clips:
+        t = np.linspace(0, c.duration, 24)
+        M = _model_mats(b, c, t)
+        P = measure.skin(cm, M, gun)
+        for side in ("Left", "Right"):
+            for top, bottom, r in ((f"{side}UpperLeg", f"{side}LowerLeg", 0.095), (f"{side}LowerLeg", f"{side}Foot", 0.075)):
+                a = M[:, sk.index(top), :3, 3][:, None]
+                ab = M[:, sk.index(bottom), :3, 3][:, None] - a
+                s = np.clip(np.sum((P - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
+                d = np.linalg.norm(P - a - s[..., None] * ab, axis=-1)
+                assert d.min() > r, (name, c.name, side, top, float(d.min()))

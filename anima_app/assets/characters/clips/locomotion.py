@@ -240,8 +240,8 @@ def body_upper(pb: PoseBuilder, spec: CharacterSpec, gp: GaitParams, bm: BodyMot
         else:
             flex = mean + amp * c
             abd = np.radians(bm.arm_abd_deg) + np.radians(2.0) * np.cos(2 * TWO_PI * ph)
-        if g.guns:
-            abd = abd + np.radians(5.0)
+        if g.guns:  # keep the revolvers off the thighs: the forward swing goes a little out
+            abd = abd + np.radians(5.0) + 0.35 * np.maximum(flex - mean, 0.0)
         fwd = 0.5 + 0.5 * np.cos(TWO_PI * (ph - 0.04))
         elbow = np.radians(bm.elbow_deg + (10.0 if g.guns else 0.0)) + np.radians(bm.elbow_amp_deg) * fwd
         wrist = np.radians(bm.wrist_deg) * np.cos(TWO_PI * (ph - 0.10))
