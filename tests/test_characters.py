@@ -526,7 +526,8 @@ def test_revolvers_stay_clear_of_the_legs(built, name):
         M = _model_mats(b, c, t)
         P = measure.skin(cm, M, gun)
         for side in ("Left", "Right"):
-            for top, bottom, r in ((f"{side}UpperLeg", f"{side}LowerLeg", 0.095), (f"{side}LowerLeg", f"{side}Foot", 0.075)):
+            capsules = ((f"{side}UpperLeg", f"{side}LowerLeg", 0.095), (f"{side}LowerLeg", f"{side}Foot", 0.075))
+            for top, bottom, r in capsules:
                 a = M[:, sk.index(top), :3, 3][:, None]
                 ab = M[:, sk.index(bottom), :3, 3][:, None] - a
                 s = np.clip(np.sum((P - a) * ab, -1) / np.sum(ab * ab, -1), 0.0, 1.0)
