@@ -3,8 +3,6 @@ generator (proportions, outfit, gait)."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from .look import CharacterSpec, Gait, Hat, Outfit, Palette, hex_rgb
 from .rig import Proportions
 
@@ -186,5 +184,3 @@ def spec(name: str) -> CharacterSpec:
     except KeyError:
         raise KeyError(f"no character named {name!r} (have {sorted(CHARACTERS)})") from None
 
-
-__all__ = ["CHARACTERS", "spec", "replace"]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ....mathx import quat
 from ..look import CharacterSpec
 from ..props import barrel_axis
 from ..rig import Rig
@@ -66,5 +65,3 @@ def aim_right(rig: Rig, spec: CharacterSpec):
 def aim_left(rig: Rig, spec: CharacterSpec):
     return aim(rig, spec, "Left")
 
-
-__all__ = ["aim_right", "aim_left", "quat"]

@@ -20,7 +20,6 @@ from .kit import (
     LegRig,
     PoseBuilder,
     foot_rotation,
-    qmul,
     qx,
     set_arm_swing,
     set_fingers,
@@ -110,5 +109,3 @@ def fall(rig: Rig, spec: CharacterSpec):
     _airborne(pb, spec, V)
     return bake("Fall", pb, FALL_FPS, cyclic=True, nominal_speed=0.0, extras={"technique": "IK + FK"})
 
-
-__all__ = ["jump", "fall", "qmul"]
