@@ -66,6 +66,7 @@ _HERMITE = np.array(
 )
 _BINOM = np.array([[1, 0, 0, 0], [1, 1, 0, 0], [1, 2, 1, 0], [1, 3, 3, 1]], dtype=np.float64)
 MIN_DT = 1.0 / 240.0
+GRID_TOL = 1e-4  # in frames: key times are float32 in glTF (k / fps to ~1e-5 frames)
 DEFAULT_RATE = 60.0
 
 
@@ -111,11 +112,11 @@ def _choose_grid(clip: Clip) -> _Grid:
         if dt < MIN_DT * 0.999:
             continue
         n = int(round(length / dt))
-        if n < 1 or abs(n * dt - length) > 1e-6 * max(dt, 1e-9) * max(n, 1):
+        if n < 1 or abs(length / dt - n) > GRID_TOL:
             continue
         dt_exact = length / n
         ok = all(
-            np.all(np.abs((k - t0) / dt_exact - np.round((k - t0) / dt_exact)) < 1e-6) for k in key_times
+            np.all(np.abs((k - t0) / dt_exact - np.round((k - t0) / dt_exact)) < GRID_TOL) for k in key_times
         )
         if ok:
             return _Grid(t0, dt_exact, n + 1, True)
@@ -198,7 +199,7 @@ def _keys_table(interp, times, values, tin, tout, grid: _Grid, rotation: bool) -
         return out
     # CUBICSPLINE (any path) and LINEAR translation/scale/curve
     m = _key_interval(times, mid)
-    inside = (a >= times[m] - 1e-9 * grid.dt) & (b <= times[m + 1] + 1e-9 * grid.dt)
+    inside = (a >= times[m] - GRID_TOL * grid.dt) & (b <= times[m + 1] + GRID_TOL * grid.dt)
     before = b <= times[0] + 1e-12
     after = a >= times[-1] - 1e-12
     coeffs = _power_coeffs(interp, times, values, tin, tout, m)
