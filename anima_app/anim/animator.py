@@ -413,8 +413,12 @@ class AnimatorGroup:
         self._target = np.zeros((N, L))
         self._F = np.broadcast_to(self._mask_cols, (N, L, n_cols)).copy()
         self._F_flat = self._F.reshape(N * L, n_cols)
-        self._F_joint = self._F_flat[:, :J]  # rotation columns share their joint's factor
-        self._F_rest = self._F_flat[:, 4 * J :]
+        R = len(bank.rot_joints)
+        self._R = R
+        self._rot_j = bank.rot_joints
+        self._all_rot = bool(R == J)
+        self._F_joint = self._F_flat[:, :R]  # rotation columns share their joint's factor
+        self._F_rest = self._F_flat[:, 4 * R :]
         self._F_trivial = True  # no override layer carries weight: every sample weight is per row
         self._b = np.zeros((N, L, n_cols))
         self._blended = np.zeros((N, n_cols))
@@ -450,12 +454,11 @@ class AnimatorGroup:
         self._in_q = job.in_q.transpose(1, 0, 2)  # (N, 4, J) view, the blend writes it
         self.local_pose = Pose(job.in_t.transpose(1, 2, 0), job.in_q.transpose(1, 2, 0), job.in_s.transpose(1, 2, 0))
         self.curves = self._blended[:, bank.n_pose_cols :]
-        self._R4 = 4 * J
-        self._rest_soa = np.ascontiguousarray(self.skeleton.rest_rotations.T)  # (4, J)
+        self._R4 = 4 * R
         # translations / scales that vary: where they go in the job's inputs
         T, S = len(bank.trans_joints), len(bank.scale_joints)
-        self._t_cols = slice(4 * J, 4 * J + 3 * T)
-        self._s_cols = slice(4 * J + 3 * T, 4 * J + 3 * T + 3 * S)
+        self._t_cols = slice(4 * R, 4 * R + 3 * T)
+        self._s_cols = slice(4 * R + 3 * T, 4 * R + 3 * T + 3 * S)
         self._trans_joints = bank.trans_joints
         self._scale_joints = bank.scale_joints
         self._rows_all = np.arange(N)
@@ -466,7 +469,7 @@ class AnimatorGroup:
         self._params_flat = self.params.reshape(-1)
         self._pw = np.empty((N * L * 2 * W, 4))
         self._buffers: dict[str, np.ndarray] = {}
-        self._n2 = np.empty((N, J))
+        self._n2 = np.empty((N, R))
         self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
         self._pw_exp = np.arange(4.0)
 
@@ -859,13 +862,13 @@ class AnimatorGroup:
     def _weigh(self, Y: np.ndarray, q: np.ndarray, w: np.ndarray) -> None:
         """Rotations of each weighted sample to w * q / |q|; masks as per-column weights."""
         M = Y.shape[0]
-        Yr = Y[:, : self._R4].reshape(M, 4, self.J)
-        n = np.einsum("mcj,mcj->mj", Yr, Yr, out=self._work("n", M, (self.J,)))
+        Yr = Y[:, : self._R4].reshape(M, 4, self._R)
+        n = np.einsum("mcj,mcj->mj", Yr, Yr, out=self._work("n", M, (self._R,)))
         np.sqrt(n, out=n)
         np.divide(w[:, None], n, out=n)
         if not self._F_trivial:
             nl = q // 2
-            n *= self._F_joint.take(nl, axis=0, out=self._work("fj", M, (self.J,)), mode="clip")
+            n *= self._F_joint.take(nl, axis=0, out=self._work("fj", M, (self._R,)), mode="clip")
             fr = self._work("fr", M, (self._F_rest.shape[1],))
             Y[:, self._R4 :] *= self._F_rest.take(nl, axis=0, out=fr, mode="clip")
         Yr *= n[:, None, :]
@@ -923,12 +926,15 @@ class AnimatorGroup:
         return buf[:rows]
 
     def _write_pose(self, B: np.ndarray) -> None:
-        N, J = self.n, self.J
-        Br = B[:, : self._R4].reshape(N, 4, J)
+        N = self.n
+        Br = B[:, : self._R4].reshape(N, 4, self._R)
         n2 = np.einsum("ncj,ncj->nj", Br, Br, out=self._n2)
         np.sqrt(n2, out=n2)
         Br /= n2[:, None, :]
-        self._in_q[...] = Br
+        if self._all_rot:
+            self._in_q[...] = Br
+        else:
+            self._l2m.in_q[:, :, self._rot_j] = Br.transpose(1, 0, 2)
         if self._trans_joints.size:
             self._l2m.in_t[:, :, self._trans_joints] = B[:, self._t_cols].reshape(N, 3, -1).transpose(1, 0, 2)
         if self._scale_joints.size:
@@ -951,12 +957,12 @@ class AnimatorGroup:
                 continue
             w = wrow[k] * fw
             Y = self._sample(self._slot_info[n, li, slot, k], np.full(k.size, ph_all[n, li, slot]), w)
-            Yr = Y[:, : self._R4].reshape(-1, 4, self.J)
+            Yr = Y[:, : self._R4].reshape(-1, 4, self._R)
             Yr *= (w[:, None] / np.sqrt(np.sum(Yr * Yr, axis=1)))[:, None, :]
             out += Y.sum(axis=0)
         if self.snap_active[n, li] and f < 1.0:
             out += (1.0 - f) * self.snapshot[n, li]
-        r = out[: self._R4].reshape(4, self.J)
+        r = out[: self._R4].reshape(4, self._R)
         r /= np.sqrt(np.sum(r * r, axis=0, keepdims=True))
         return out
 
@@ -973,7 +979,7 @@ class AnimatorGroup:
         """Additive layers on top of the override stack: q = q_base * (q_rest^-1 q_layer)^w."""
         from ..mathx import quat
 
-        N, J = self.n, self.J
+        N, J = self.n, self._R
         R4 = self._R4
         n_pose = self.bank.n_pose_cols
         base = B.copy()
@@ -1003,7 +1009,8 @@ class AnimatorGroup:
             lr = lay[:, :R4].reshape(N, 4, J)
             lr /= np.maximum(np.sqrt(np.sum(lr * lr, axis=1, keepdims=True)), 1e-300)
             lr_j = lr.transpose(0, 2, 1)  # (N, J, 4)
-            delta = quat.mul(quat.conjugate(self.skeleton.rest_rotations)[None], lr_j)  # layer = rest * delta
+            rest = self.skeleton.rest_rotations[self._rot_j]
+            delta = quat.mul(quat.conjugate(rest)[None], lr_j)  # layer = rest * delta
             wr = wcol[:, :J]
             delta = quat.nlerp(np.broadcast_to(quat.IDENTITY, delta.shape), delta, wr[..., None])
             br[...] = quat.mul(br.transpose(0, 2, 1), delta).transpose(0, 2, 1)

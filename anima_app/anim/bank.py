@@ -33,10 +33,11 @@ different clips can be summed without a per-sample sign test. (Only a joint turn
 180 degrees from its rest orientation is ambiguous, as it is for any hemisphere test.)
 
 Columns, component-major (struct of arrays, so that every elementwise call runs along
-joints, never along a 4-wide quaternion axis): the rotations of all J joints as x(J), y(J),
-z(J), w(J); then the translations of the joints whose translation varies somewhere (over
-time in a clip, or between clips) as x(T), y(T), z(T); then varying scales x(S), y(S), z(S);
-then the float curves. Channels that never vary are one fixed pose (``fixed``, (J, 10) with
+joints, never along a 4-wide quaternion axis), only for channels that vary somewhere (over
+time in a clip, or between clips): the rotations of the R joints ``rot_joints`` as x(R),
+y(R), z(R), w(R); then translations x(T), y(T), z(T) of ``trans_joints``; then scales
+x(S), y(S), z(S) of ``scale_joints``; then the float curves. (The cowboy: 24 of its 50
+rotations and 1 translation vary; its fingers hold the revolver in every clip.) Channels that never vary are one fixed pose (``fixed``, (J, 10) with
 t(3) r(4) s(3) per joint, and ``fixed_soa``, (10, J)). ``col_dest`` maps each pose column to
 its place in a component-major pose row (10, J) flattened: ``component * J + joint``.
 """
@@ -317,7 +318,7 @@ class ClipBank:
         # which channels vary: any slope, or a constant that differs from the first row's
         fixed = pose_tab[0, 0].copy() if total else rest.copy()
         varies = np.any(pose_tab[:, 1:] != 0.0, axis=(0, 1)) | np.any(pose_tab[:, 0] != fixed, axis=0)
-        rot_j = np.arange(J)  # all rotations: a contiguous block the blend writes in one copy
+        rot_j = np.nonzero(np.any(varies[:, 3:7], axis=1))[0]
         tr_j = np.nonzero(np.any(varies[:, 0:3], axis=1))[0]
         sc_j = np.nonzero(np.any(varies[:, 7:10], axis=1))[0]
         # component-major: (component, joint) pairs, component outer

@@ -101,7 +101,10 @@ class Blend2DDirectional:
             (u.T, np.stack((-u[:, 1], u[:, 0]))), axis=1
         )  # cross(u, p) = u_x p_y - u_y p_x
         # linear pair terms for ordered pairs (i, j) of non-origin children, i != j
-        pairs = [(a, b) for a in range(Q) for b in range(Q) if a != b]
+        # pair (a, b) for the k-th other child b of a sits in column k * Q + a, so that the
+        # minimum over b is a reduction over a middle axis (contiguous rows), not a short one
+        others_of = [[b for b in range(Q) if b != a] for a in range(Q)]
+        pairs = [(a, others_of[a][k]) for k in range(Q - 1) for a in range(Q)]
         self._pairs = pairs
         F = 2 * Q + 2  # features: theta (Q), |theta| (Q), r, 1
         K = np.zeros((F, max(len(pairs), 1)))
@@ -150,7 +153,7 @@ class Blend2DDirectional:
         K = self._K.copy()
         K[2 * Q + 1] -= EPS  # influences below EPS are zero: folded into the constant term
         lin = np.empty((N, n_pairs))
-        lin3 = lin.reshape(N, Q, max(Q - 1, 1))
+        lin3 = lin.reshape(N, max(Q - 1, 1), Q)
         g = np.empty((N, Q))
         m4 = self._m / 4.0
         center = out[:, c]
@@ -179,7 +182,7 @@ class Blend2DDirectional:
             mx(center, 0.0, out=center)
             if has_pairs:
                 np.matmul(f, K, out=lin)
-                mn_red(lin3, axis=2, out=h)
+                mn_red(lin3, axis=1, out=h)
                 mn(h, g, out=h)
             else:
                 h[...] = g

@@ -78,6 +78,12 @@ def _hamilton() -> np.ndarray:
 QQ_TO_34 = _quat_outer_to_matrix()
 QQ_TO_R9 = np.ascontiguousarray(QQ_TO_34.reshape(3, 4, 16)[:, :3].reshape(9, 16))
 HAMILTON = _hamilton()
+# the 10 distinct products q_a q_b (a <= b) and the (9, 10) map from them to R
+_PAIR_A = np.array([0, 1, 2, 3, 0, 0, 0, 1, 1, 2], dtype=np.intp)
+_PAIR_B = np.array([0, 1, 2, 3, 1, 2, 3, 2, 3, 3], dtype=np.intp)
+_Q = QQ_TO_R9.reshape(9, 4, 4)
+QQ10_TO_R9 = np.stack([_Q[:, a, b] + (_Q[:, b, a] if a != b else 0.0) for a, b in zip(_PAIR_A, _PAIR_B)], axis=1)
+del _Q
 
 
 def _doubling_steps(pflat: np.ndarray, depth: int) -> list[np.ndarray]:
@@ -209,7 +215,6 @@ class LocalToModelJob:
                 self._qm[:, a:b].reshape(4, nl * n),
             ))
         del widest
-        self._qqJ = np.empty((4, 4, J * n))
         self._qmf = self._qm.reshape(4, J * n)
         self._RJ = np.empty((9, J, n))
         self._RJf = self._RJ.reshape(9, J * n)
@@ -226,8 +231,8 @@ class LocalToModelJob:
                 k = int(par_bfs[k])
         self._ancJ = anc
         self._tmJ = np.empty((3, J, n))
-        self._Rskel = np.empty((9, J, n))
-        self._tskel = np.empty((3, J, n))
+        self._q10a = np.empty((10, J * n))
+        self._q10b = np.empty((10, J * n))
 
     def _run_rigid_levels(self) -> np.ndarray:
         ql, qm = self._ql, self._qm
@@ -239,19 +244,20 @@ class LocalToModelJob:
             qm.take(par, axis=1, out=g, mode="clip")
             mul(g[:, None], ql_lv, out=outer)
             mm(H, outer.reshape(16, -1), out=qm_out)
-        qq = self._qqJ
-        mul(self._qmf[:, None, :], self._qmf[None, :, :], out=qq)
-        mm(QQ_TO_R9, qq.reshape(16, -1), out=self._RJf)
+        # model rotation matrices from the 10 distinct products of each quaternion
+        qmf, qa, qb = self._qmf, self._q10a, self._q10b
+        qmf.take(_PAIR_A, axis=0, out=qa, mode="clip")
+        qmf.take(_PAIR_B, axis=0, out=qb, mode="clip")
+        qa *= qb
+        mm(QQ10_TO_R9, qa, out=self._RJf)
         self._RJ.take(self._par_nonroot, axis=1, out=self._RgJ[:, r0:], mode="clip")
         np.take(self.in_t.transpose(0, 2, 1), self._order, axis=1, out=self._tlb, mode="clip")
         mul(self._RgJ.reshape(3, 3, self.J, self.n), self._tlb[None], out=self._rtJ)
         np.add.reduce(self._rtJ, axis=1, out=self._uJ)
         mm(self._ancJ, self._uJ, out=self._tmJ)
-        out = self._out34
-        self._RJ.take(self._pos, axis=1, out=self._Rskel, mode="clip")  # back to skeleton order
-        self._tmJ.take(self._pos, axis=1, out=self._tskel, mode="clip")
-        out[:, :3] = self._Rskel.reshape(3, 3, self.J, self.n).transpose(0, 1, 3, 2)
-        out[:, 3] = self._tskel.transpose(0, 2, 1)
+        out = self._out34  # back to skeleton order while writing
+        out[:, :3][..., self._order] = self._RJ.reshape(3, 3, self.J, self.n).transpose(0, 1, 3, 2)
+        out[:, 3][..., self._order] = self._tmJ.transpose(0, 2, 1)
         return self.model_matrices
 
     # -- inputs ------------------------------------------------------------------------
