@@ -37,8 +37,9 @@ joints, never along a 4-wide quaternion axis), only for channels that vary somew
 time in a clip, or between clips): the rotations of the R joints ``rot_joints`` as x(R),
 y(R), z(R), w(R); then translations x(T), y(T), z(T) of ``trans_joints``; then scales
 x(S), y(S), z(S) of ``scale_joints``; then the float curves. (The cowboy: 24 of its 50
-rotations and 1 translation vary; its fingers hold the revolver in every clip.) Channels that never vary are one fixed pose (``fixed``, (J, 10) with
-t(3) r(4) s(3) per joint, and ``fixed_soa``, (10, J)). ``col_dest`` maps each pose column to
+rotations and 1 translation vary; its fingers hold the revolver in every clip.) Channels
+that never vary are one fixed pose (``fixed``, (J, 10) with t(3) r(4) s(3) per joint, and
+``fixed_soa``, (10, J)). ``col_dest`` maps each pose column to
 its place in a component-major pose row (10, J) flattened: ``component * J + joint``.
 """
 
