@@ -303,7 +303,7 @@ class AnimatorGroup:
         table[..., 3 * Cm1 + 1] = (loop[:, None] > 0.0) & self._t_has_exit[cand] & (self._t_exit0[cand] < 1.0)
         table[..., 3 * Cm1 + 2] = np.where(self_ok[cand], -1, target[cand])  # a self-loop never equals
         table[:, :, 3 * Cm1 + 2][cand == dummy] = -1
-        self._sm_table = table
+        self._sm_table = np.ascontiguousarray(np.moveaxis(table, -1, 0))  # (F, S1, Kc)
         self._sm_Cm = Cm1
         self._sm_tid = cand
 
@@ -465,7 +465,7 @@ class AnimatorGroup:
         self._n_all = np.arange(N, dtype=np.intp)
         self.last_sample_count = 0
         self._state_base2 = (np.arange(N, dtype=np.intp) * S1)[:, None]
-        self._param_base4 = (np.arange(N, dtype=np.intp) * (self.P + 1))[:, None, None, None]
+        self._param_base4 = (np.arange(N, dtype=np.intp) * (self.P + 1))[None, :, None, None]
         self._params_flat = self.params.reshape(-1)
         self._pw = np.empty((N * L * 2 * W, 4))
         self._buffers: dict[str, np.ndarray] = {}
@@ -709,22 +709,24 @@ class AnimatorGroup:
     def _state_machine_vectorised(self) -> list:
         """The same rules as ``_state_machine_python``, evaluated for all characters at once.
 
-        One gather of the per-state candidate table gives every candidate's conditions
-        (``sign * x > thr``), exit time, target and self-transition flag."""
+        One gather of the per-state candidate table (fields first, so that every field is a
+        contiguous (N, L', Kc) block) gives every candidate's conditions (``sign * x > thr``),
+        exit time, target and self-transition flag."""
         li = self._sm_layers_arr
         st = self.states[:, li, 0] - self._state_base2  # (N, L') state ids
-        tab = self._sm_table.take(st, axis=0)  # (N, L', Kc, F)
+        tab = self._sm_table.take(st, axis=1)  # (F, N, L', Kc)
         Cm = self._sm_Cm
-        flat = tab[..., 2 * Cm : 3 * Cm].astype(np.intp)
+        flat = tab[2 * Cm : 3 * Cm].astype(np.intp)
         flat += self._param_base4
         x = self._params_flat.take(flat)
-        x *= tab[..., :Cm]
-        ok = np.all(x > tab[..., Cm : 2 * Cm], axis=3)
-        e = tab[..., 3 * Cm]
+        x *= tab[:Cm]
+        np.greater(x, tab[Cm : 2 * Cm], out=x)
+        ok = np.logical_and.reduce(x, axis=0, dtype=bool)
         tau = self.tau[:, li, 0][..., None]
-        val = np.where(tab[..., 3 * Cm + 1] > 0.0, tau - np.floor(tau), tau)  # frac on loops when e < 1
-        ok &= val >= e
-        ok &= tab[..., 3 * Cm + 2] != st[..., None]
+        val = np.floor(tau) * tab[3 * Cm + 1]  # frac(tau) on loops when e < 1, else tau
+        np.subtract(tau, val, out=val)
+        ok &= val >= tab[3 * Cm]
+        ok &= tab[3 * Cm + 2] != st[..., None]
         if self._n_fading:
             ok &= ((self.fade[:, li] >= 1.0) | self.interruptible[:, li])[..., None]
         hit = ok.any(axis=2)
