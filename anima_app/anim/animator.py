@@ -867,6 +867,7 @@ class AnimatorGroup:
         Yr = Y[:, : self._R4].reshape(M, 4, self._R)
         n = np.einsum("mcj,mcj->mj", Yr, Yr, out=self._work("n", M, (self._R,)))
         np.sqrt(n, out=n)
+        np.maximum(n, 1e-300, out=n)  # a degenerate row gives 0, never NaN
         np.divide(w[:, None], n, out=n)
         if not self._F_trivial:
             nl = q // 2
@@ -932,6 +933,7 @@ class AnimatorGroup:
         Br = B[:, : self._R4].reshape(N, 4, self._R)
         n2 = np.einsum("ncj,ncj->nj", Br, Br, out=self._n2)
         np.sqrt(n2, out=n2)
+        np.maximum(n2, 1e-300, out=n2)
         Br /= n2[:, None, :]
         if self._all_rot:
             self._in_q[...] = Br
