@@ -454,6 +454,7 @@ class AnimatorGroup:
         self._in_q = job.in_q.transpose(1, 0, 2)  # (N, 4, J) view, the blend writes it
         self.local_pose = Pose(job.in_t.transpose(1, 2, 0), job.in_q.transpose(1, 2, 0), job.in_s.transpose(1, 2, 0))
         self.curves = self._blended[:, bank.n_pose_cols :]
+        self._curve_index = {n: i for i, n in enumerate(bank.curve_names)}  # names resolved once
         self._R4 = 4 * R
         # translations / scales that vary: where they go in the job's inputs
         T, S = len(bank.trans_joints), len(bank.scale_joints)
@@ -552,8 +553,9 @@ class AnimatorGroup:
         return int(layer)
 
     def curve(self, name: str) -> np.ndarray:
-        """The blended value of a float curve for every character (N,), after ``update``."""
-        k = self.bank.curve_index(name)
+        """The blended value of a float curve for every character (N,), after ``update``
+        (a view, overwritten by the next update)."""
+        k = self._curve_index.get(name)
         if k is None:
             raise JobError(f"no curve named {name!r} (curves: {', '.join(self.bank.curve_names) or 'none'})")
         return self.curves[:, k]
