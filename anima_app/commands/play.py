@@ -1,17 +1,125 @@
-"""``anima``: play the test scene in a GLFW window (being built: see issue 2)."""
+"""``anima``: the test scene in a window, with a free-fly camera.
+
+Controls: mouse to look (the cursor is captured), W A S D or the arrow keys to move,
+E / Space up, Q / C down, Shift faster, Esc quits.
+
+The loop (``anima_app.loop``) steps the simulation at a fixed 60 Hz and renders each
+frame interpolated between the last two simulation states. ``--frames N --screenshot
+out.png`` runs exactly N frames, each counted as one 60 Hz step (a deterministic run for
+tests), saves the last frame and quits. Without a display it exits with status 2 and
+points to ``anima shot`` and ``xvfb-run -a anima``.
+"""
 
 from __future__ import annotations
 
 import argparse
 
 from ..errors import AnimaError
+from ..game.freefly import FlyState, FreeFly, camera_view, lerp
+from ..input import InputState
+from ..loop import SIM_DT, FixedStepLoop, Interpolated
+from ..render.offscreen import save_png
+from ..render.scene_render import SceneRender, clip_planes
+
+DEFAULT_SCENE = "scenes/test_scene.json"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scene", default="scenes/test_scene.json", help="scene file")
-    parser.add_argument("--frames", type=int, default=0, help="quit after N frames (0: run until closed)")
-    parser.add_argument("--screenshot", default=None, help="save the last frame to this PNG")
+    parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
+    parser.add_argument("--view", default=None, metavar="NAME",
+                        help="camera preset to start from (default: overview)")
+    parser.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
+    parser.add_argument("--samples", default="4", metavar="N", help="MSAA samples (default 4)")
+    parser.add_argument("--frames", type=int, default=0,
+                        help="quit after N frames, each one 60 Hz step (0: run until closed)")
+    parser.add_argument("--screenshot", default=None, metavar="PNG", help="save the last frame to this PNG")
+
+
+class FreeFlyApp:
+    """The scene with a free-fly camera: simulation step and render, apart."""
+
+    def __init__(self, window, scene: SceneRender, renderer, start: FlyState, fov: float):
+        self.window = window
+        self.scene = scene
+        self.renderer = renderer
+        self.fly = FreeFly()
+        self.state = Interpolated(start)
+        self.fov = fov
+        self.input = InputState()
+        self._consumed = False
+        self.last_rgb = None
+
+    def set_input(self, inp: InputState) -> None:
+        self.input = inp
+        self._consumed = False
+
+    def step(self, dt: float) -> None:
+        inp = self.input
+        if self._consumed:  # the mouse motion of a frame counts once, in its first step
+            inp = InputState(inp.held, frozenset(), 0.0, 0.0, inp.buttons)
+        self._consumed = True
+        self.state.push(self.fly.step(self.state.current, inp, dt))
+
+    def render(self, alpha: float) -> None:
+        target = self.window.target
+        if target.empty:  # minimised: nothing to draw
+            return
+        s = self.state.get(alpha, lerp)
+        near, far = clip_planes(s.position, self.scene.bounds)
+        cam = camera_view(s, fov_y_deg=self.fov, aspect=target.aspect, near=near, far=far)
+        self.renderer.draw(self.scene.frame_view(cam), target)
 
 
 def run(args: argparse.Namespace) -> int:
-    raise AnimaError("the window is not built yet")
+    from ..commands.shot import DEFAULT_VIEW, parse_samples, parse_size, resolve_scene
+    from ..render.renderer import Renderer
+    from ..render.window import NO_DISPLAY_HINT, NoDisplayError, Window, display_available
+    from ..scene import load_scene
+
+    if not display_available():  # say so before loading anything
+        raise NoDisplayError(f"no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_HINT}")
+
+    size = parse_size(args.size)
+    samples = parse_samples(args.samples)
+    if args.frames < 0:
+        raise AnimaError(f"--frames must be >= 0, got {args.frames}")
+    if args.screenshot and not args.frames:
+        raise AnimaError("--screenshot needs --frames N (the frame to save)")
+    scene_def = load_scene(resolve_scene(args.scene))   # validate the file before opening a window
+
+    scripted = args.frames > 0
+    with Window(size, "7S-Anima", samples=samples, vsync=not scripted) as window:
+        renderer = Renderer(window.ctx)
+        scene = SceneRender.upload(renderer, scene_def)
+        if args.view is not None:
+            spec = scene.preset(args.view)
+        elif scene.cameras:
+            spec = scene.cameras.get(DEFAULT_VIEW) or next(iter(scene.cameras.values()))
+        else:
+            spawn = scene_def.spawn.position
+            from ..render.scene_render import CameraSpec
+            spec = CameraSpec(spawn + [0.0, 2.0, 5.0], spawn + [0.0, 1.0, 0.0], 60.0)
+        app = FreeFlyApp(window, scene, renderer, FlyState.looking_at(spec.eye, spec.look_at), spec.fov_deg)
+        loop = FixedStepLoop(app.step, app.render)
+        last = window.time()
+        while not window.should_close:
+            inp = window.poll()
+            if "escape" in inp.pressed:
+                break
+            app.set_input(inp)
+            if window.target.empty:
+                window.wait(0.1)   # minimised: do not spin
+                last = window.time()
+                continue
+            now = window.time()
+            loop.tick(SIM_DT if scripted else now - last)
+            last = now
+            if scripted and loop.frames >= args.frames:
+                if args.screenshot:
+                    out = save_png(window.target.read_rgb(), args.screenshot)
+                    w, h = window.target.size
+                    print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
+                break
+            window.swap()
+        renderer.release()
+    return 0

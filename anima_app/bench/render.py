@@ -1,0 +1,104 @@
+"""``anima bench render``: frame time of the static test scene, headless.
+
+For each size it draws the scene from a camera preset (default ``overview``) through the
+same renderer the window uses, into an offscreen MSAA target, with ``ctx.finish()`` after
+each frame so the GPU (or llvmpipe's CPU) work is counted, and reports the median and p95:
+
+* ``full``: the static shadow maps are re-rendered every frame (the shadow pass included,
+  as when the light or the near shadow cascade moves every frame);
+* ``cached``: the cached static shadow map is reused (the common case: the near cascade
+  only moves when the camera has travelled about 1/8 of its width);
+* ``shadow_pass``: the shadow pass alone (both cascades).
+
+    anima bench render --sizes 1280x720,640x360 --frames 60 --json
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..commands.shot import DEFAULT_SCENE, DEFAULT_VIEW, parse_samples, parse_size, resolve_scene
+from ..errors import AnimaError
+from ..render.offscreen import HeadlessRenderer
+from ..render.scene_render import SceneRender
+from .timing import format_table, summary_ms
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--sizes", default="1280x720,640x360", help="comma-separated WxH list")
+    parser.add_argument("--frames", type=int, default=60, help="timed frames per case (default 60)")
+    parser.add_argument("--warmup", type=int, default=5, help="untimed frames first (default 5)")
+    parser.add_argument("--samples", default="4", help="MSAA samples (default 4)")
+    parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
+    parser.add_argument("--view", default=DEFAULT_VIEW, help="camera preset (default overview)")
+
+
+def _time_frames(hr: HeadlessRenderer, fn, frames: int, warmup: int):
+    import time
+
+    import numpy as np
+
+    ctx = hr.ctx
+    for _ in range(warmup):
+        fn()
+        ctx.finish()
+    out = np.empty(frames)
+    for i in range(frames):
+        t0 = time.perf_counter()
+        fn()
+        ctx.finish()
+        out[i] = time.perf_counter() - t0
+    return out
+
+
+def run(args: argparse.Namespace) -> dict:
+    sizes = [parse_size(s.strip(), "--sizes") for s in str(args.sizes).split(",") if s.strip()]
+    if not sizes:
+        raise AnimaError("--sizes: give at least one WxH")
+    if args.frames < 1:
+        raise AnimaError(f"--frames must be >= 1, got {args.frames}")
+    samples = parse_samples(args.samples)
+    path = resolve_scene(args.scene)
+    from ..scene import load_scene
+
+    scene_def = load_scene(path)
+    figures: dict = {"scene": str(path), "view": args.view, "frames": args.frames}
+    rows = []
+    with HeadlessRenderer(sizes[0], samples) as hr:
+        scene = SceneRender.upload(hr.renderer, scene_def)
+        spec = scene.preset(args.view)
+        shadows = hr.renderer.shadows
+        figures.update(renderer=hr.ctx.info.get("GL_RENDERER", "?"), samples=hr.target.samples or 1,
+                       shadow_map=shadows.settings.size, pcf_taps=hr.renderer.settings.pcf_taps,
+                       triangles=scene.static.triangle_count)
+        for size in sizes:
+            hr.resize(size)
+            view = scene.frame_view(scene.camera(spec, hr.target.aspect))
+
+            def frame_full(view=view):
+                shadows.invalidate()
+                hr.draw(view)
+                hr.target.resolve()
+
+            def frame_cached(view=view):
+                hr.draw(view)
+                hr.target.resolve()
+
+            def shadow_pass(view=view):
+                shadows.invalidate()
+                shadows.update(view.camera, view.environment.sun_direction, view.static)
+
+            key = f"{size[0]}x{size[1]}"
+            fig = {}
+            for name, fn in (("full", frame_full), ("cached", frame_cached), ("shadow_pass", shadow_pass)):
+                s = summary_ms(_time_frames(hr, fn, args.frames, args.warmup))
+                fig[f"{name}_median_ms"] = s["median_ms"]
+                fig[f"{name}_p95_ms"] = s["p95_ms"]
+            figures[key] = fig
+            rows.append([key, fig["full_median_ms"], fig["full_p95_ms"], fig["cached_median_ms"],
+                         fig["cached_p95_ms"], fig["shadow_pass_median_ms"]])
+    print(f"static scene {path} ({figures['triangles']} triangles), view {args.view!r}, "
+          f"{figures['samples']}x MSAA, shadow map 2 x {figures['shadow_map']}^2, {figures['renderer']}")
+    headers = ["size", "full med ms", "full p95", "cached med ms", "cached p95", "shadow pass ms"]
+    print(format_table(headers, rows))
+    return figures

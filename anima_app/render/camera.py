@@ -1,0 +1,126 @@
+"""Camera matrices (column-vector convention, as in anima_app.mathx) and projection helpers.
+
+``look_at`` gives a right-handed view matrix (the camera looks down its -Z); ``perspective``
+an OpenGL clip matrix (NDC depth -1..1). :class:`CameraView` is the camera of one frame;
+``project`` maps world points to pixel coordinates of an image whose top row is row 0
+(as ``RenderTarget.read_rgb`` returns it), which is what pixel tests need.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AnimaError
+
+WORLD_UP = np.array([0.0, 1.0, 0.0])
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v
+
+
+def look_at(eye, target, up=WORLD_UP) -> np.ndarray:
+    """View matrix of a camera at ``eye`` looking at ``target`` (4x4 float64).
+
+    ``up`` is a hint; when the view direction is (nearly) parallel to it, +Z or +X is used
+    instead, so looking straight down still gives a valid matrix.
+    """
+    eye = np.asarray(eye, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    f = target - eye
+    if not np.all(np.isfinite(f)) or np.linalg.norm(f) < 1e-9:
+        raise AnimaError(f"camera eye {eye.tolist()} and look-at point {target.tolist()} must differ")
+    f = _unit(f)
+    up = np.asarray(up, dtype=np.float64)
+    for hint in (up, np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])):
+        s = np.cross(f, hint)
+        if np.linalg.norm(s) > 1e-6:
+            break
+    s = _unit(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL perspective projection (vertical field of view in degrees)."""
+    f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def orthographic(left, right, bottom, top, near, far) -> np.ndarray:
+    """OpenGL orthographic projection of the box [l,r]x[b,t] and view depth [near, far]."""
+    m = np.eye(4)
+    m[0, 0] = 2.0 / (right - left)
+    m[1, 1] = 2.0 / (top - bottom)
+    m[2, 2] = -2.0 / (far - near)
+    m[0, 3] = -(right + left) / (right - left)
+    m[1, 3] = -(top + bottom) / (top - bottom)
+    m[2, 3] = -(far + near) / (far - near)
+    return m
+
+
+@dataclass(frozen=True, eq=False)
+class CameraView:
+    """The camera of one frame: matrices plus what the passes need (eye, fov, near/far)."""
+
+    view: np.ndarray         # (4, 4) world -> view
+    proj: np.ndarray         # (4, 4) view -> clip
+    eye: np.ndarray          # (3,) world position
+    fov_y_deg: float
+    aspect: float
+    near: float
+    far: float
+
+    @classmethod
+    def look(cls, eye, target, *, fov_y_deg: float = 60.0, aspect: float = 16 / 9,
+             near: float = 0.05, far: float = 500.0) -> CameraView:
+        eye = np.asarray(eye, dtype=np.float64)
+        return cls(look_at(eye, target), perspective(fov_y_deg, aspect, near, far), eye,
+                   float(fov_y_deg), float(aspect), float(near), float(far))
+
+    @property
+    def view_proj(self) -> np.ndarray:
+        return self.proj @ self.view
+
+    @property
+    def forward(self) -> np.ndarray:
+        """Unit view direction in world space."""
+        return -self.view[2, :3]
+
+    def project(self, points_ws, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates (x right, y down from the top row) and view depth of world points.
+
+        Returns ``(xy (N, 2) float, depth (N,))``; depth <= 0 means behind the camera.
+        """
+        p = np.asarray(points_ws, dtype=np.float64).reshape(-1, 3)
+        h = np.concatenate((p, np.ones((p.shape[0], 1))), axis=1) @ self.view_proj.T
+        w = h[:, 3:4]
+        ndc = h[:, :2] / np.where(np.abs(w) < 1e-12, 1e-12, w)
+        W, H = size
+        xy = np.stack(((ndc[:, 0] * 0.5 + 0.5) * W, (0.5 - ndc[:, 1] * 0.5) * H), axis=1)
+        return xy, w[:, 0]
+
+    def frustum_corners(self, near: float, far: float) -> np.ndarray:
+        """(8, 3) world corners of the frustum slice between view distances near and far."""
+        ty = math.tan(math.radians(self.fov_y_deg) / 2.0)
+        tx = ty * self.aspect
+        inv = np.linalg.inv(self.view)
+        out = []
+        for d in (near, far):
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    out.append(inv @ np.array([sx * tx * d, sy * ty * d, -d, 1.0]))
+        return np.array(out)[:, :3]

@@ -1,0 +1,330 @@
+"""The renderer: draws a :class:`~anima_app.render.frame.FrameView` into a render target.
+
+Passes of one frame (``Renderer.draw``):
+
+1. shadows: fit the two sun cascades, re-render a cascade's static depth only if its key
+   changed, draw dynamic casters into a copy (``anima_app.render.shadow``);
+2. lit pass: static scene (one draw of the merged meshes), then dynamic objects and
+   characters; flat per-face normals, vertex colours, sun * shadow + hemispheric ambient,
+   distance fog, sRGB output (``static.vert`` + ``lit.frag``);
+3. debug lines;
+4. sky: a full-screen triangle at the far plane fills the pixels no geometry covered.
+
+The renderer knows nothing of game state. It owns GPU resources only: programs (through a
+per-context :class:`ShaderLibrary`), the shadow maps, uploaded meshes.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+
+from ..geometry import MeshData, merge
+from .color import srgb_to_linear
+from .context import RenderTarget
+from .frame import Environment, FrameView
+from .shaders import ShaderLibrary
+from .shadow import ShadowMaps, ShadowSettings, _mat
+
+_VERSION = itertools.count(1)
+VERTEX_FORMAT = "3f 3f 3f"
+VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Renderer quality settings."""
+
+    shadows: ShadowSettings = field(default_factory=ShadowSettings)
+    horizon_fog: float = 0.6   # how much fog colour gathers at the sky's horizon (0..1)
+    pcf_taps: int = 9          # shadow filter taps per fragment: 9 (smooth) or 4 (cheaper)
+
+    def __post_init__(self):
+        if self.pcf_taps not in (4, 9):
+            raise ValueError(f"pcf_taps must be 4 or 9, got {self.pcf_taps}")
+        if not 0.0 <= self.horizon_fog <= 1.0:
+            raise ValueError(f"horizon_fog must be in 0..1, got {self.horizon_fog}")
+
+
+class GpuMesh:
+    """Triangles uploaded once: interleaved position / normal / linear colour + indices.
+
+    Shadow casters come first in the index buffer, so the depth pass draws the first
+    ``shadow_index_count`` indices and the lit pass all ``index_count``.
+    """
+
+    def __init__(self, ctx: moderngl.Context, lit_prog, shadow_prog, meshes: list[MeshData], name: str):
+        meshes = [m for m in meshes if m.indices.size]
+        casters = [m for m in meshes if m.cast_shadows]
+        others = [m for m in meshes if not m.cast_shadows]
+        merged = merge(name, casters + others)
+        self.name = name
+        self.version = next(_VERSION)
+        self.index_count = int(merged.indices.size)
+        self.shadow_index_count = int(sum(m.indices.size for m in casters))
+        self.triangle_count = self.index_count // 3
+        self.mesh_count = len(meshes)
+        if merged.positions.shape[0]:
+            p = merged.positions
+            self.bounds = (p.min(axis=0).astype(float), p.max(axis=0).astype(float))
+        else:
+            self.bounds = (np.zeros(3), np.zeros(3))
+        data = np.concatenate(
+            (merged.positions, merged.normals, srgb_to_linear(merged.colors[:, :3])), axis=1
+        ).astype(np.float32)
+        self._objects = []
+        if self.index_count:
+            self.vbo = ctx.buffer(data.tobytes())
+            self.ibo = ctx.buffer(merged.indices.astype(np.uint32).tobytes())
+            self.vao_lit = ctx.vertex_array(lit_prog, [(self.vbo, VERTEX_FORMAT, *VERTEX_ATTRS)],
+                                            index_buffer=self.ibo, index_element_size=4)
+            self.vao_shadow = ctx.vertex_array(shadow_prog, [(self.vbo, "3f 24x", "in_position")],
+                                               index_buffer=self.ibo, index_element_size=4)
+            self._objects = [self.vao_lit, self.vao_shadow, self.vbo, self.ibo]
+
+    def draw_lit(self) -> None:
+        if self.index_count:
+            self.vao_lit.render(moderngl.TRIANGLES, vertices=self.index_count)
+
+    def draw_depth(self) -> None:
+        if self.shadow_index_count:
+            self.vao_shadow.render(moderngl.TRIANGLES, vertices=self.shadow_index_count)
+
+    def release(self) -> None:
+        for obj in self._objects:
+            obj.release()
+        self._objects = []
+        self.index_count = self.shadow_index_count = 0
+
+
+class StaticScene(GpuMesh):
+    """The static scene, uploaded once (``Renderer.upload_static``); a handle for FrameView.
+
+    ``version`` is unique per upload: the shadow cache keys on it. ``bounds`` is the
+    (min (3,), max (3,)) of all its vertices.
+    """
+
+
+class MeshInstance:
+    """A rigid mesh drawn anew each frame with a model matrix (a :class:`DynamicDrawable`)."""
+
+    def __init__(self, mesh: GpuMesh, model: np.ndarray | None = None, casts_shadow: bool = True):
+        self.mesh = mesh
+        self.model = np.eye(4) if model is None else np.asarray(model, dtype=np.float64)
+        self.casts_shadow = casts_shadow
+
+    def draw_shadow(self, shadows: ShadowMaps, light_vp: np.ndarray) -> None:
+        prog = shadows.program
+        prog["u_light_vp"].write(_mat(light_vp))
+        prog["u_model"].write(_mat(self.model))
+        self.mesh.draw_depth()
+
+    def draw_color(self, pass_ctx: PassContext) -> None:
+        prog = pass_ctx.lit_program
+        prog["u_model"].write(_mat(self.model))
+        nm = np.linalg.inv(self.model[:3, :3]).T
+        prog["u_normal_matrix"].write(np.ascontiguousarray(nm.T.astype(np.float32)).tobytes())
+        self.mesh.draw_lit()
+        prog["u_model"].write(_mat(np.eye(4)))
+        prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
+
+
+@dataclass
+class PassContext:
+    """What a dynamic drawable sees in the lit pass: the renderer, the frame, the program
+    with all lighting uniforms set. ``prepare_lit(program)`` sets the same uniforms (and
+    shadow textures) on another program that uses ``lit.frag`` (e.g. a skinned one)."""
+
+    renderer: Renderer
+    view: FrameView
+    lit_program: moderngl.Program
+
+    def prepare_lit(self, program: moderngl.Program) -> None:
+        self.renderer._set_lit_uniforms(program, self.view)
+
+
+@dataclass
+class FrameStats:
+    drawn: bool = False
+    shadow_static_renders: int = 0
+    triangles: int = 0
+
+
+class Renderer:
+    """Draws FrameViews. One per GL context; create it after the context is current."""
+
+    def __init__(self, ctx: moderngl.Context, settings: RenderSettings | None = None,
+                 shaders: ShaderLibrary | None = None):
+        self.ctx = ctx
+        self.settings = settings or RenderSettings()
+        self.shaders = shaders or ShaderLibrary(ctx)
+        self.lit_defines = {"SHADOW_PCF_TAPS": self.settings.pcf_taps}
+        self.lit_program = self.shaders.program("static.vert", "lit.frag", defines=self.lit_defines)
+        self.sky_program = self.shaders.program("sky.vert", "sky.frag")
+        self.line_program = self.shaders.program("lines.vert", "lines.frag")
+        self.shadows = ShadowMaps(ctx, self.shaders, self.settings.shadows)
+        self._sky_vao = ctx.vertex_array(self.sky_program, [])
+        self._line_vbo: moderngl.Buffer | None = None
+        self._line_vao = None
+        self._line_capacity = 0
+        self._shadows_on = False
+        self.last_stats = FrameStats()
+
+    # -- resources ------------------------------------------------------------------------
+
+    def upload_static(self, meshes: list[MeshData]) -> StaticScene:
+        """Upload the static scene once: all meshes merged into one vertex and index buffer."""
+        return StaticScene(self.ctx, self.lit_program, self.shadows.program, list(meshes), "static")
+
+    def upload_mesh(self, meshes: list[MeshData] | MeshData, name: str = "mesh") -> GpuMesh:
+        """Upload a mesh to draw with a model matrix (``MeshInstance``)."""
+        ms = [meshes] if isinstance(meshes, MeshData) else list(meshes)
+        return GpuMesh(self.ctx, self.lit_program, self.shadows.program, ms, name)
+
+    # -- drawing --------------------------------------------------------------------------
+
+    def draw(self, view: FrameView, target: RenderTarget) -> FrameStats:
+        """Draw one frame. A 0x0 target (minimised window) draws nothing."""
+        stats = FrameStats()
+        self.last_stats = stats
+        if target.empty:
+            return stats
+        ctx = self.ctx
+        dynamic = [*view.dynamic, *view.characters]
+        static = view.static
+        shadows_on = bool(view.shadows and static is not None and (static.shadow_index_count or dynamic))
+        if shadows_on:
+            before = sum(self.shadows.static_renders)
+            self.shadows.update(view.camera, view.environment.sun_direction, static,
+                                [d for d in dynamic if d.casts_shadow])
+            stats.shadow_static_renders = sum(self.shadows.static_renders) - before
+        self._shadows_on = shadows_on
+        if not target.use():
+            return stats
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        ctx.depth_func = "<"
+        fog = srgb_to_linear(view.environment.fog_color)
+        ctx.clear(*fog.tolist(), 1.0, depth=1.0)
+
+        prog = self.lit_program
+        self._set_lit_uniforms(prog, view)
+        prog["u_model"].write(_mat(np.eye(4)))
+        prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
+        if static is not None:
+            static.draw_lit()
+            stats.triangles += static.triangle_count
+        if dynamic:
+            pc = PassContext(self, view, prog)
+            for d in dynamic:
+                d.draw_color(pc)
+                self._set_lit_uniforms(prog, view)  # a drawable may have used other programs
+
+        if view.lines is not None and len(view.lines):
+            self._draw_lines(view)
+        self._draw_sky(view)
+        stats.drawn = True
+        return stats
+
+    def _set_lit_uniforms(self, prog: moderngl.Program, view: FrameView) -> None:
+        env: Environment = view.environment
+        cam = view.camera
+        _set(prog, "u_view_proj", _mat(cam.view_proj))
+        _set_env(prog, env, cam.eye)
+        on = self._shadows_on
+        _set(prog, "u_shadows_enabled", int(on))
+        if on:
+            st = self.settings.shadows
+            c0, c1 = self.shadows.cascades
+            self.shadows.texture.use(1)
+            _set(prog, "u_shadow_atlas", 1)
+            _set(prog, "u_light_vp0", _mat(c0.light_vp))
+            _set(prog, "u_light_vp1", _mat(c1.light_vp))
+            _set(prog, "u_shadow_texel_ws", (c0.texel_ws, c1.texel_ws))
+            _set(prog, "u_shadow_depth_bias", (st.depth_bias * c0.texel_ws / c0.depth_range,
+                                               st.depth_bias * c1.texel_ws / c1.depth_range))
+            _set(prog, "u_shadow_normal_offset", st.normal_offset)
+            _set(prog, "u_shadow_map_size", float(st.size))
+        else:  # the sampler must still name a unit holding a depth texture
+            self.shadows.static_atlas.use(1)
+            _set(prog, "u_shadow_atlas", 1)
+
+    def _draw_sky(self, view: FrameView) -> None:
+        ctx = self.ctx
+        prog = self.sky_program
+        cam = view.camera
+        _set(prog, "u_inv_view_proj", _mat(np.linalg.inv(cam.view_proj)))
+        env = view.environment
+        _set_env(prog, env, cam.eye)
+        _set(prog, "u_sky_zenith", tuple(srgb_to_linear(env.sky_zenith).tolist()))
+        _set(prog, "u_sky_horizon", tuple(srgb_to_linear(env.sky_horizon).tolist()))
+        _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
+        _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
+        ground = float(view.static.bounds[0][1]) if view.static is not None else 0.0
+        _set(prog, "u_ground_height", ground)
+        ctx.depth_func = "<="
+        self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
+
+    def _draw_lines(self, view: FrameView) -> None:
+        seg = np.asarray(view.lines, dtype=np.float32).reshape(-1, 2, 3)
+        m = seg.shape[0]
+        col = view.line_colors
+        if col is None:
+            col = np.array([1.0, 0.0, 1.0, 1.0], np.float32)
+        col = np.asarray(col, dtype=np.float32)
+        if col.shape[-1] == 3:
+            col = np.concatenate((col, np.ones(col.shape[:-1] + (1,), np.float32)), axis=-1)
+        col = srgb_to_linear(np.broadcast_to(col.reshape(-1, 4) if col.ndim > 1 else col, (m, 4)))
+        data = np.concatenate((seg.reshape(-1, 3), np.repeat(col, 2, axis=0)), axis=1).astype(np.float32)
+        nbytes = data.nbytes
+        if self._line_capacity < nbytes:
+            if self._line_vbo is not None:
+                self._line_vao.release()
+                self._line_vbo.release()
+            self._line_capacity = max(nbytes, 2 * self._line_capacity, 4096)
+            self._line_vbo = self.ctx.buffer(reserve=self._line_capacity, dynamic=True)
+            self._line_vao = self.ctx.vertex_array(
+                self.line_program, [(self._line_vbo, "3f 4f", "in_position", "in_color")])
+        self._line_vbo.write(data.tobytes())
+        _set(self.line_program, "u_view_proj", _mat(view.camera.view_proj))
+        blend = bool(np.any(col[:, 3] < 1.0))
+        if blend:
+            self.ctx.enable(moderngl.BLEND)
+            self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self._line_vao.render(moderngl.LINES, vertices=2 * m)
+        if blend:
+            self.ctx.disable(moderngl.BLEND)
+
+    def release(self) -> None:
+        self.shadows.release()
+        self._sky_vao.release()
+        if self._line_vbo is not None:
+            self._line_vao.release()
+            self._line_vbo.release()
+        self.shaders.release()
+
+
+def _set(prog: moderngl.Program, name: str, value) -> None:
+    """Set a uniform if the program has it (unused uniforms are optimised away)."""
+    u = prog.get(name, None)
+    if u is None:
+        return
+    if isinstance(value, bytes):
+        u.write(value)
+    else:
+        u.value = value
+
+
+def _set_env(prog: moderngl.Program, env: Environment, eye) -> None:
+    lin = srgb_to_linear
+    _set(prog, "u_eye", tuple(np.asarray(eye, float).tolist()))
+    _set(prog, "u_sun_dir", tuple(env.sun_direction.tolist()))
+    _set(prog, "u_sun_radiance", tuple((lin(env.sun_color) * env.sun_intensity).tolist()))
+    _set(prog, "u_ambient_sky", tuple((lin(env.ambient_sky) * env.ambient_intensity).tolist()))
+    _set(prog, "u_ambient_ground", tuple((lin(env.ambient_ground) * env.ambient_intensity).tolist()))
+    _set(prog, "u_fog_color", tuple(lin(env.fog_color).tolist()))
+    _set(prog, "u_fog_range", (env.fog_start, env.fog_end))

@@ -1,0 +1,248 @@
+"""Sun shadow maps: two orthographic cascades, with the static scene's depth cached.
+
+Cascade 0 covers the near part of the view (camera distance ``near .. near_split``) with
+small texels, which is what a contact shadow under a foot needs. It is fitted to the
+bounding sphere of that frustum slice (so its size does not change as the camera turns)
+and its centre is snapped to a grid of 1/``snap_steps`` of its width in light space: the
+box does not move (and its cached depth stays valid) until the camera has moved about
+that far, and when it moves it moves by whole texels, so shadow edges do not shimmer.
+
+Cascade 1 covers the whole static scene (plus a margin above it for characters). It only
+changes with the light or the static geometry.
+
+Each cascade keeps the static scene's depth in a texture and re-renders it only when its
+key (light direction, static scene version, light-space box) changed. Dynamic casters
+(characters, moved meshes) are drawn every frame into a copy of that texture, so the
+static scene is not drawn again for them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from .camera import CameraView, orthographic
+from .shaders import ShaderLibrary
+
+
+@dataclass(frozen=True)
+class ShadowSettings:
+    """Shadow-map quality settings (see docs/rendering.md)."""
+
+    size: int = 2048                 # texels per side of each cascade
+    near_split: float = 8.0          # cascade 0 covers view distances up to this (metres)
+    snap_steps: int = 8              # cascade 0 moves in steps of 1/snap_steps of its width
+    normal_offset: float = 1.0       # lookup offset along the normal, in texels
+    depth_bias: float = 0.6          # constant depth bias, in texels of world size
+    caster_margin_up: float = 3.0    # room above the static scene for dynamic casters (m)
+
+    def __post_init__(self):
+        if self.size < 64 or self.size & (self.size - 1):
+            raise ValueError(f"shadow map size must be a power of two >= 64, got {self.size}")
+        if self.snap_steps < 2 or self.size % self.snap_steps:
+            raise ValueError("snap_steps must be >= 2 and divide the shadow map size")
+        if not self.near_split > 0:
+            raise ValueError("near_split must be > 0")
+
+
+def light_basis(direction) -> np.ndarray:
+    """Rotation (4x4) from world to light space: the light looks down its -Z along ``direction``."""
+    f = np.asarray(direction, dtype=np.float64)
+    f = f / np.linalg.norm(f)
+    hint = np.array([0.0, 1.0, 0.0]) if abs(f[1]) < 0.99 else np.array([0.0, 0.0, 1.0])
+    s = np.cross(f, hint)
+    s /= np.linalg.norm(s)
+    u = np.cross(s, f)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
+    return m
+
+
+def box_corners(lo, hi) -> np.ndarray:
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    idx = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=bool)
+    return np.where(idx, hi, lo)
+
+
+def slice_bounding_sphere(camera: CameraView, near: float, far: float) -> tuple[np.ndarray, float]:
+    """Smallest sphere around the frustum slice [near, far] of ``camera`` (centre, radius).
+
+    It depends on the fov, aspect and distances only, not on where the camera looks.
+    """
+    ty = math.tan(math.radians(camera.fov_y_deg) / 2.0)
+    k2 = ty * ty * (1.0 + camera.aspect * camera.aspect)  # squared corner slope
+    a2, b2 = near * near * k2, far * far * k2
+    z = (far * far + b2 - near * near - a2) / (2.0 * (far - near))
+    z = min(max(z, near), far)
+    r = math.sqrt((far - z) ** 2 + b2)
+    return camera.eye + camera.forward * z, r
+
+
+@dataclass
+class Cascade:
+    """One shadow cascade: its light matrix and the cache key of its static depth."""
+
+    index: int
+    light_vp: np.ndarray | None = None
+    texel_ws: float = 0.0
+    depth_range: float = 1.0
+    key: tuple | None = None
+
+
+class ShadowMaps:
+    """The two cascades of the sun's shadow and the passes that fill them.
+
+    Both cascades live side by side in one depth texture (``static_atlas``, 2N x N; cascade
+    i is the viewport (i*N, 0, N, N)). ``update(camera, sun_direction, static, dynamic)``
+    fits the cascades, re-renders a cascade's static depth only when its key changed, and
+    when there are dynamic casters copies the static atlas into ``frame_atlas`` and draws
+    them there. ``texture`` is the atlas the lit pass samples this frame.
+
+    ``static_renders`` counts static re-renders per cascade and ``dynamic_renders`` the
+    frames with dynamic casters, so tests and the benchmark can see what the cache saved.
+    """
+
+    def __init__(self, ctx: moderngl.Context, shaders: ShaderLibrary, settings: ShadowSettings | None = None):
+        self.ctx = ctx
+        self.settings = settings or ShadowSettings()
+        self._prog = shaders.program("shadow.vert", "shadow.frag")
+        self._copy_prog = shaders.program("fullscreen.vert", "depth_copy.frag")
+        self._copy_vao = ctx.vertex_array(self._copy_prog, [])
+        n = self.settings.size
+        self.static_atlas = self._depth_texture((2 * n, n))
+        self._static_fbo = ctx.framebuffer(depth_attachment=self.static_atlas)
+        self.frame_atlas: moderngl.Texture | None = None
+        self._frame_fbo: moderngl.Framebuffer | None = None
+        self.cascades = [Cascade(0), Cascade(1)]
+        self.has_dynamic = False
+        self.static_renders = [0, 0]
+        self.dynamic_renders = 0
+
+    def _depth_texture(self, size) -> moderngl.Texture:
+        tex = self.ctx.depth_texture(size)
+        tex.compare_func = "<="
+        tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        tex.repeat_x = tex.repeat_y = False
+        return tex
+
+    @property
+    def texture(self) -> moderngl.Texture:
+        """The atlas the lit pass samples this frame (static, or static + dynamic casters)."""
+        return self.frame_atlas if self.has_dynamic and self.frame_atlas is not None else self.static_atlas
+
+    def invalidate(self) -> None:
+        """Force the next update to re-render the static depth (both cascades)."""
+        for c in self.cascades:
+            c.key = None
+
+    # -- fitting -------------------------------------------------------------------------
+
+    def fit(self, camera: CameraView, sun_direction, scene_bounds) -> list[tuple]:
+        """Light matrices of both cascades: [(light_vp, texel_ws, depth_range, box key), ...]."""
+        st = self.settings
+        rot = light_basis(sun_direction)
+        lo, hi = np.asarray(scene_bounds[0], float), np.asarray(scene_bounds[1], float).copy()
+        hi[1] += st.caster_margin_up
+        corners = box_corners(lo, hi) @ rot[:3, :3].T       # light-space corners
+        depth = -corners[:, 2]
+        d_near, d_far = float(depth.min()) - 1.0, float(depth.max()) + 1.0
+        out = []
+        # cascade 0: snapped sphere of the near view slice
+        split = min(st.near_split, camera.far)
+        centre, r = slice_bounding_sphere(camera, camera.near, split)
+        R = r / (1.0 - math.sqrt(2.0) / st.snap_steps)
+        step = 2.0 * R / st.snap_steps
+        c_ls = rot[:3, :3] @ centre
+        ix, iy = (int(v) for v in np.round(c_ls[:2] / step))
+        cx, cy = ix * step, iy * step
+        proj0 = orthographic(cx - R, cx + R, cy - R, cy + R, d_near, d_far)
+        out.append((proj0 @ rot, 2.0 * R / st.size, d_far - d_near, (ix, iy, round(R, 6))))
+        # cascade 1: the whole scene
+        x0, y0 = corners[:, :2].min(axis=0)
+        x1, y1 = corners[:, :2].max(axis=0)
+        side = max(x1 - x0, y1 - y0) * 1.02
+        mx, my = (x0 + x1) / 2, (y0 + y1) / 2
+        proj1 = orthographic(mx - side / 2, mx + side / 2, my - side / 2, my + side / 2, d_near, d_far)
+        out.append((proj1 @ rot, side / st.size, d_far - d_near, (round(side, 6),)))
+        return out
+
+    # -- rendering -----------------------------------------------------------------------
+
+    def update(self, camera: CameraView, sun_direction, static, dynamic=()) -> None:
+        """Bring both cascades up to date for this frame (see the class docstring)."""
+        fits = self.fit(camera, sun_direction, static.bounds)
+        light_key = tuple(np.round(np.asarray(sun_direction, float), 9).tolist())
+        ctx = self.ctx
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
+        ctx.depth_func = "<"
+        n = self.settings.size
+        keys = []
+        for cascade, (light_vp, texel, depth_range, box_key) in zip(self.cascades, fits):
+            keys.append((light_key, static.version, n, box_key))
+            cascade.light_vp, cascade.texel_ws, cascade.depth_range = light_vp, texel, depth_range
+        if any(c.key != k for c, k in zip(self.cascades, keys)):
+            # one full clear of the atlas is much cheaper than a scissored clear per cascade
+            # (on a software rasteriser), so a change of either redraws both
+            self._static_fbo.use()
+            ctx.viewport = (0, 0, 2 * n, n)
+            ctx.clear(depth=1.0)
+            for cascade, key in zip(self.cascades, keys):
+                ctx.viewport = (cascade.index * n, 0, n, n)
+                self._draw_static(cascade, static)
+                if cascade.key != key:
+                    self.static_renders[cascade.index] += 1
+                cascade.key = key
+        casters = [d for d in dynamic if getattr(d, "casts_shadow", True)]
+        self.has_dynamic = bool(casters)
+        if casters:
+            self._render_dynamic(casters)
+            self.dynamic_renders += 1
+
+    def _draw_static(self, cascade: Cascade, static) -> None:
+        if static.shadow_index_count:
+            self._prog["u_light_vp"].write(_mat(cascade.light_vp))
+            self._prog["u_model"].write(_mat(np.eye(4)))
+            static.draw_depth()
+
+    def _render_dynamic(self, casters) -> None:
+        ctx = self.ctx
+        n = self.settings.size
+        if self.frame_atlas is None:
+            self.frame_atlas = self._depth_texture((2 * n, n))
+            self._frame_fbo = ctx.framebuffer(depth_attachment=self.frame_atlas)
+        self._frame_fbo.use()
+        ctx.viewport = (0, 0, 2 * n, n)
+        # start from the cached static depth, copied texel for texel
+        src = self.static_atlas
+        src.compare_func = ""
+        src.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        src.use(0)
+        self._copy_prog["u_depth"].value = 0
+        ctx.depth_func = "1"  # always
+        self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.depth_func = "<"
+        src.compare_func = "<="
+        src.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        for cascade in self.cascades:
+            ctx.viewport = (cascade.index * n, 0, n, n)
+            for d in casters:
+                d.draw_shadow(self, cascade.light_vp)
+
+    @property
+    def program(self) -> moderngl.Program:
+        """The depth-only program for rigid meshes (u_light_vp, u_model)."""
+        return self._prog
+
+    def release(self) -> None:
+        for obj in (self._static_fbo, self.static_atlas, self._frame_fbo, self.frame_atlas, self._copy_vao):
+            if obj is not None:
+                obj.release()
+
+
+def _mat(m: np.ndarray) -> bytes:
+    """A column-vector 4x4 matrix as GLSL (column-major) float32 bytes."""
+    return np.ascontiguousarray(np.asarray(m, dtype=np.float32).T).tobytes()

@@ -1,0 +1,29 @@
+// Colour space helpers. All lighting happens in linear RGB; vertex and uniform colours
+// arrive linear (the renderer converts the scene's sRGB colours on upload). The output
+// framebuffer is a plain RGBA8 one, so the fragment shaders encode sRGB themselves.
+
+vec3 linear_to_srgb(vec3 c) {
+    c = clamp(c, 0.0, 1.0);
+    vec3 lo = c * 12.92;
+    vec3 hi = 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055;
+    return mix(hi, lo, vec3(lessThanEqual(c, vec3(0.0031308))));
+}
+
+// Hue-preserving highlight shoulder: values below KNEE pass unchanged; above it the
+// brightest channel rolls off smoothly toward 1 and the others scale with it, so a
+// strongly lit red platform stays red instead of clipping toward orange or white.
+const float TONEMAP_KNEE = 0.8;
+
+vec3 tonemap_shoulder(vec3 c) {
+    float m = max(max(c.r, c.g), c.b);
+    if (m <= TONEMAP_KNEE) {
+        return c;
+    }
+    float w = 1.0 - TONEMAP_KNEE;
+    float mapped = TONEMAP_KNEE + w * (1.0 - exp(-(m - TONEMAP_KNEE) / w));
+    return c * (mapped / m);
+}
+
+vec3 encode_output(vec3 linear_rgb) {
+    return linear_to_srgb(tonemap_shoulder(linear_rgb));
+}

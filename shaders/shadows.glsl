@@ -1,0 +1,80 @@
+// Sun shadows: two cascades of an orthographic shadow map, side by side in one depth
+// texture (an atlas of 2N x N texels: cascade 0 on the left half, cascade 1 on the right).
+//   cascade 0: a box around the near part of the view frustum (small texels, so the
+//              contact shadow under a foot is sharp); it is snapped to a coarse grid in
+//              light space, so it stays put (and its cached static depth stays valid)
+//              while the camera moves a little;
+//   cascade 1: the whole scene (the far field; static, so it is rendered once).
+// Each fragment samples one cascade only: cascade 0 where it lies inside it, cascade 1
+// elsewhere, with a dithered hand-over across the outer edge of cascade 0 (one lookup
+// per fragment instead of two: software rasterisers pay for both sides of a branch).
+// Acne is avoided by offsetting the lookup point along the surface normal (in texels of
+// the cascade used) plus a small depth bias; the shadow pass uses no culling tricks, so
+// thin and open meshes cast shadows too.
+
+uniform sampler2DShadow u_shadow_atlas;
+uniform mat4 u_light_vp0;             // world -> cascade 0 clip space
+uniform mat4 u_light_vp1;             // world -> cascade 1 clip space
+uniform vec2 u_shadow_texel_ws;       // world size of one texel, per cascade
+uniform vec2 u_shadow_depth_bias;     // depth bias in shadow-map depth units, per cascade
+uniform float u_shadow_normal_offset; // normal offset, in texels
+uniform float u_shadow_map_size;      // texels per side of one cascade
+uniform int u_shadows_enabled;
+
+const float CASCADE_BLEND = 0.08;     // width (uv of cascade 0) of the hand-over band
+
+#ifndef SHADOW_PCF_TAPS
+#define SHADOW_PCF_TAPS 9
+#endif
+
+// Percentage-closer filtering over hardware-filtered (bilinear) depth comparisons:
+// 9 taps one texel apart (a smooth 4x4-texel kernel) or 4 taps (3x3).
+float shadow_pcf(vec2 uv, float z, vec2 lo, vec2 hi) {
+    vec2 texel = vec2(0.5, 1.0) / u_shadow_map_size;   // atlas uv per texel
+    float sum = 0.0;
+#if SHADOW_PCF_TAPS == 4
+    for (int y = 0; y < 2; ++y) {
+        for (int x = 0; x < 2; ++x) {
+            vec2 p = clamp(uv + (vec2(x, y) - 0.5) * texel, lo, hi);
+            sum += texture(u_shadow_atlas, vec3(p, z));
+        }
+    }
+    return sum * 0.25;
+#else
+    for (int y = -1; y <= 1; ++y) {
+        for (int x = -1; x <= 1; ++x) {
+            vec2 p = clamp(uv + vec2(x, y) * texel, lo, hi);
+            sum += texture(u_shadow_atlas, vec3(p, z));
+        }
+    }
+    return sum * (1.0 / 9.0);
+#endif
+}
+
+// Fraction of sunlight reaching surface point p_ws with (unit, facing the viewer) normal n.
+float sun_visibility(vec3 p_ws, vec3 n) {
+    if (u_shadows_enabled == 0) {
+        return 1.0;
+    }
+    // offset more where the sun grazes the surface (that is where acne appears)
+    float grazing = clamp(1.0 - abs(dot(n, u_sun_dir)), 0.0, 1.0);
+    float k = u_shadow_normal_offset * (0.5 + grazing);
+    vec4 c0 = u_light_vp0 * vec4(p_ws + n * (u_shadow_texel_ws.x * k), 1.0);   // ortho: w == 1
+    vec2 uv0 = c0.xy * 0.5 + 0.5;
+    vec2 edge = min(uv0, 1.0 - uv0);
+    float inside0 = min(edge.x, edge.y);
+    // interleaved gradient noise: a fixed per-pixel dither for the cascade hand-over
+    float noise = fract(52.9829189 * fract(dot(gl_FragCoord.xy, vec2(0.06711056, 0.00583715))));
+    bool near = inside0 > CASCADE_BLEND * noise + 1.5 / u_shadow_map_size;
+    vec4 c = near ? c0 : u_light_vp1 * vec4(p_ws + n * (u_shadow_texel_ws.y * k), 1.0);
+    vec3 uvz = c.xyz * 0.5 + 0.5;
+    uvz.z -= near ? u_shadow_depth_bias.x : u_shadow_depth_bias.y;
+    if (any(lessThan(uvz.xy, vec2(0.0))) || any(greaterThan(uvz.xy, vec2(1.0))) || uvz.z >= 1.0) {
+        return 1.0;   // outside the shadow maps: nothing casts a shadow there
+    }
+    float half_texel = 0.5 / u_shadow_map_size;
+    float base = near ? 0.0 : 0.5;
+    vec2 lo = vec2(base + 0.5 * half_texel, half_texel);
+    vec2 hi = vec2(base + 0.5 - 0.5 * half_texel, 1.0 - half_texel);
+    return shadow_pcf(vec2(base + uvz.x * 0.5, uvz.y), uvz.z, lo, hi);
+}
