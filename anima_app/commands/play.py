@@ -36,28 +36,30 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 class FreeFlyApp:
-    """The scene with a free-fly camera: simulation step and render, apart."""
+    """The scene with a free-fly camera: simulation step and render, kept apart.
 
-    def __init__(self, window, scene: SceneRender, renderer, start: FlyState, fov: float):
+    ``step(dt)`` takes the next per-step input snapshot from ``inputs`` (anything with
+    ``state(step) -> InputState``: the window's live input or an input script) and
+    advances the camera; ``render(alpha)`` draws the camera interpolated between the last
+    two steps. Esc (pressed in a step) sets ``quit``.
+    """
+
+    def __init__(self, window, scene: SceneRender, renderer, inputs, start: FlyState, fov: float):
         self.window = window
         self.scene = scene
         self.renderer = renderer
+        self.inputs = inputs
         self.fly = FreeFly()
         self.state = Interpolated(start)
         self.fov = fov
-        self.input = InputState()
-        self._consumed = False
-        self.last_rgb = None
-
-    def set_input(self, inp: InputState) -> None:
-        self.input = inp
-        self._consumed = False
+        self.steps = 0
+        self.quit = False
 
     def step(self, dt: float) -> None:
-        inp = self.input
-        if self._consumed:  # the mouse motion of a frame counts once, in its first step
-            inp = InputState(inp.held, frozenset(), 0.0, 0.0, inp.buttons)
-        self._consumed = True
+        inp: InputState = self.inputs.state(self.steps)
+        self.steps += 1
+        if inp.went_down("ESCAPE"):
+            self.quit = True
         self.state.push(self.fly.step(self.state.current, inp, dt))
 
     def render(self, alpha: float) -> None:
@@ -73,12 +75,12 @@ class FreeFlyApp:
 def run(args: argparse.Namespace) -> int:
     from ..commands.shot import DEFAULT_VIEW, parse_samples, parse_size, resolve_scene
     from ..render.renderer import Renderer
+    from ..render.scene_render import CameraSpec
     from ..render.window import NO_DISPLAY_HINT, NoDisplayError, Window, display_available
     from ..scene import load_scene
 
     if not display_available():  # say so before loading anything
         raise NoDisplayError(f"no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_HINT}")
-
     size = parse_size(args.size)
     samples = parse_samples(args.samples)
     if args.frames < 0:
@@ -97,22 +99,19 @@ def run(args: argparse.Namespace) -> int:
             spec = scene.cameras.get(DEFAULT_VIEW) or next(iter(scene.cameras.values()))
         else:
             spawn = scene_def.spawn.position
-            from ..render.scene_render import CameraSpec
             spec = CameraSpec(spawn + [0.0, 2.0, 5.0], spawn + [0.0, 1.0, 0.0], 60.0)
-        app = FreeFlyApp(window, scene, renderer, FlyState.looking_at(spec.eye, spec.look_at), spec.fov_deg)
+        start = FlyState.looking_at(spec.eye, spec.look_at)
+        app = FreeFlyApp(window, scene, renderer, window.input, start, spec.fov_deg)
         loop = FixedStepLoop(app.step, app.render)
         last = window.time()
-        while not window.should_close:
-            inp = window.poll()
-            if "escape" in inp.pressed:
-                break
-            app.set_input(inp)
+        while not (window.should_close or app.quit):
+            window.poll()
             if window.target.empty:
-                window.wait(0.1)   # minimised: do not spin
+                window.wait(0.1)   # minimised: do not spin, do not simulate a backlog
                 last = window.time()
                 continue
             now = window.time()
-            loop.tick(SIM_DT if scripted else now - last)
+            loop.tick(SIM_DT if scripted else now - last)   # scripted: one step per frame
             last = now
             if scripted and loop.frames >= args.frames:
                 if args.screenshot:

@@ -54,18 +54,23 @@ class FreeFly:
     sensitivity: float = 0.0025     # radians per pixel of mouse motion
 
     def step(self, s: FlyState, inp: InputState, dt: float) -> FlyState:
-        yaw = s.yaw - inp.mouse_dx * self.sensitivity
-        pitch = max(-PITCH_LIMIT, min(PITCH_LIMIT, s.pitch - inp.mouse_dy * self.sensitivity))
+        dx, dy = inp.mouse_delta
+        yaw = s.yaw - dx * self.sensitivity
+        pitch = max(-PITCH_LIMIT, min(PITCH_LIMIT, s.pitch - dy * self.sensitivity))
         turned = FlyState(s.position, yaw, pitch)
-        fwd = inp.axis(("s", "down"), ("w", "up"))
-        side = inp.axis(("a", "left"), ("d", "right"))
-        vert = inp.axis(("q", "c"), ("e", "space"))
+        fwd = _axis(inp, ("S", "DOWN"), ("W", "UP"))
+        side = _axis(inp, ("A", "LEFT"), ("D", "RIGHT"))
+        vert = _axis(inp, ("Q", "C"), ("E", "SPACE"))
         move = turned.forward * fwd + turned.right * side + np.array([0.0, vert, 0.0])
         n = float(np.linalg.norm(move))
         if n > 1e-9:
-            speed = self.speed * (self.fast_factor if inp.down("shift") else 1.0)
+            speed = self.speed * (self.fast_factor if inp.held("LEFT_SHIFT", "RIGHT_SHIFT") else 1.0)
             move = move / max(n, 1.0) * speed * dt
         return FlyState(s.position + move, yaw, pitch)
+
+
+def _axis(inp: InputState, negative: tuple[str, ...], positive: tuple[str, ...]) -> float:
+    return float(inp.held(*positive)) - float(inp.held(*negative))
 
 
 def lerp(a: FlyState, b: FlyState, t: float) -> FlyState:

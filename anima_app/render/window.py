@@ -3,8 +3,9 @@
 ``Window(size, title)`` opens the window (MSAA through the window hint), makes its
 context current and wraps it in moderngl (``window.ctx``) with a
 :class:`~anima_app.render.context.WindowTarget` (``window.target``) whose size follows the
-framebuffer (0x0 while minimised). ``poll()`` processes events and returns the
-:class:`~anima_app.input.InputState` gathered since the previous poll.
+framebuffer (0x0 while minimised). ``poll()`` processes events; they go into
+``window.input``, a :class:`~anima_app.input.LiveInput`, from which the game loop takes one
+:class:`~anima_app.input.InputState` per simulation step (``window.input.state(step)``).
 
 Without a display (no ``DISPLAY`` / ``WAYLAND_DISPLAY``, or GLFW cannot initialise or make
 a window) it raises :class:`NoDisplayError`, whose message points to ``anima shot`` and
@@ -19,7 +20,7 @@ import glfw
 import moderngl
 
 from ..errors import AnimaError
-from ..input import InputState
+from ..input import KEYS, LiveInput
 from .context import GL_REQUIRE, WindowTarget
 
 NO_DISPLAY_HINT = (
@@ -32,17 +33,9 @@ class NoDisplayError(AnimaError):
     """There is no display to open a window on."""
 
 
-def _key_names() -> dict[int, str]:
-    names = {getattr(glfw, f"KEY_{c}"): c.lower() for c in "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"}
-    names.update({
-        glfw.KEY_SPACE: "space", glfw.KEY_ESCAPE: "escape", glfw.KEY_TAB: "tab",
-        glfw.KEY_ENTER: "enter", glfw.KEY_LEFT_SHIFT: "shift", glfw.KEY_RIGHT_SHIFT: "shift",
-        glfw.KEY_LEFT_CONTROL: "ctrl", glfw.KEY_RIGHT_CONTROL: "ctrl",
-        glfw.KEY_LEFT_ALT: "alt", glfw.KEY_RIGHT_ALT: "alt",
-        glfw.KEY_UP: "up", glfw.KEY_DOWN: "down", glfw.KEY_LEFT: "left", glfw.KEY_RIGHT: "right",
-    })
-    names.update({getattr(glfw, f"KEY_F{i}"): f"f{i}" for i in range(1, 13)})
-    return names
+def _key_codes() -> dict[int, str]:
+    """GLFW key code -> the input module's key name ("W", "LEFT_SHIFT", "F1", ...)."""
+    return {getattr(glfw, f"KEY_{name}"): name for name in KEYS if hasattr(glfw, f"KEY_{name}")}
 
 
 _BUTTONS = {
@@ -58,7 +51,8 @@ class Window:
     """A GLFW window with an OpenGL 3.3 core context and a moderngl wrapper around it."""
 
     def __init__(self, size: tuple[int, int] = (1280, 720), title: str = "7S-Anima", *,
-                 samples: int = 4, vsync: bool = True, capture_mouse: bool = True):
+                 samples: int = 4, vsync: bool = True, capture_mouse: bool = True,
+                 live_input: LiveInput | None = None):
         if not display_available():
             raise NoDisplayError(f"no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_HINT}")
         errors: list[str] = []
@@ -88,17 +82,15 @@ class Window:
         fb_w, fb_h = glfw.get_framebuffer_size(self._win)
         multisampled = int(self.ctx.info.get("GL_SAMPLE_BUFFERS", 0) or 0) > 0
         self.target = WindowTarget(self.ctx, (fb_w, fb_h), samples=int(samples) if multisampled else 0)
-        self._names = _key_names()
-        self._held: set[str] = set()
-        self._pressed: set[str] = set()
-        self._buttons: set[str] = set()
-        self._dx = self._dy = 0.0
+        self.input = live_input if live_input is not None else LiveInput()
+        self._codes = _key_codes()
         self._last_cursor: tuple[float, float] | None = None
         self.resized = False
         glfw.set_key_callback(self._win, self._on_key)
         glfw.set_mouse_button_callback(self._win, self._on_button)
         glfw.set_cursor_pos_callback(self._win, self._on_cursor)
         glfw.set_framebuffer_size_callback(self._win, self._on_resize)
+        glfw.set_scroll_callback(self._win, self._on_scroll)
         glfw.set_window_focus_callback(self._win, self._on_focus)
         self.mouse_captured = False
         if capture_mouse:
@@ -107,39 +99,34 @@ class Window:
     # -- events ---------------------------------------------------------------------------
 
     def _on_key(self, _win, key, _scancode, action, _mods):
-        name = self._names.get(key)
-        if name is None:
-            return
-        if action == glfw.PRESS:
-            self._held.add(name)
-            self._pressed.add(name)
-        elif action == glfw.RELEASE:
-            self._held.discard(name)
+        name = self._codes.get(key)
+        if name is not None and action in (glfw.PRESS, glfw.RELEASE):
+            self.input.key(name, action == glfw.PRESS)
 
     def _on_button(self, _win, button, action, _mods):
         name = _BUTTONS.get(button)
         if name is None:
             return
-        if action == glfw.PRESS:
-            self._buttons.add(name)
-            if not self.mouse_captured:
-                self.capture_mouse(True)
-        elif action == glfw.RELEASE:
-            self._buttons.discard(name)
+        if action == glfw.PRESS and not self.mouse_captured:
+            self.capture_mouse(True)   # a click gives mouse look back
+        self.input.button(name, action == glfw.PRESS)
 
     def _on_cursor(self, _win, x, y):
         if self._last_cursor is not None and self.mouse_captured:
-            self._dx += x - self._last_cursor[0]
-            self._dy += y - self._last_cursor[1]
+            self.input.mouse_move(x - self._last_cursor[0], y - self._last_cursor[1])
         self._last_cursor = (x, y)
+        if not self.mouse_captured:
+            self.input.mouse_pos(x, y)
+
+    def _on_scroll(self, _win, _dx, dy):
+        self.input.scroll(dy)
 
     def _on_resize(self, _win, w, h):
         self.target.resize((max(0, w), max(0, h)))
         self.resized = True
 
     def _on_focus(self, _win, focused):
-        if not focused:
-            self._held.clear()  # keys released while unfocused never report a release
+        self.input.focus(bool(focused))   # focus loss releases whatever was held
 
     def capture_mouse(self, on: bool) -> None:
         """Hide and lock the cursor for mouse look (raw motion where the platform has it)."""
@@ -151,14 +138,9 @@ class Window:
 
     # -- frame ----------------------------------------------------------------------------
 
-    def poll(self) -> InputState:
-        """Process pending events; the input gathered since the previous poll."""
+    def poll(self) -> None:
+        """Process pending window events (input goes to ``self.input``, resizes to ``target``)."""
         glfw.poll_events()
-        state = InputState(frozenset(self._held), frozenset(self._pressed), self._dx, self._dy,
-                           frozenset(self._buttons))
-        self._pressed.clear()
-        self._dx = self._dy = 0.0
-        return state
 
     def wait(self, timeout: float) -> None:
         """Sleep until an event arrives or ``timeout`` seconds pass (e.g. while minimised)."""
