@@ -17,7 +17,7 @@ uniform mat4 u_light_vp0;             // world -> cascade 0 clip space
 uniform mat4 u_light_vp1;             // world -> cascade 1 clip space
 uniform vec2 u_shadow_texel_ws;       // world size of one texel, per cascade
 uniform vec2 u_shadow_depth_bias;     // depth bias in shadow-map depth units, per cascade
-uniform float u_shadow_normal_offset; // normal offset, in texels
+uniform float u_shadow_normal_offset; // normal offset at grazing light, in texels
 uniform float u_shadow_map_size;      // texels per side of one cascade
 uniform int u_shadows_enabled;
 
@@ -56,9 +56,12 @@ float sun_visibility(vec3 p_ws, vec3 n) {
     if (u_shadows_enabled == 0) {
         return 1.0;
     }
-    // offset more where the sun grazes the surface (that is where acne appears)
-    float grazing = clamp(1.0 - abs(dot(n, u_sun_dir)), 0.0, 1.0);
-    float k = u_shadow_normal_offset * (0.5 + grazing);
+    // Offsetting the lookup by d along the normal clears the surface by d / cos(theta) in
+    // depth, and a filter reaching r texels needs r * tan(theta): so an offset of
+    // r * sin(theta) texels is enough at every angle theta between normal and sun, and
+    // nothing is offset (no peter-panning) where the sun shines straight on.
+    float cos_t = clamp(abs(dot(n, u_sun_dir)), 0.0, 1.0);
+    float k = u_shadow_normal_offset * sqrt(1.0 - cos_t * cos_t);
     vec4 c0 = u_light_vp0 * vec4(p_ws + n * (u_shadow_texel_ws.x * k), 1.0);   // ortho: w == 1
     vec2 uv0 = c0.xy * 0.5 + 0.5;
     vec2 edge = min(uv0, 1.0 - uv0);

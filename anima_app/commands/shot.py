@@ -144,16 +144,13 @@ def resolve_scene(name: str) -> Path:
 
 def shot_request(args: argparse.Namespace) -> ShotRequest:
     """Validate the options; every problem is an AnimaError naming the option."""
-    return ShotRequest(
-        scene=resolve_scene(args.scene),
-        view=args.view,
-        eye=parse_vec3(args.eye, "--eye") if args.eye is not None else None,
-        look_at=parse_vec3(args.look_at, "--look-at") if args.look_at is not None else None,
-        fov=parse_fov(args.fov),
-        size=parse_size(args.size),
-        samples=parse_samples(args.samples),
-        out=Path(args.out),
-    )
+    eye = parse_vec3(args.eye, "--eye") if args.eye is not None else None
+    look = parse_vec3(args.look_at, "--look-at") if args.look_at is not None else None
+    fov = parse_fov(args.fov)
+    size = parse_size(args.size)
+    samples = parse_samples(args.samples)
+    return ShotRequest(scene=resolve_scene(args.scene), view=args.view, eye=eye, look_at=look, fov=fov,
+                       size=size, samples=samples, out=Path(args.out))
 
 
 def load_scene_render(hr: HeadlessRenderer, path: Path) -> SceneRender:

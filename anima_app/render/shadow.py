@@ -35,8 +35,8 @@ class ShadowSettings:
     size: int = 2048                 # texels per side of each cascade
     near_split: float = 8.0          # cascade 0 covers view distances up to this (metres)
     snap_steps: int = 8              # cascade 0 moves in steps of 1/snap_steps of its width
-    normal_offset: float = 1.0       # lookup offset along the normal, in texels
-    depth_bias: float = 0.6          # constant depth bias, in texels of world size
+    normal_offset: float = 2.0       # lookup offset along the normal at grazing light, in texels
+    depth_bias: float = 0.5          # constant depth bias, in texels of world size
     caster_margin_up: float = 3.0    # room above the static scene for dynamic casters (m)
 
     def __post_init__(self):

@@ -1,0 +1,91 @@
+"""The fixed-step loop clock and the free-fly camera (deterministic: fixed dt, scripted input)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from anima_app.game.freefly import FlyState, FreeFly, camera_view, lerp
+from anima_app.input import InputState
+from anima_app.loop import SIM_DT, FixedStep, FixedStepLoop, Interpolated
+
+
+def test_fixed_step_runs_whole_steps_and_carries_the_rest():
+    c = FixedStep()
+    assert c.advance(SIM_DT * 0.5) == 0 and c.alpha == pytest.approx(0.5)
+    assert c.advance(SIM_DT * 0.75) == 1 and c.alpha == pytest.approx(0.25)
+    assert c.advance(SIM_DT * 2) == 2 and c.alpha == pytest.approx(0.25)
+    # over a second of uneven frames, exactly 60 steps
+    c = FixedStep()
+    rng = np.random.default_rng(1)
+    frames = rng.uniform(0.2, 1.8, 200)
+    frames *= 1.0 / frames.sum()
+    assert sum(c.advance(f) for f in frames) in (59, 60)
+    assert c.steps_total * SIM_DT + c.accumulator == pytest.approx(1.0)
+
+
+def test_a_long_hitch_is_capped():
+    c = FixedStep()
+    assert c.max_steps == 15
+    assert c.advance(3.0) == 15
+    assert c.dropped_time == pytest.approx(3.0 - 0.25, abs=SIM_DT)
+    assert 0.0 <= c.alpha < 1.0
+    assert c.advance(float("nan")) == 0 and c.advance(-1.0) == 0
+
+
+def test_loop_calls_step_then_render_with_alpha():
+    calls = []
+    loop = FixedStepLoop(lambda dt: calls.append(("step", dt)), lambda a: calls.append(("render", a)))
+    loop.tick(SIM_DT * 2.5)
+    assert [c[0] for c in calls] == ["step", "step", "render"]
+    assert calls[0][1] == SIM_DT and calls[-1][1] == pytest.approx(0.5)
+    assert loop.frames == 1
+
+
+def test_interpolation_between_last_two_states():
+    box = Interpolated(0.0)
+    box.push(1.0)
+    box.push(3.0)
+    assert box.get(0.25, lambda a, b, t: a + (b - a) * t) == pytest.approx(1.5)
+
+
+def keys(*names, dx=0.0, dy=0.0):
+    return InputState(keys=frozenset(names), mouse_delta=(dx, dy))
+
+
+def test_free_fly_moves_where_it_looks_and_shift_is_faster():
+    fly = FreeFly(speed=4.0, fast_factor=4.0)
+    s = FlyState.looking_at((0, 2, 0), (0, 2, -10))
+    assert np.allclose(s.forward, [0, 0, -1]) and np.allclose(s.right, [1, 0, 0])
+    w = s
+    for _ in range(60):
+        w = fly.step(w, keys("W"), SIM_DT)
+    assert np.allclose(w.position, [0, 2, -4.0])
+    fast = fly.step(s, keys("W", "LEFT_SHIFT"), 1.0)
+    assert np.allclose(fast.position, [0, 2, -16.0])
+    up = fly.step(s, keys("E"), 1.0)
+    assert np.allclose(up.position, [0, 6, 0])
+    diag = fly.step(s, keys("W", "D"), 1.0)   # diagonal is not faster
+    assert np.linalg.norm(diag.position - s.position) == pytest.approx(4.0)
+
+
+def test_mouse_turns_and_pitch_is_clamped():
+    fly = FreeFly(sensitivity=0.01)
+    s = FlyState.looking_at((0, 0, 0), (0, 0, -1))
+    right = fly.step(s, keys(dx=100.0), SIM_DT)   # mouse right: turn right (toward +x)
+    assert right.forward[0] > 0.8
+    up = fly.step(s, keys(dy=-10000.0), SIM_DT)   # far up: stops short of vertical
+    assert up.pitch == pytest.approx(math.radians(89.0))
+    cam = camera_view(up, fov_y_deg=60, aspect=1.5, near=0.1, far=100)
+    assert np.all(np.isfinite(cam.view))
+
+
+def test_looking_at_round_trips_and_lerp_blends():
+    s = FlyState.looking_at((1, 2, 3), (4, 1, -2))
+    d = np.subtract((4, 1, -2), (1, 2, 3))
+    assert np.allclose(s.forward, d / np.linalg.norm(d))
+    a, b = FlyState(np.zeros(3), 0.0, 0.0), FlyState(np.ones(3), 1.0, 0.5)
+    m = lerp(a, b, 0.5)
+    assert np.allclose(m.position, 0.5) and m.yaw == 0.5 and m.pitch == 0.25

@@ -1,0 +1,242 @@
+"""Semantic pixel checks of the renderer on small synthetic scenes (no golden files).
+
+Each test builds a tiny scene whose right answer is known from geometry: where a shadow
+must fall, what colour a lit floor must have, where the sky and the fog must show.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from render_meshes import box, ground
+
+from anima_app.render.camera import CameraView, look_at, perspective
+from anima_app.render.color import linear_to_srgb, srgb_to_linear
+from anima_app.render.context import OffscreenTarget
+from anima_app.render.frame import Environment, FrameView
+from anima_app.render.renderer import MeshInstance, Renderer
+
+W, H = 320, 180
+SUN_X = np.array([-0.7, -0.7, 0.0]) / np.sqrt(0.98)   # travels toward -x, 45 degrees down
+
+
+def env(**kw) -> Environment:
+    base = dict(sun_direction=SUN_X, sun_color=(1, 1, 1), sun_intensity=0.9,
+                ambient_sky=(0.5, 0.55, 0.6), ambient_ground=(0.3, 0.3, 0.3), ambient_intensity=0.5,
+                sky_zenith=(0.2, 0.4, 0.9), sky_horizon=(0.85, 0.88, 0.9), sky_ground=(0.5, 0.5, 0.5),
+                fog_color=(0.8, 0.85, 0.9), fog_start=500.0, fog_end=900.0)
+    base.update(kw)
+    return Environment(**base)
+
+
+@pytest.fixture(scope="module")
+def renderer(gl_ctx):
+    r = Renderer(gl_ctx)
+    yield r
+    r.release()
+
+
+@pytest.fixture
+def target(gl):
+    t = OffscreenTarget(gl, (W, H), samples=4)
+    yield t
+    t.release()
+
+
+def render(renderer, target, view) -> np.ndarray:
+    renderer.draw(view, target)
+    return target.read_rgb().astype(np.float64)
+
+
+def pixel(img, cam, p, size=(W, H)) -> np.ndarray:
+    (x, y), = cam.project([p], size)[0]
+    xi, yi = int(x), int(y)
+    assert 1 <= xi < size[0] - 1 and 1 <= yi < size[1] - 1, f"{p} projects outside the image ({x}, {y})"
+    return img[yi - 1:yi + 2, xi - 1:xi + 2].reshape(-1, 3).mean(axis=0)
+
+
+def luma(c) -> float:
+    c = np.asarray(c, dtype=np.float64)
+    return float(c @ [0.2126, 0.7152, 0.0722])
+
+
+def expected_lit(albedo_srgb, e: Environment, normal) -> np.ndarray:
+    """What lit.frag must output for a fully lit, unfogged surface (sRGB 0..255)."""
+    n = np.asarray(normal, float)
+    amb = (srgb_to_linear(e.ambient_ground) + (srgb_to_linear(e.ambient_sky) - srgb_to_linear(e.ambient_ground))
+           * (n[1] * 0.5 + 0.5)) * e.ambient_intensity
+    ndotl = max(float(n @ -e.sun_direction), 0.0)
+    lin = srgb_to_linear(albedo_srgb) * (amb + srgb_to_linear(e.sun_color) * e.sun_intensity * ndotl)
+    m = lin.max()
+    if m > 0.8:  # the shoulder of color.glsl
+        lin = lin * (0.8 + 0.2 * (1 - np.exp(-(m - 0.8) / 0.2))) / m
+    return linear_to_srgb(lin) * 255
+
+
+@pytest.fixture(scope="module")
+def box_scene(renderer):
+    """A 1 m box on a grey floor; the sun (SUN_X) throws its shadow toward -x."""
+    floor = (0.6, 0.6, 0.6)
+    s = renderer.upload_static([ground(40, floor), box("box", (0, 0, 0), (1, 1, 1), (0.8, 0.3, 0.2))])
+    yield s, floor
+    s.release()
+
+
+def test_lit_floor_has_the_exact_colour_of_the_lighting_model(renderer, target, box_scene):
+    static, floor = box_scene
+    e = env()
+    cam = CameraView.look((4, 6, 6), (4, 0, 3), aspect=W / H)
+    img = render(renderer, target, FrameView(cam, e, static))
+    want = expected_lit(floor, e, (0, 1, 0))
+    got = pixel(img, cam, (4, 0, 3))
+    assert np.abs(got - want).max() <= 2.0, (got, want)
+
+
+@pytest.mark.parametrize("elevation_deg", [60.0, 20.0])
+def test_no_shadow_acne_on_lit_surfaces(renderer, target, box_scene, elevation_deg):
+    """Lit areas away from any caster are flat: acne would show as a noisy pattern."""
+    static, floor = box_scene
+    el = np.radians(elevation_deg)
+    e = env(sun_direction=(-np.cos(el), -np.sin(el), 0.0))
+    for eye, at in [((3, 1.6, 3.0), (2, 0, 0.5)), ((8, 8, 8), (3, 0, 3))]:
+        cam = CameraView.look(eye, at, aspect=W / H)
+        img = render(renderer, target, FrameView(cam, e, static))
+        (x, y), = cam.project([at], (W, H))[0]
+        patch = img[int(y) - 8:int(y) + 8, int(x) - 8:int(x) + 8]
+        assert patch.std(axis=(0, 1)).max() < 1.0, f"lit floor not uniform at {at}: acne?"
+        assert np.abs(patch.mean(axis=(0, 1)) - expected_lit(floor, e, (0, 1, 0))).max() <= 2.0
+    # the sunlit +x face and the top of the box are uniform too
+    cam = CameraView.look((3, 2.2, 0.5), (0.5, 0.5, 0.5), aspect=W / H)
+    img = render(renderer, target, FrameView(cam, e, static))
+    for p in [(1.0, 0.5, 0.5), (0.5, 1.0, 0.5)]:
+        (x, y), = cam.project([p], (W, H))[0]
+        patch = img[int(y) - 4:int(y) + 4, int(x) - 4:int(x) + 4]
+        assert patch.std(axis=(0, 1)).max() < 1.0, f"box face at {p} is not uniform: acne?"
+
+
+def test_shadow_darkens_the_floor_beside_the_box_and_touches_its_base(renderer, target, box_scene):
+    static, _ = box_scene
+    e = env()
+    cam = CameraView.look((-1.5, 2.0, 3.5), (-0.5, 0.1, 0.5), aspect=W / H)
+    img = render(renderer, target, FrameView(cam, e, static))
+    lit = luma(pixel(img, cam, (-0.5, 0, 1.6)))        # beside the shadow (z outside the box)
+    shadow_mid = luma(pixel(img, cam, (-0.5, 0, 0.5)))  # in the middle of the shadow
+    contact = luma(pixel(img, cam, (-0.03, 0, 0.5)))   # 3 cm from the shadowed face's base
+    tip_out = luma(pixel(img, cam, (-1.15, 0, 0.5)))   # just past the shadow's far end
+    assert shadow_mid < 0.7 * lit
+    assert contact < 0.7 * lit, "light leaks under the box: the shadow does not reach its base"
+    assert abs(contact - shadow_mid) < 0.08 * lit
+    assert tip_out > 0.9 * lit, "the shadow is longer than the geometry allows"
+
+
+def test_sky_gradient_and_horizon(renderer, target):
+    e = env(fog_start=50.0, fog_end=200.0)
+    cam = CameraView.look((0, 1.7, 0), (0, 1.7, -10), fov_y_deg=90, aspect=W / H)   # horizon at mid-height
+    img = render(renderer, target, FrameView(cam, e, None))
+    top, horizon = img[2].mean(axis=0), img[H // 2 - 3].mean(axis=0)
+    zen, hor = np.asarray(e.sky_zenith) * 255, np.asarray(e.sky_horizon) * 255
+    assert np.abs(top - zen).sum() < np.abs(top - hor).sum()
+    assert np.abs(horizon - hor).sum() < np.abs(horizon - zen).sum()
+    assert top[2] > top[0] + 40 and horizon[0] > top[0] + 40   # bluer above, paler near the horizon
+    assert np.all(np.abs(np.diff(img[: H // 2, W // 2].mean(axis=-1))) < 6)   # a smooth gradient
+
+
+def test_fog_pulls_far_ground_toward_the_fog_colour(renderer, target):
+    floor = (0.35, 0.45, 0.25)
+    static = renderer.upload_static([ground(600, floor)])
+    e = env(fog_color=(0.85, 0.85, 0.9), fog_start=10.0, fog_end=120.0)
+    cam = CameraView.look((0, 2, 0), (0, 0, -30), aspect=W / H, far=500)
+    img = render(renderer, target, FrameView(cam, e, static))
+    fog = np.asarray(e.fog_color) * 255
+    near, far = pixel(img, cam, (0, 0, -5)), pixel(img, cam, (0, 0, -100))
+    assert np.abs(near - expected_lit(floor, e, (0, 1, 0))).max() <= 2.0   # before fog_start: untouched
+    assert np.abs(far - fog).sum() < 0.3 * np.abs(near - fog).sum()
+    static.release()
+
+
+def _mixed_pixel_count(img, a, b, tol=10.0) -> int:
+    da = np.abs(img - a).max(axis=-1)
+    db = np.abs(img - b).max(axis=-1)
+    return int(np.count_nonzero(np.minimum(da, db) > tol))
+
+
+def test_msaa_smooths_edges(gl, renderer):
+    """Straight down on a box on the floor, camera rolled 30 degrees: two flat colours and
+    slanted edges. Without MSAA every pixel is one colour or the other; with it the edge
+    pixels are mixtures."""
+    static = renderer.upload_static([ground(40, (0.5, 0.5, 0.5)), box("b", (-1, 0, -1), (1, 0.5, 1), (0.9, 0.1, 0.1))])
+    e = env(sun_direction=(0.0, -1.0, 0.0))   # straight down: the box hides its own shadow
+    roll = np.radians(30.0)
+    view = look_at((0, 6, 0), (0, 0, 0), up=(np.sin(roll), 0, np.cos(roll)))
+    cam = CameraView(view, perspective(60, W / H, 0.05, 50), np.array([0.0, 6, 0]), 60.0, W / H, 0.05, 50.0)
+    counts = {}
+    for samples in (0, 4):
+        t = OffscreenTarget(gl, (W, H), samples=samples)
+        img = render(renderer, t, FrameView(cam, e, static))
+        floor_c, box_c = img[3, 3], img[H // 2, W // 2]
+        counts[samples] = _mixed_pixel_count(img, floor_c, box_c)
+        t.release()
+    static.release()
+    assert counts[0] < 10
+    assert counts[4] > 150 and counts[4] > 10 * counts[0]
+
+
+def test_static_shadow_map_is_cached_until_light_geometry_or_view_box_change(renderer, target, box_scene):
+    static, _ = box_scene
+    e = env()
+    cam = CameraView.look((4, 3, 4), (0, 0, 0), aspect=W / H)
+    renderer.shadows.invalidate()
+    assert renderer.draw(FrameView(cam, e, static), target).shadow_static_renders == 2
+    assert renderer.draw(FrameView(cam, e, static), target).shadow_static_renders == 0
+    nudged = CameraView.look((4.01, 3, 4), (0.01, 0, 0), aspect=W / H)   # 1 cm: inside the snap grid
+    assert renderer.draw(FrameView(nudged, e, static), target).shadow_static_renders == 0
+    moved = CameraView.look((24, 3, 4), (20, 0, 0), aspect=W / H)       # 20 m: the near cascade moves
+    assert renderer.draw(FrameView(moved, e, static), target).shadow_static_renders == 1
+    turned = env(sun_direction=(-0.5, -0.8, 0.3))
+    assert renderer.draw(FrameView(moved, turned, static), target).shadow_static_renders == 2
+
+
+def test_cached_shadow_matches_a_fresh_one(renderer, target, box_scene):
+    static, _ = box_scene
+    cam = CameraView.look((-1.5, 2.0, 3.5), (-0.5, 0.1, 0.5), aspect=W / H)
+    view = FrameView(cam, env(), static)
+    renderer.shadows.invalidate()
+    fresh = render(renderer, target, view)
+    cached = render(renderer, target, view)
+    assert renderer.last_stats.shadow_static_renders == 0
+    assert np.array_equal(fresh, cached)
+
+
+def test_dynamic_caster_is_drawn_over_the_cached_static_shadow(renderer, target, box_scene):
+    static, _ = box_scene
+    e = env()
+    cube = renderer.upload_mesh(box("cube", (-0.25, 0, -0.25), (0.25, 0.5, 0.25), (0.2, 0.3, 0.9)))
+    model = np.eye(4)
+    model[:3, 3] = (3.0, 0.0, 3.0)
+    inst = MeshInstance(cube, model)
+    cam = CameraView.look((4.5, 2.5, 5.5), (2.6, 0.2, 3.0), aspect=W / H)
+    before = render(renderer, target, FrameView(cam, e, static))
+    static_renders = list(renderer.shadows.static_renders)
+    after = render(renderer, target, FrameView(cam, e, static, dynamic=[inst]))
+    assert renderer.shadows.static_renders == static_renders      # the static map was reused
+    in_shadow = (3.0 - 0.25 - 0.25, 0.0, 3.0)                      # 25 cm beyond the cube's -x face
+    assert luma(pixel(after, cam, in_shadow)) < 0.7 * luma(pixel(before, cam, in_shadow))
+    top = pixel(after, cam, (3.0, 0.5, 3.0))
+    assert top[2] > top[0] + 40                                     # the blue cube itself is drawn
+    # the static box's own shadow is still there in the copy
+    cam2 = CameraView.look((-1.5, 2.0, 3.5), (-0.5, 0.1, 0.5), aspect=W / H)
+    img = render(renderer, target, FrameView(cam2, e, static, dynamic=[inst]))
+    assert luma(pixel(img, cam2, (-0.5, 0, 0.5))) < 0.7 * luma(pixel(img, cam2, (-0.5, 0, 1.6)))
+    cube.release()
+
+
+def test_debug_lines_are_drawn_in_their_colour(renderer, target, box_scene):
+    static, _ = box_scene
+    cam = CameraView.look((4, 3, 4), (2, 0, 2), aspect=W / H)
+    seg = np.array([[[1.0, 0.3, 3.0], [3.0, 0.3, 1.0]]])
+    img = render(renderer, target, FrameView(cam, env(), static, lines=seg, line_colors=[[0.0, 1.0, 0.0]]))
+    mid = seg[0].mean(axis=0)
+    (x, y), = cam.project([mid], (W, H))[0]
+    window = img[int(y) - 2:int(y) + 3, int(x) - 2:int(x) + 3].reshape(-1, 3)
+    g = window[np.argmax(window[:, 1] - window[:, 0])]
+    assert g[1] > 200 and g[0] < 90 and g[2] < 90
