@@ -77,10 +77,10 @@ def run(args: argparse.Namespace) -> int:
     from ..render.renderer import Renderer
     from ..render.scene_render import CameraSpec
     from ..render.window import NO_DISPLAY_HINT, NoDisplayError, Window, display_available
-    from ..scene import load_scene
 
     if not display_available():  # say so before loading anything
         raise NoDisplayError(f"no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_HINT}")
+    from ..scene import load_scene
     size = parse_size(args.size)
     samples = parse_samples(args.samples)
     if args.frames < 0:

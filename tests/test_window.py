@@ -1,0 +1,59 @@
+"""The real ``anima`` window under a virtual X display, and its no-display failure."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anima_app.render.offscreen import load_png
+
+ROOT = Path(__file__).resolve().parent.parent
+SIZE = (320, 180)
+
+
+def _no_display_env() -> dict:
+    return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+
+
+@pytest.mark.window
+def test_window_renders_the_scene_under_xvfb(tmp_path):
+    if shutil.which("xvfb-run") is None:
+        pytest.skip("xvfb-run is not installed (Debian: apt-get install xvfb xauth)")
+    out = tmp_path / "window.png"
+    r = subprocess.run(
+        ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "anima_app",
+         "--frames", "120", "--screenshot", str(out), "--size", f"{SIZE[0]}x{SIZE[1]}"],
+        cwd=ROOT, env=_no_display_env(), capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, f"anima failed under xvfb-run:\n{r.stdout}\n{r.stderr}"
+    win = load_png(out)
+    assert win.shape == (SIZE[1], SIZE[0], 3)
+    assert win.mean() > 40 and win.std() > 10, "the window's frame is black or blank"
+
+    # the same camera rendered headless
+    ref_path = tmp_path / "headless.png"
+    r2 = subprocess.run([sys.executable, "-m", "anima_app", "shot", "--view", "overview", "--size",
+                         f"{SIZE[0]}x{SIZE[1]}", "--out", str(ref_path)],
+                        cwd=ROOT, env=_no_display_env(), capture_output=True, text=True, timeout=120)
+    assert r2.returncode == 0, r2.stderr
+    ref = load_png(ref_path)
+    top, bottom = win[: SIZE[1] // 8].reshape(-1, 3), win[-SIZE[1] // 8:].reshape(-1, 3)
+    assert top[:, 2].mean() > top[:, 0].mean() + 15, "no sky (blue) at the top of the window"
+    assert np.abs(top.mean(0) - ref[: SIZE[1] // 8].reshape(-1, 3).mean(0)).max() < 6
+    assert np.abs(bottom.mean(0) - ref[-SIZE[1] // 8:].reshape(-1, 3).mean(0)).max() < 6
+    diff = np.abs(win.astype(int) - ref.astype(int))
+    assert diff.mean() < 3.0 and np.mean(diff.max(-1) > 40) < 0.02, "window and headless renders differ"
+
+
+def test_without_a_display_anima_exits_2_and_names_the_alternatives():
+    r = subprocess.run([sys.executable, "-m", "anima_app", "--frames", "1"], cwd=ROOT, env=_no_display_env(),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert "anima shot" in r.stderr and "xvfb-run -a anima" in r.stderr
+    assert "Traceback" not in r.stderr
