@@ -9,9 +9,9 @@
 #include "color.glsl"
 #include "environment.glsl"
 
-uniform vec3 u_sky_zenith;
-uniform vec3 u_sky_horizon;
-uniform vec3 u_sky_ground;
+uniform vec3 u_sky_zenith_srgb;    // the gradient is interpolated in sRGB (perceptual) space:
+uniform vec3 u_sky_horizon_srgb;   // in linear space blue and sand meet in a dull grey
+uniform vec3 u_sky_ground;         // linear albedo of the endless ground
 uniform float u_horizon_fog;   // 0..1: how much fog colour gathers just above the horizon
 uniform float u_ground_height; // height of the endless ground below the horizon
 
@@ -23,7 +23,7 @@ void main() {
     float t = ray.y;
     vec3 c;
     if (t >= 0.0) {
-        c = mix(u_sky_horizon, u_sky_zenith, pow(t, 0.55));
+        c = pow(mix(u_sky_horizon_srgb, u_sky_zenith_srgb, pow(t, 0.5)), vec3(2.2));
         float band = 1.0 - smoothstep(0.0, 0.15, t);
         c = mix(c, u_fog_color, band * mix(u_horizon_fog, 1.0, band * band));
     } else {

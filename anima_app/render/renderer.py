@@ -259,8 +259,8 @@ class Renderer:
         _set(prog, "u_inv_view_proj", _mat(np.linalg.inv(cam.view_proj)))
         env = view.environment
         _set_env(prog, env, cam.eye)
-        _set(prog, "u_sky_zenith", tuple(srgb_to_linear(env.sky_zenith).tolist()))
-        _set(prog, "u_sky_horizon", tuple(srgb_to_linear(env.sky_horizon).tolist()))
+        _set(prog, "u_sky_zenith_srgb", tuple(env.sky_zenith.tolist()))
+        _set(prog, "u_sky_horizon_srgb", tuple(env.sky_horizon.tolist()))
         _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
         _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
         ground = float(view.static.bounds[0][1]) if view.static is not None else 0.0
