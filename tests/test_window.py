@@ -57,3 +57,48 @@ def test_without_a_display_anima_exits_2_and_names_the_alternatives():
     assert r.returncode == 2
     assert "anima shot" in r.stderr and "xvfb-run -a anima" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+RESIZE_SCRIPT = r"""
+import sys, numpy as np, glfw
+from anima_app.render.window import Window
+from anima_app.render.renderer import Renderer
+from anima_app.render.camera import CameraView
+from anima_app.render.frame import Environment, FrameView
+sys.path.insert(0, "tests")
+from render_meshes import test_scene_meshes
+
+with Window((320, 180), "resize test", samples=4, vsync=False, capture_mouse=False) as w:
+    r = Renderer(w.ctx)
+    static = r.upload_static(test_scene_meshes())
+    def frame():
+        cam = CameraView.look((8, 5, 8), (0, 0.5, -2), aspect=w.target.aspect)
+        return r.draw(FrameView(cam, Environment(), static), w.target)
+    assert frame().drawn and w.target.read_rgb().shape == (180, 320, 3)
+    glfw.set_window_size(w._win, 200, 120)
+    for _ in range(200):
+        w.poll()
+        if w.target.size == (200, 120):
+            break
+        glfw.wait_events_timeout(0.01)
+    assert w.target.size == (200, 120), w.target.size
+    assert frame().drawn
+    img = w.target.read_rgb()
+    assert img.shape == (120, 200, 3) and img.std() > 10
+    w._on_resize(None, 0, 0)            # what GLFW reports while minimised
+    assert not frame().drawn and w.target.read_rgb().shape == (0, 0, 3)
+    w._on_resize(None, *w.framebuffer_size)
+    assert frame().drawn
+    assert w.ctx.error == "GL_NO_ERROR", w.ctx.error
+    r.release()
+print("ok")
+"""
+
+
+@pytest.mark.window
+def test_window_resize_and_minimise_are_safe():
+    if shutil.which("xvfb-run") is None:
+        pytest.skip("xvfb-run is not installed (Debian: apt-get install xvfb xauth)")
+    r = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", RESIZE_SCRIPT], cwd=ROOT, env=_no_display_env(),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stdout + r.stderr

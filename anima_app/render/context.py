@@ -202,4 +202,14 @@ class WindowTarget(RenderTarget):
         self._size = check_size(size)
 
     def read_rgb(self) -> np.ndarray:
-        return _read(self._fbo, self._size)
+        if self.empty:
+            return np.zeros((self._size[1], self._size[0], 3), np.uint8)
+        self.ctx.error  # noqa: B018 - reading the flag clears errors raised before this call
+        rgb = _read(self._fbo, self._size)
+        # moderngl selects GL_COLOR_ATTACHMENT0 as the read buffer even for the default
+        # framebuffer, which GL rejects (GL_INVALID_OPERATION) while the read itself goes on
+        # from the back buffer as it should; clear that one expected error flag.
+        err = self.ctx.error
+        if err not in ("GL_NO_ERROR", "GL_INVALID_OPERATION"):
+            raise GLContextError(f"reading the window's framebuffer failed: {err}")
+        return rgb
