@@ -105,7 +105,10 @@ class FrameView:
     ``lines``: (M, 2, 3) world-space segments for debug drawing, ``line_colors`` (M, 3|4)
     sRGB per segment (or one colour for all). ``dynamic``: objects drawn anew every frame
     (:class:`DynamicDrawable`; their shadows are drawn over a copy of the cached static
-    shadow map). ``characters``: skinned characters, filled by the animation issues.
+    shadow map). ``characters``: skinned characters (the skinning module provides them;
+    they are :class:`DynamicDrawable` too, drawn after ``dynamic``). ``shadows``: False
+    draws without sun shadows. ``ground_height``: the height of the endless ground the
+    sky shows below the horizon.
     """
 
     camera: CameraView
@@ -116,3 +119,4 @@ class FrameView:
     dynamic: list[DynamicDrawable] = field(default_factory=list)
     characters: list[Any] = field(default_factory=list)
     shadows: bool = True
+    ground_height: float | None = None   # the sky's endless ground (default: lowest static vertex)

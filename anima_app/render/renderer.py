@@ -53,7 +53,8 @@ class GpuMesh:
     """Triangles uploaded once: interleaved position / normal / linear colour + indices.
 
     Shadow casters come first in the index buffer, so the depth pass draws the first
-    ``shadow_index_count`` indices and the lit pass all ``index_count``.
+    ``shadow_index_count`` indices and the lit pass all ``index_count``. ``bounds`` and
+    ``caster_bounds`` are the (min (3,), max (3,)) of all vertices and of the casters'.
     """
 
     def __init__(self, ctx: moderngl.Context, lit_prog, shadow_prog, meshes: list[MeshData], name: str):
@@ -67,11 +68,8 @@ class GpuMesh:
         self.shadow_index_count = int(sum(m.indices.size for m in casters))
         self.triangle_count = self.index_count // 3
         self.mesh_count = len(meshes)
-        if merged.positions.shape[0]:
-            p = merged.positions
-            self.bounds = (p.min(axis=0).astype(float), p.max(axis=0).astype(float))
-        else:
-            self.bounds = (np.zeros(3), np.zeros(3))
+        self.bounds = _bounds([m.positions for m in meshes])
+        self.caster_bounds = _bounds([m.positions for m in casters])
         data = np.concatenate(
             (merged.positions, merged.normals, srgb_to_linear(merged.colors[:, :3])), axis=1
         ).astype(np.float32)
@@ -103,8 +101,7 @@ class GpuMesh:
 class StaticScene(GpuMesh):
     """The static scene, uploaded once (``Renderer.upload_static``); a handle for FrameView.
 
-    ``version`` is unique per upload: the shadow cache keys on it. ``bounds`` is the
-    (min (3,), max (3,)) of all its vertices.
+    ``version`` is unique per upload: the shadow cache keys on it.
     """
 
 
@@ -263,7 +260,10 @@ class Renderer:
         _set(prog, "u_sky_horizon_srgb", tuple(env.sky_horizon.tolist()))
         _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
         _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
-        ground = float(view.static.bounds[0][1]) if view.static is not None else 0.0
+        if view.ground_height is not None:
+            ground = float(view.ground_height)
+        else:
+            ground = float(view.static.bounds[0][1]) if view.static is not None else 0.0
         _set(prog, "u_ground_height", ground)
         ctx.depth_func = "<="
         self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
@@ -306,6 +306,15 @@ class Renderer:
             self._line_vao.release()
             self._line_vbo.release()
         self.shaders.release()
+
+
+def _bounds(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    arrays = [a for a in arrays if a.shape[0]]
+    if not arrays:
+        return np.zeros(3), np.zeros(3)
+    lo = np.min([a.min(axis=0) for a in arrays], axis=0).astype(float)
+    hi = np.max([a.max(axis=0) for a in arrays], axis=0).astype(float)
+    return lo, hi
 
 
 def _set(prog: moderngl.Program, name: str, value) -> None:

@@ -37,12 +37,24 @@ def clip_planes(eye, bounds) -> tuple[float, float]:
     return NEAR_PLANE, max(50.0, far * 1.1)
 
 
+def ground_height(scene) -> float:
+    """Height of the scene's ground: the top of the element with the largest footprint."""
+    best, height = -1.0, 0.0
+    for e in scene.elements:
+        lo, hi = e.bounds
+        area = float((hi[0] - lo[0]) * (hi[2] - lo[2]))
+        if area > best:
+            best, height = area, float(hi[1])
+    return height
+
+
 @dataclass
 class SceneRender:
     static: StaticScene
     environment: Environment
     bounds: tuple[np.ndarray, np.ndarray]
     cameras: dict[str, CameraSpec]
+    ground_height: float = 0.0
     scene: Any = None
 
     @classmethod
@@ -55,7 +67,7 @@ class SceneRender:
         cams = {name: CameraSpec(np.asarray(c.eye, float), np.asarray(c.look_at, float), float(c.fov_deg))
                 for name, c in scene.cameras.items()}
         return cls(static, Environment.from_scene(scene.environment),
-                   (np.asarray(lo, float), np.asarray(hi, float)), cams, scene)
+                   (np.asarray(lo, float), np.asarray(hi, float)), cams, ground_height(scene), scene)
 
     def preset(self, name: str) -> CameraSpec:
         try:
@@ -70,4 +82,5 @@ class SceneRender:
                                near=near, far=far)
 
     def frame_view(self, camera: CameraView, **kw) -> FrameView:
+        kw.setdefault("ground_height", self.ground_height)
         return FrameView(camera=camera, environment=self.environment, static=self.static, **kw)

@@ -7,8 +7,9 @@ and its centre is snapped to a grid of 1/``snap_steps`` of its width in light sp
 box does not move (and its cached depth stays valid) until the camera has moved about
 that far, and when it moves it moves by whole texels, so shadow edges do not shimmer.
 
-Cascade 1 covers the whole static scene (plus a margin above it for characters). It only
-changes with the light or the static geometry.
+Cascade 1 covers the box of all static shadow casters (plus margins for characters; the
+big ground plane does not cast, so it does not count). It only changes with the light or
+the static geometry.
 
 Each cascade keeps the static scene's depth in a texture and re-renders it only when its
 key (light direction, static scene version, light-space box) changed. Dynamic casters
@@ -33,11 +34,12 @@ class ShadowSettings:
     """Shadow-map quality settings (see docs/rendering.md)."""
 
     size: int = 2048                 # texels per side of each cascade
-    near_split: float = 8.0          # cascade 0 covers view distances up to this (metres)
+    near_split: float = 5.0          # cascade 0 covers view distances up to this (metres)
     snap_steps: int = 8              # cascade 0 moves in steps of 1/snap_steps of its width
     normal_offset: float = 2.0       # lookup offset along the normal at grazing light, in texels
     depth_bias: float = 0.5          # constant depth bias, in texels of world size
-    caster_margin_up: float = 3.0    # room above the static scene for dynamic casters (m)
+    caster_margin_up: float = 3.0    # room above the static casters for dynamic ones (m)
+    caster_margin_side: float = 3.0  # room beside them (m)
 
     def __post_init__(self):
         if self.size < 64 or self.size & (self.size - 1):
@@ -140,12 +142,19 @@ class ShadowMaps:
 
     # -- fitting -------------------------------------------------------------------------
 
-    def fit(self, camera: CameraView, sun_direction, scene_bounds) -> list[tuple]:
-        """Light matrices of both cascades: [(light_vp, texel_ws, depth_range, box key), ...]."""
+    def fit(self, camera: CameraView, sun_direction, static) -> list[tuple]:
+        """Light matrices of both cascades: [(light_vp, texel_ws, depth_range, box key), ...].
+
+        The shadowed volume is the static casters' box, widened by ``caster_margin_side`` and
+        raised by ``caster_margin_up`` (room for dynamic casters), reaching down to the lowest
+        static vertex (the receivers under the casters). Outside it nothing static casts.
+        """
         st = self.settings
         rot = light_basis(sun_direction)
-        lo, hi = np.asarray(scene_bounds[0], float), np.asarray(scene_bounds[1], float).copy()
-        hi[1] += st.caster_margin_up
+        lo = np.asarray(static.caster_bounds[0], float) - [st.caster_margin_side, 0.0, st.caster_margin_side]
+        hi = np.asarray(static.caster_bounds[1], float) + [st.caster_margin_side, st.caster_margin_up,
+                                                            st.caster_margin_side]
+        lo[1] = min(lo[1], float(static.bounds[0][1]))
         corners = box_corners(lo, hi) @ rot[:3, :3].T       # light-space corners
         depth = -corners[:, 2]
         d_near, d_far = float(depth.min()) - 1.0, float(depth.max()) + 1.0
@@ -173,7 +182,7 @@ class ShadowMaps:
 
     def update(self, camera: CameraView, sun_direction, static, dynamic=()) -> None:
         """Bring both cascades up to date for this frame (see the class docstring)."""
-        fits = self.fit(camera, sun_direction, static.bounds)
+        fits = self.fit(camera, sun_direction, static)
         light_key = tuple(np.round(np.asarray(sun_direction, float), 9).tolist())
         ctx = self.ctx
         ctx.enable(moderngl.DEPTH_TEST)
