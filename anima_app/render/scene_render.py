@@ -83,4 +83,6 @@ class SceneRender:
 
     def frame_view(self, camera: CameraView, **kw) -> FrameView:
         kw.setdefault("ground_height", self.ground_height)
-        return FrameView(camera=camera, environment=self.environment, static=self.static, **kw)
+        kw.setdefault("static", self.static)
+        kw.setdefault("environment", self.environment)
+        return FrameView(camera=camera, **kw)
