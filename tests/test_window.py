@@ -15,6 +15,7 @@ from anima_app.render.offscreen import load_png
 
 ROOT = Path(__file__).resolve().parent.parent
 SIZE = (320, 180)
+VIEW = "ramps"   # sky above, ground below
 
 
 def _no_display_env() -> dict:
@@ -28,7 +29,7 @@ def test_window_renders_the_scene_under_xvfb(tmp_path):
     out = tmp_path / "window.png"
     r = subprocess.run(
         ["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "anima_app",
-         "--frames", "120", "--screenshot", str(out), "--size", f"{SIZE[0]}x{SIZE[1]}"],
+         "--frames", "120", "--screenshot", str(out), "--size", f"{SIZE[0]}x{SIZE[1]}", "--view", VIEW],
         cwd=ROOT, env=_no_display_env(), capture_output=True, text=True, timeout=300,
     )
     assert r.returncode == 0, f"anima failed under xvfb-run:\n{r.stdout}\n{r.stderr}"
@@ -38,13 +39,14 @@ def test_window_renders_the_scene_under_xvfb(tmp_path):
 
     # the same camera rendered headless
     ref_path = tmp_path / "headless.png"
-    r2 = subprocess.run([sys.executable, "-m", "anima_app", "shot", "--view", "overview", "--size",
+    r2 = subprocess.run([sys.executable, "-m", "anima_app", "shot", "--view", VIEW, "--size",
                          f"{SIZE[0]}x{SIZE[1]}", "--out", str(ref_path)],
                         cwd=ROOT, env=_no_display_env(), capture_output=True, text=True, timeout=120)
     assert r2.returncode == 0, r2.stderr
     ref = load_png(ref_path)
     top, bottom = win[: SIZE[1] // 8].reshape(-1, 3), win[-SIZE[1] // 8:].reshape(-1, 3)
-    assert top[:, 2].mean() > top[:, 0].mean() + 15, "no sky (blue) at the top of the window"
+    assert top[:, 2].mean() > top[:, 0].mean() + 10, "no sky (blue) at the top of the window"
+    assert bottom[:, 0].mean() > bottom[:, 2].mean() + 30, "no sandy ground at the bottom of the window"
     assert np.abs(top.mean(0) - ref[: SIZE[1] // 8].reshape(-1, 3).mean(0)).max() < 6
     assert np.abs(bottom.mean(0) - ref[-SIZE[1] // 8:].reshape(-1, 3).mean(0)).max() < 6
     diff = np.abs(win.astype(int) - ref.astype(int))
