@@ -57,6 +57,13 @@ def test_shot_with_eye_and_look_at_writes_the_png(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+def test_negative_vectors_parse_without_equals_sign(tmp_path):
+    out = tmp_path / "neg.png"
+    assert main(["shot", "--scene", str(SCENE), "--eye", "-6,1.2,-11", "--look-at", "-14,0.6,-15",
+                 "--size", "32x18", "--samples", "0", "--out", str(out)]) == 0
+    assert load_png(out).shape == (18, 32, 3)
+
+
 def test_shot_runs_without_any_display(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     out = tmp_path / "nodisplay.png"

@@ -80,7 +80,18 @@ def parse_samples(value: int | str) -> int:
     return n
 
 
+# argparse takes "-6,1.2,-11" for an option (it only knows plain negative numbers); let
+# the parsers of commands with vector options accept such values after --eye / --look-at.
+_NEGATIVE_VALUE = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+(?:[eE][-+]?\d+)?(?:,[-+\d.eE]*)+$")
+
+
+def accept_negative_vectors(parser: argparse.ArgumentParser) -> None:
+    """Let ``--eye -6,1.2,-11`` parse (not only ``--eye=-6,1.2,-11``)."""
+    parser._negative_number_matcher = _NEGATIVE_VALUE  # argparse's own hook for this
+
+
 def add_camera_options(parser: argparse.ArgumentParser) -> None:
+    accept_negative_vectors(parser)
     g = parser.add_argument_group("camera")
     g.add_argument("--view", metavar="NAME", help="a camera preset of the scene file (default: overview)")
     g.add_argument("--eye", metavar="X,Y,Z", help="camera position (world, metres)")
