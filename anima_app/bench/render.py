@@ -8,7 +8,8 @@ each frame so the GPU (or llvmpipe's CPU) work is counted, and reports the media
   as when the light or the near shadow cascade moves every frame);
 * ``cached``: the cached static shadow map is reused (the common case: the near cascade
   only moves when the camera has travelled about 1/8 of its width);
-* ``shadow_pass``: the shadow pass alone (both cascades).
+* ``shadow_pass``: the shadow pass alone (both cascades);
+* ``no_shadows``: the frame without sun shadows (no pass, no lookups): what shadows cost.
 
     anima bench render --sizes 1280x720,640x360 --frames 60 --json
 """
@@ -84,21 +85,30 @@ def run(args: argparse.Namespace) -> dict:
                 hr.draw(view)
                 hr.target.resolve()
 
+            def frame_no_shadows(view=view):
+                view.shadows = False
+                hr.draw(view)
+                hr.target.resolve()
+                view.shadows = True
+
             def shadow_pass(view=view):
                 shadows.invalidate()
                 shadows.update(view.camera, view.environment.sun_direction, view.static)
 
             key = f"{size[0]}x{size[1]}"
             fig = {}
-            for name, fn in (("full", frame_full), ("cached", frame_cached), ("shadow_pass", shadow_pass)):
+            cases = (("full", frame_full), ("cached", frame_cached), ("shadow_pass", shadow_pass),
+                     ("no_shadows", frame_no_shadows))
+            for name, fn in cases:
                 s = summary_ms(_time_frames(hr, fn, args.frames, args.warmup))
                 fig[f"{name}_median_ms"] = s["median_ms"]
                 fig[f"{name}_p95_ms"] = s["p95_ms"]
             figures[key] = fig
             rows.append([key, fig["full_median_ms"], fig["full_p95_ms"], fig["cached_median_ms"],
-                         fig["cached_p95_ms"], fig["shadow_pass_median_ms"]])
+                         fig["cached_p95_ms"], fig["shadow_pass_median_ms"], fig["no_shadows_median_ms"]])
     print(f"static scene {path} ({figures['triangles']} triangles), view {args.view!r}, "
           f"{figures['samples']}x MSAA, shadow map 2 x {figures['shadow_map']}^2, {figures['renderer']}")
-    headers = ["size", "full med ms", "full p95", "cached med ms", "cached p95", "shadow pass ms"]
+    headers = ["size", "full med ms", "full p95", "cached med ms", "cached p95", "shadow pass ms",
+               "no shadows ms"]
     print(format_table(headers, rows))
     return figures

@@ -86,16 +86,21 @@ class Environment:
 class DynamicDrawable(Protocol):
     """Something drawn anew every frame (a moved mesh, later skinned characters).
 
-    The renderer calls ``draw_shadow`` once per shadow cascade (depth only, the cascade's
-    framebuffer bound) and ``draw_color`` once in the lit pass (the target bound, the lit
-    uniforms set). ``ctx`` is the renderer's :class:`~anima_app.render.renderer.PassContext`.
+    ``draw_shadow(shadows, light_vp)`` is called once per shadow cascade, depth only, with
+    that cascade's viewport of the shadow atlas bound; ``shadows`` is the renderer's
+    :class:`~anima_app.render.shadow.ShadowMaps` (``shadows.program`` is the depth program
+    for rigid meshes). ``draw_color(pass_ctx)`` is called once in the lit pass with the
+    target bound; ``pass_ctx`` is a :class:`~anima_app.render.renderer.PassContext`
+    (``lit_program`` has every lighting uniform set; ``prepare_lit(program)`` sets them on
+    another program built on ``lit.frag``). Only drawables with ``casts_shadow`` are drawn
+    into the shadow maps.
     """
 
     casts_shadow: bool
 
-    def draw_shadow(self, ctx: Any, light_vp: np.ndarray) -> None: ...
+    def draw_shadow(self, shadows: Any, light_vp: np.ndarray) -> None: ...
 
-    def draw_color(self, ctx: Any) -> None: ...
+    def draw_color(self, pass_ctx: Any) -> None: ...
 
 
 @dataclass(eq=False)
