@@ -89,3 +89,38 @@ def test_looking_at_round_trips_and_lerp_blends():
     a, b = FlyState(np.zeros(3), 0.0, 0.0), FlyState(np.ones(3), 1.0, 0.5)
     m = lerp(a, b, 0.5)
     assert np.allclose(m.position, 0.5) and m.yaw == 0.5 and m.pitch == 0.25
+
+
+def test_free_fly_app_runs_scripted_input_through_the_loop(gl):
+    """The window's app, driven by an input script and a fixed frame time, headless."""
+    from types import SimpleNamespace
+
+    from anima_app.commands.play import FreeFlyApp
+    from anima_app.input import InputScript
+    from anima_app.render.context import OffscreenTarget
+    from anima_app.render.renderer import Renderer
+    from anima_app.render.scene_render import SceneRender
+    from anima_app.resources import scene_path
+    from anima_app.scene import load_scene
+
+    script = InputScript.from_dict({"format": "anima-input", "version": 1, "events": [
+        {"frame": 0, "key": "W", "action": "down"},
+        {"frame": 30, "key": "W", "action": "up"},
+        {"frame": 40, "key": "ESCAPE", "action": "press"},
+    ]})
+    renderer = Renderer(gl)
+    scene = SceneRender.upload(renderer, load_scene(scene_path("scenes/test_scene.json")))
+    window = SimpleNamespace(target=OffscreenTarget(gl, (64, 36), samples=0))
+    start = FlyState.looking_at((0.0, 2.0, 10.0), (0.0, 2.0, 0.0))
+    app = FreeFlyApp(window, scene, renderer, script, start, 60.0)
+    loop = FixedStepLoop(app.step, app.render)
+    frames = 0
+    while not app.quit and frames < 100:
+        loop.tick(SIM_DT)
+        frames += 1
+    assert frames == 41 and app.steps == 41          # Esc pressed in step 40 ends the run
+    assert np.allclose(app.state.current.position, [0.0, 2.0, 10.0 - 4.0 * 30 / 60])
+    assert window.target.read_rgb().std() > 5        # it rendered the scene
+    window.target.release()
+    scene.static.release()
+    renderer.release()

@@ -204,8 +204,7 @@ class Renderer:
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)
         ctx.depth_func = "<"
-        fog = srgb_to_linear(view.environment.fog_color)
-        ctx.clear(*fog.tolist(), 1.0, depth=1.0)
+        ctx.clear(*view.environment.fog_color.tolist(), 1.0, depth=1.0)   # the target holds sRGB
 
         prog = self.lit_program
         self._set_lit_uniforms(prog, view)
