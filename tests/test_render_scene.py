@@ -61,17 +61,18 @@ def test_preset_shows_each_element_it_frames(headless, scene, scene_def, view):
     """Render the preset with and without each element it names: the element must change
     a visible patch of the image (it is in view and not hidden behind something else)."""
     preset = scene_def.cameras[view]
-    if not preset.frames:
-        pytest.skip(f"preset {view!r} names no elements")
+    names, least = preset.frames, 0.002
+    if not names:   # a preset naming nothing (the overview) must show every element a little
+        names, least = tuple(e.name for e in scene_def.elements if e.name != "ground"), 4 / (SIZE[0] * SIZE[1])
     cam, full = shoot(headless, scene, view)
     meshes = build_render_meshes(scene_def)
     r = headless.renderer
-    for name in preset.frames:
+    for name in names:
         without = r.upload_static([m for m in meshes if m.name != name])
         img = headless.render(scene.frame_view(cam, static=without))
         without.release()
         changed = np.abs(full.astype(int) - img.astype(int)).max(axis=-1) > 12
-        assert changed.mean() > 0.002, f"{name} is not visible in the {view!r} preset ({changed.mean():.3%})"
+        assert changed.mean() >= least, f"{name} is not visible in the {view!r} preset ({changed.mean():.3%})"
 
 
 def _hue(rgb) -> float:
