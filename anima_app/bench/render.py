@@ -9,7 +9,11 @@ each frame so the GPU (or llvmpipe's CPU) work is counted, and reports the media
 * ``cached``: the cached static shadow map is reused (the common case: the near cascade
   only moves when the camera has travelled about 1/8 of its width);
 * ``shadow_pass``: the shadow pass alone (both cascades);
-* ``no_shadows``: the frame without sun shadows (no pass, no lookups): what shadows cost.
+* ``no_shadows``: the frame without sun shadows (no pass; the lookups are switched off by a
+  uniform, which a software rasteriser may still evaluate): what shadows cost.
+
+Each is reported as wall-clock time (median, p95) and as process CPU time (median), which
+with llvmpipe is the rendering work itself and stays stable on a busy machine.
 
     anima bench render --sizes 1280x720,640x360 --frames 60 --json
 """
@@ -35,6 +39,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def _time_frames(hr: HeadlessRenderer, fn, frames: int, warmup: int):
+    """Wall-clock and process-CPU seconds per frame (``fn`` then ``ctx.finish()``).
+
+    With a software rasteriser (llvmpipe) the process CPU time is the rendering work
+    itself, summed over its threads; unlike wall time it hardly changes when other
+    processes compete for the cores, so both are reported.
+    """
     import time
 
     import numpy as np
@@ -43,13 +53,15 @@ def _time_frames(hr: HeadlessRenderer, fn, frames: int, warmup: int):
     for _ in range(warmup):
         fn()
         ctx.finish()
-    out = np.empty(frames)
+    wall = np.empty(frames)
+    cpu = np.empty(frames)
     for i in range(frames):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
         ctx.finish()
-        out[i] = time.perf_counter() - t0
-    return out
+        wall[i] = time.perf_counter() - t0
+        cpu[i] = time.process_time() - c0
+    return wall, cpu
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -64,7 +76,7 @@ def run(args: argparse.Namespace) -> dict:
 
     scene_def = load_scene(path)
     figures: dict = {"scene": str(path), "view": args.view, "frames": args.frames}
-    rows = []
+    rows, cpu_rows = [], []
     with HeadlessRenderer(sizes[0], samples) as hr:
         scene = SceneRender.upload(hr.renderer, scene_def)
         spec = scene.preset(args.view)
@@ -100,15 +112,22 @@ def run(args: argparse.Namespace) -> dict:
             cases = (("full", frame_full), ("cached", frame_cached), ("shadow_pass", shadow_pass),
                      ("no_shadows", frame_no_shadows))
             for name, fn in cases:
-                s = summary_ms(_time_frames(hr, fn, args.frames, args.warmup))
+                wall, cpu = _time_frames(hr, fn, args.frames, args.warmup)
+                s = summary_ms(wall)
                 fig[f"{name}_median_ms"] = s["median_ms"]
                 fig[f"{name}_p95_ms"] = s["p95_ms"]
+                fig[f"{name}_cpu_median_ms"] = summary_ms(cpu)["median_ms"]
             figures[key] = fig
             rows.append([key, fig["full_median_ms"], fig["full_p95_ms"], fig["cached_median_ms"],
                          fig["cached_p95_ms"], fig["shadow_pass_median_ms"], fig["no_shadows_median_ms"]])
+            cpu_rows.append([key, fig["full_cpu_median_ms"], fig["cached_cpu_median_ms"],
+                             fig["shadow_pass_cpu_median_ms"], fig["no_shadows_cpu_median_ms"]])
     print(f"static scene {path} ({figures['triangles']} triangles), view {args.view!r}, "
           f"{figures['samples']}x MSAA, shadow map 2 x {figures['shadow_map']}^2, {figures['renderer']}")
     headers = ["size", "full med ms", "full p95", "cached med ms", "cached p95", "shadow pass ms",
                "no shadows ms"]
+    print("wall-clock time per frame (ms):")
     print(format_table(headers, rows))
+    print("process CPU time per frame (ms; with llvmpipe this is the rendering work, summed over its threads):")
+    print(format_table(["size", "full", "cached", "shadow pass", "no shadows"], cpu_rows))
     return figures

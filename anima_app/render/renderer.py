@@ -41,6 +41,7 @@ class RenderSettings:
     shadows: ShadowSettings = field(default_factory=ShadowSettings)
     horizon_fog: float = 0.6   # how much fog colour gathers at the sky's horizon (0..1)
     pcf_taps: int = 9          # shadow filter taps per fragment: 9 (smooth) or 4 (cheaper)
+    cull_back_faces: bool = True   # lit pass: skip faces turned away (MeshData winds CCW outside)
 
     def __post_init__(self):
         if self.pcf_taps not in (4, 9):
@@ -210,6 +211,12 @@ class Renderer:
         self._set_lit_uniforms(prog, view)
         prog["u_model"].write(_mat(np.eye(4)))
         prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
+        if self.settings.cull_back_faces:
+            # closed meshes: the faces turned away are hidden anyway; not shading them
+            # halves the work on the big ground box (its bottom and far sides)
+            ctx.enable(moderngl.CULL_FACE)
+            ctx.front_face = "ccw"
+            ctx.cull_face = "back"
         if static is not None:
             static.draw_lit()
             stats.triangles += static.triangle_count
@@ -218,6 +225,7 @@ class Renderer:
             for d in dynamic:
                 d.draw_color(pc)
                 self._set_lit_uniforms(prog, view)  # a drawable may have used other programs
+        ctx.disable(moderngl.CULL_FACE)
 
         if view.lines is not None and len(view.lines):
             self._draw_lines(view)
