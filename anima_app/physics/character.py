@@ -431,6 +431,10 @@ class CharacterController:
         for k in range(n):
             x, y, z, _, _, _, n0x, n0y, n0z, vspeed, was, _, _, _ = rows_in[k]
             dx, dy, dz = trl[k]
+            if was and -STICK_DROP < dy < 0.0:
+                # a grounded character's gravity step: dropped (snapping keeps it on the
+                # ground); with it rapier's move stalls now and then (docs/physics.md)
+                dy = 0.0
             pose = ((x, y + cy, z), _ROT)
             evs.clear()
             mv = move_shape(dt, None, None, qp, shape, pose, (dx, dy, dz), filt, cb)
@@ -542,3 +546,6 @@ STEP_TOLERANCE = 0.01
 # ground this far under the feet (m) still counts as underfoot (rapier's own grounded test
 # reaches the skin width plus 5 cm)
 GROUND_REACH = 0.06
+# a grounded character's downward translation smaller than this (m) is its gravity step and
+# is not passed to rapier
+STICK_DROP = 0.01

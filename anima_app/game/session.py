@@ -1,0 +1,185 @@
+"""A game session: the scene, its physics, the characters, the player and the camera.
+
+    session = GameSession(load_scene("scenes/test_scene.json"))
+    for step in range(n):
+        session.step(inputs.state(step))        # one fixed 60 Hz simulation step
+    pose = session.camera_pose(alpha)           # what the camera sees, interpolated
+    models = session.character_matrices(alpha)  # (N, 4, 4) where each character is drawn
+
+The window (``anima``) and the headless runs (``anima shot --script``) drive the same
+object, so a script replays exactly what a live session did. The session produces data
+only; it draws nothing and holds no GL state.
+
+One step, in order:
+
+1. keep the last state for render interpolation;
+2. the camera's look: the mouse's yaw and pitch, F1 cycles the view;
+3. the player's intent: move keys relative to the look heading, speed zone under the feet,
+   sprint, jump, gravity -> a desired translation (``Player.begin_step``);
+4. the character controller moves every character (one batch: player and, later, NPCs);
+5. landing and ceilings stop the vertical speed (``Player.end_step``);
+6. the camera follows the player;
+7. the animator's parameters are read from the move (``Player.animator_params``);
+8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
+
+Characters are rows of :class:`~anima_app.physics.character.CharacterBodies` and of the
+per-character arrays here (``facing``), so non-player characters are added as more rows.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..input import InputState
+from ..physics.character import CharacterBodies, CharacterController, ControllerSettings
+from ..physics.world import PhysicsWorld
+from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
+from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wrap_angle
+
+SIM_DT = 1.0 / 60.0
+ESCAPE_KEY = "ESCAPE"
+
+
+@dataclass(frozen=True)
+class GameSettings:
+    """The settings a session is made with (each validated by its own dataclass)."""
+
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    movement: MovementSettings = field(default_factory=MovementSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+
+
+class GameSession:
+    """Scene + physics + characters + player + camera, stepped at a fixed ``dt``.
+
+    ``world`` may be given to share one :class:`PhysicsWorld` between sessions (tests);
+    ``spawn`` = (feet (3,), yaw in degrees) overrides the scene's spawn (the camera starts
+    looking along the same yaw).
+    ``on_escape`` is called when Esc goes down in a step; the default sets
+    ``quit_requested``.
+    """
+
+    def __init__(self, scene, settings: GameSettings | None = None, world: PhysicsWorld | None = None,
+                 dt: float = SIM_DT, on_escape: Callable[[], None] | None = None,
+                 spawn: tuple | None = None):
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be > 0, got {dt}")
+        self.scene = scene
+        self.settings = settings or GameSettings()
+        self.world = world if world is not None else PhysicsWorld.from_scene(scene)
+        self.dt = float(dt)
+        self.controller = CharacterController(self.world, self.settings.controller)
+        self.bodies = CharacterBodies()
+        if spawn is None:
+            feet, yaw = scene.spawn.position, float(scene.spawn.yaw)
+        else:
+            feet, yaw_deg = spawn
+            yaw = math.radians(float(yaw_deg))
+        row = self.bodies.add(feet)
+        self.facing = np.array([yaw])
+        self.player = Player(self.settings.movement, row=row, facing=yaw)
+        self.camera = CameraRig(self.world, self.settings.camera, yaw=yaw)
+        self.steps = 0
+        self.params = AnimatorParams()
+        self.head_ws: np.ndarray | None = None   # the player's head joint, once animated
+        self.quit_requested = False
+        self.on_escape = on_escape or self._request_quit
+        self.prev_position = self.bodies.position.copy()
+        self.prev_facing = self.facing.copy()
+        self._translations = np.zeros((len(self.bodies), 3))
+        self.camera.update(self.bodies.position[row], yaw, self.dt)
+
+    def _request_quit(self) -> None:
+        self.quit_requested = True
+
+    # ---- simulation ------------------------------------------------------------------------
+    @property
+    def player_position(self) -> np.ndarray:
+        return self.bodies.position[self.player.row]
+
+    @property
+    def camera_mode(self) -> CameraMode:
+        return self.camera.mode
+
+    def step(self, inp: InputState) -> None:
+        """One simulation step of ``dt`` with this step's input."""
+        dt = self.dt
+        bodies, player = self.bodies, self.player
+        i = player.row
+        # 1. interpolation state
+        self.prev_position[...] = bodies.position
+        self.prev_facing[...] = self.facing
+        # 2. look, view cycling
+        self.camera.look(inp)
+        # 3. the player's intent
+        zone = self.world.speed_zone_at(bodies.position[i]) if bodies.grounded[i] else None
+        face_camera = self.camera.mode == FIRST_PERSON
+        tr = self._translations
+        if tr.shape[0] != len(bodies):
+            tr = self._translations = np.zeros((len(bodies), 3))
+        tr[i] = player.begin_step(inp, self.camera.heading_yaw, bodies, dt,
+                                  zone_speed=None if zone is None else zone.speed, face_camera=face_camera)
+        self.facing[i] = player.facing
+        # 4. move every character
+        self.controller.move(bodies, tr, dt)
+        # 5. landing, ceilings
+        player.end_step(bodies)
+        # 6. camera
+        self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
+        # 7. animator parameters
+        self.params = player.animator_params(bodies, dt)
+        # 8. Esc
+        if inp.went_down(ESCAPE_KEY):
+            self.on_escape()
+        self.steps += 1
+
+    def run(self, inputs, steps: int, on_step: Callable[[GameSession], None] | None = None) -> None:
+        """Run ``steps`` steps taking input from ``inputs.state(step)`` (an InputScript or
+        LiveInput), calling ``on_step(self)`` after each."""
+        for _ in range(int(steps)):
+            self.step(inputs.state(self.steps))
+            if on_step is not None:
+                on_step(self)
+
+    # ---- what to draw (data only) ----------------------------------------------------------
+    def camera_pose(self, alpha: float = 1.0) -> CameraPose:
+        """The camera between the last two steps (alpha in [0, 1])."""
+        return self.camera.pose(alpha)
+
+    def character_positions(self, alpha: float = 1.0) -> np.ndarray:
+        """(N, 3) feet of every character between the last two steps."""
+        a = min(max(float(alpha), 0.0), 1.0)
+        return self.prev_position + (self.bodies.position - self.prev_position) * a
+
+    def character_facing(self, alpha: float = 1.0) -> np.ndarray:
+        """(N,) yaw of every character between the last two steps (the short way round)."""
+        a = min(max(float(alpha), 0.0), 1.0)
+        d = (self.facing - self.prev_facing + math.pi) % (2.0 * math.pi) - math.pi
+        return self.prev_facing + d * a
+
+    def character_matrices(self, alpha: float = 1.0) -> np.ndarray:
+        """(N, 4, 4) model matrices (feet at the origin, +Z forward) of every character."""
+        pos = self.character_positions(alpha)
+        yaw = self.character_facing(alpha)
+        return np.stack([facing_matrix(p, y) for p, y in zip(pos, yaw)]) if len(pos) else np.zeros((0, 4, 4))
+
+    def snapshot(self) -> dict:
+        """The simulation state as plain values (for determinism checks and debugging)."""
+        b = self.bodies
+        return {
+            "step": self.steps,
+            "position": b.position.copy(),
+            "velocity": b.velocity.copy(),
+            "vertical_speed": b.vertical_speed.copy(),
+            "grounded": b.grounded.copy(),
+            "facing": self.facing.copy(),
+            "camera": (self.camera.yaw, self.camera.pitch, int(self.camera.mode), self.camera.distance),
+            "eye": self.camera.current.eye.copy(),
+        }
+
+
+__all__ = ["GameSession", "GameSettings", "SIM_DT", "wrap_angle"]
