@@ -16,6 +16,7 @@ import json
 BENCHES: dict[str, tuple[str, str]] = {
     "render": ("anima_app.bench.render", "static test scene frame time, headless"),
     "casts": ("anima_app.bench.casts", "ray and box casts on the test scene (foot IK queries)"),
+    "controller": ("anima_app.bench.controller", "character controller moves on the test scene (us per move)"),
 }
 
 

@@ -49,6 +49,7 @@ vertical speed of grounded characters (:meth:`CharacterBodies.land`).
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING
 
@@ -206,6 +207,7 @@ class ControllerSettings:
 _POS, _VEL, _NRM = slice(0, 3), slice(3, 6), slice(6, 9)
 _VSPEED, _GROUNDED, _SLIDING, _FLAGS, _STEP = 9, 10, 11, 12, 13
 STATE_WIDTH = 14
+_ROW_BYTES = STATE_WIDTH * 8
 
 
 class CharacterBodies:
@@ -230,9 +232,21 @@ class CharacterBodies:
         self.state = np.zeros((0, STATE_WIDTH)) if state is None else np.array(state, dtype=np.float64)
         if self.state.ndim != 2 or self.state.shape[1] != STATE_WIDTH:
             raise ValueError(f"state must be (N, {STATE_WIDTH}), got {self.state.shape}")
+        self._raw: memoryview | None = None
+        self._raw_of = None
 
     def __len__(self) -> int:
         return self.state.shape[0]
+
+    def raw(self) -> memoryview:
+        """The state's bytes (writable; rows of 14 little-endian float64), for the move loop."""
+        st = self.state
+        if self._raw is None or self._raw_of is not st:
+            if not (st.flags.c_contiguous and st.flags.writeable and st.dtype == np.dtype("<f8")):
+                self.state = st = np.ascontiguousarray(st, dtype="<f8")
+            self._raw = memoryview(st).cast("B")
+            self._raw_of = st
+        return self._raw
 
     position = property(lambda self: self.state[:, _POS])
     velocity = property(lambda self: self.state[:, _VEL])
@@ -325,8 +339,15 @@ class CharacterController:
         self._cos_slope = math.cos(s.slope_limit) - 1e-6
         self._tan_slope = math.tan(s.slope_limit)
         self._events: list = []
-        self.probes = 0    # probe count (for tests and the bench)
+        qp = world.query_pipeline
+        row = struct.Struct(f"<{STATE_WIDTH}d")
+        # what the move loop reads, bound once
+        self._hot = (qp, qp.cast_ray_and_get_normal, rp.Ray, self.shape, self.filter, self.rapier.move_shape,
+                     self._events, self._events.append, self.center_y, self.center_y + GROUND_REACH,
+                     self._cos_slope, self._tan_slope, row.unpack_from, row.pack_into)
+        self.probes = 0    # step probes made (for tests and the bench)
         self.redone = 0    # moves redone without autostep
+        self.rays = 0      # ground rays cast
 
     @staticmethod
     def _rapier(s: ControllerSettings, autostep):
@@ -399,13 +420,13 @@ class CharacterController:
         too high is redone without autostep."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be > 0 and finite, got {dt}")
+        state = bodies.state
         if rows is None:
-            idx = slice(None)
-            rows_in = bodies.state.tolist()
+            idx = None
+            n = state.shape[0]
         else:
             idx = np.asarray(rows, dtype=np.intp).reshape(-1)
-            rows_in = bodies.state[idx].tolist()
-        n = len(rows_in)
+            n = idx.shape[0]
         if isinstance(translations, np.ndarray) and translations.shape == (n, 3):
             trl = translations.tolist()
         else:
@@ -416,20 +437,14 @@ class CharacterController:
             raise ValueError("translations must be finite")
         if n == 0:
             return
-        out = [None] * n
+        # the state rows are read and written in place through the array's bytes
+        buf = bodies.raw()
+        offsets = range(0, n * _ROW_BYTES, _ROW_BYTES) if idx is None else (idx * _ROW_BYTES).tolist()
         inv_dt = 1.0 / dt
-        qp = self.world.query_pipeline
-        cast_ray = qp.cast_ray_and_get_normal
-        Ray = rp.Ray
-        shape, filt = self.shape, self.filter
-        move_shape = self.rapier.move_shape
-        evs = self._events
-        cb = evs.append
-        cy = self.center_y
-        reach = cy + GROUND_REACH
-        cos_slope, tan_slope = self._cos_slope, self._tan_slope
-        for k in range(n):
-            x, y, z, _, _, _, n0x, n0y, n0z, vspeed, was, _, _, _ = rows_in[k]
+        (qp, cast_ray, Ray, shape, filt, move_shape, evs, cb, cy, reach, cos_slope, tan_slope,
+         unpack_from, pack_into) = self._hot
+        for k, off in enumerate(offsets):
+            x, y, z, _, _, _, n0x, n0y, n0z, vspeed, was, _, _, _ = unpack_from(buf, off)
             dx, dy, dz = trl[k]
             if was and -STICK_DROP < dy < 0.0:
                 # a grounded character's gravity step: dropped (snapping keeps it on the
@@ -440,7 +455,9 @@ class CharacterController:
             mv = move_shape(dt, None, None, qp, shape, pose, (dx, dy, dz), filt, cb)
             ax, ay, az = mv.translation.to_tuple()
             # 1. the rise of following the ground plane the character stood on
-            if was and n0y > 1e-6:
+            if was and n0x == 0.0 and n0z == 0.0:
+                follow = 0.0                      # flat
+            elif was and n0y > 1e-6:
                 follow = -(n0x * ax + n0z * az) / n0y
                 lim = tan_slope * math.sqrt(ax * ax + az * az)
                 follow = lim if follow > lim else (-lim if follow < -lim else follow)
@@ -449,7 +466,7 @@ class CharacterController:
             # 2. the hits: flags, a walkable contact, the steepest upward-facing contact
             flags = 0
             walk = False
-            steep = None
+            steep = wn = None
             steep_ny = 2.0
             for e in evs:
                 hit = e.toi
@@ -458,6 +475,7 @@ class CharacterController:
                 if ny >= cos_slope:
                     flags |= BELOW
                     walk = True
+                    wn = nrm
                 elif ny <= -_NY_EPS:
                     flags |= ABOVE
                 else:
@@ -479,10 +497,17 @@ class CharacterController:
                     flags, walk = _flags(evs, cos_slope)
             on_ground = mv.grounded
             px, py, pz = x + ax, y + ay, z + az
-            # 4. the ground under the capsule's axis: its face normal, and ground underfoot
+            # 4. the ground under the capsule's axis: its face normal, and ground underfoot (a
+            # ray; skipped while the contact agrees with the face it stood on)
             gn = None
             under = False
-            if on_ground:
+            if on_ground and was and steep is None and (
+                    (wn is not None and abs(wn.x - n0x) + abs(wn.y - n0y) + abs(wn.z - n0z) < SAME_FACE)
+                    or (not evs and abs(ay - follow) < SAME_FACE_DY)):
+                gn = (n0x, n0y, n0z)
+                under = True
+            elif on_ground:
+                self.rays += 1
                 hit = cast_ray(Ray((px, py + cy, pz), _DOWN), reach, True, filt)
                 if hit is not None:
                     gn = hit[1].normal.to_tuple()
@@ -502,9 +527,8 @@ class CharacterController:
                     g0, g1, g2 = gn
                     step = ay - follow if (g0 == n0x and g1 == n0y and g2 == n0z) else ay - _follow(
                         g0, g1, g2, ax, az, tan_slope)
-            out[k] = (px, py, pz, ax * inv_dt, ay * inv_dt, az * inv_dt, *gn, vspeed,
+            pack_into(buf, off, px, py, pz, ax * inv_dt, ay * inv_dt, az * inv_dt, *gn, vspeed,
                       1.0 if walkable else 0.0, 1.0 if on_ground and not walkable else 0.0, float(flags), step)
-        bodies.state[idx] = out
 
 
 def _follow(nx: float, ny: float, nz: float, ax: float, az: float, tan_slope: float) -> float:
@@ -549,3 +573,9 @@ GROUND_REACH = 0.06
 # a grounded character's downward translation smaller than this (m) is its gravity step and
 # is not passed to rapier
 STICK_DROP = 0.01
+# a walkable contact normal this close (sum of |differences|) to the face the character
+# stood on is that face (rapier's contact normals wobble by ~0.003)
+SAME_FACE = 0.02
+# a move that hit nothing and rose or sank less than this (m) beyond following the face it
+# stood on stayed on that face (the snap's own play is about 1.4 mm)
+SAME_FACE_DY = 2e-3
