@@ -295,3 +295,25 @@ def test_fall_is_exact_and_capped():
     v = np.array([-49.9])
     dy, v1 = fall(v, DT, max_fall_speed=50.0)
     assert v1[0] == -50.0 and -50.0 * DT <= dy[0] < -49.9 * DT
+
+
+# ---- long moves (a hitch) --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seconds", [0.25, 1.0, 2.0])
+def test_one_long_move_never_passes_through(seconds):
+    """Even one move of a whole hitch's worth (no step cap) is a swept cast: a fall stops on
+    the floor, a run stops at a wall and at a too-high step."""
+    wall = {"name": "wall", "kind": "box", "position": [0, 0, 3.0], "size": [4, 2.0, 0.1]}
+    step = {"name": "step", "kind": "box", "position": [6, 0, 3.0], "size": [4, 0.55, 0.3]}
+    world = mini_world(wall, step)
+    ctl = CharacterController(world)
+    b = CharacterBodies()
+    b.add((0.0, 6.0, 0.0), grounded=False)
+    b.add((0.0, 0.0, 0.0))
+    b.add((6.0, 0.0, 0.0))
+    fall_dy = -min(50.0 * seconds, 0.5 * 9.81 * seconds ** 2)
+    ctl.move(b, [[0.0, fall_dy, 0.0], [0.0, 0.0, 3.5 * seconds], [0.0, 0.0, 3.5 * seconds]], seconds)
+    assert b.position[0, 1] == pytest.approx(0.0, abs=0.01) and b.grounded[0]
+    assert b.position[1, 2] < 3.0 - 0.05 - 0.3 + 0.01, "stopped at the wall's face"
+    assert b.position[2, 2] < 3.0 - 0.15 - 0.3 + 0.01 and b.position[2, 1] < 0.05, "the 55 cm step holds"
