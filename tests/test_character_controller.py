@@ -312,7 +312,7 @@ def test_one_long_move_never_passes_through(seconds):
     b.add((0.0, 6.0, 0.0), grounded=False)
     b.add((0.0, 0.0, 0.0))
     b.add((6.0, 0.0, 0.0))
-    fall_dy = -min(50.0 * seconds, 0.5 * 9.81 * seconds ** 2)
+    fall_dy = -(6.0 + 3.0 * seconds)       # aims well below the floor
     ctl.move(b, [[0.0, fall_dy, 0.0], [0.0, 0.0, 3.5 * seconds], [0.0, 0.0, 3.5 * seconds]], seconds)
     assert b.position[0, 1] == pytest.approx(0.0, abs=0.01) and b.grounded[0]
     assert b.position[1, 2] < 3.0 - 0.05 - 0.3 + 0.01, "stopped at the wall's face"
