@@ -265,8 +265,8 @@ def test_aiming_faces_the_camera_and_strafes(scene, world):
     assert last["facing"] == pytest.approx(last["yaw"], abs=1e-9)
     prm: AnimatorParams = last["params"]
     assert prm.aim_right and not prm.aim_left
-    assert prm.direction_deg == pytest.approx(-90.0, abs=1.0), "A strafes to the left"
-    assert prm.velocity_x == pytest.approx(-WALK, rel=0.02) and abs(prm.velocity_z) < 0.02
+    assert prm.direction_deg == pytest.approx(90.0, abs=1.0), "A strafes to the left (+90: yaws are CCW)"
+    assert prm.velocity_x == pytest.approx(WALK, rel=0.02) and abs(prm.velocity_z) < 0.02, "model +X is the left"
     # backwards while aiming with the left hand
     script = Script().button("left", 0, 90).hold("S", 0, 90)
     _, rec = play(scene, world, script, 90, (0.0, 0, 3.0), 0.0)

@@ -129,8 +129,10 @@ class AnimatorParams:
     """What the animator reads each step (a plain value; :meth:`as_dict` for a parameter table).
 
     ``speed``: planar speed of the last move (m/s); ``velocity_x``/``velocity_z``: that
-    velocity in the character's own frame (x right, z forward); ``direction_deg``: its angle
-    from the facing (0 forward, +90 right, +-180 back; 0 when standing); ``grounded``;
+    velocity in the character's model space (+Z forward, +X the character's left, as glTF
+    has it); ``direction_deg``: its yaw from the facing, counter-clockwise seen from above
+    like every yaw here (0 forward, +90 left, -90 right, +-180 back; 0 when standing);
+    ``grounded``;
     ``vertical_speed`` (m/s, + up); ``aim_left``/``aim_right``: a mouse button held;
     ``sprint``: Shift held while moving; ``turn_rate``: how fast the facing turned (deg/s,
     + to the left); ``step_dy``: the controller's vertical pop of the move (m), for the foot
@@ -276,8 +278,8 @@ class Player:
         i = self.row
         vx, _, vz = bodies.velocity[i].tolist()
         hx, hz = heading(self.facing)
-        local_z = vx * hx + vz * hz
-        local_x = -vx * hz + vz * hx
+        local_z = vx * hx + vz * hz           # along the facing (model +Z)
+        local_x = vx * hz - vz * hx           # along model +X: the character's left
         speed = math.hypot(vx, vz)
         direction = math.degrees(math.atan2(local_x, local_z)) if speed > 1e-3 else 0.0
         return AnimatorParams(
