@@ -220,6 +220,7 @@ class CameraRig:
         self.blocked = False                # the last orbit cast was blocked
         self._ball = rp.SharedShape.ball(s.probe_radius)
         self._filter = world.query_filter(None) if world is not None else None
+        self._options: dict[float, rp.ShapeCastOptions] = {}
         self.previous: CameraPose | None = None
         self.current: CameraPose | None = None
 
@@ -279,8 +280,12 @@ class CameraRig:
             return max_dist
         o = tuple(float(v) for v in origin)
         d = tuple(float(v) for v in direction)
-        hit = self.world.query_pipeline.cast_shape(
-            (o, (0.0, 0.0, 0.0, 1.0)), d, self._ball, rp.ShapeCastOptions(max_time_of_impact=max_dist), self._filter)
+        opts = self._options.get(max_dist)
+        if opts is None:
+            if len(self._options) > 64:
+                self._options.clear()
+            opts = self._options[max_dist] = rp.ShapeCastOptions(max_time_of_impact=max_dist)
+        hit = self.world.query_pipeline.cast_shape((o, (0.0, 0.0, 0.0, 1.0)), d, self._ball, opts, self._filter)
         return max_dist if hit is None else max(float(hit[1].time_of_impact), 0.0)
 
     def _ease(self, current: float, allowed: float, dt: float) -> float:

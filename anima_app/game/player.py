@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import SettingsError
 from ..input import InputState
-from ..physics.character import GRAVITY, CharacterBodies, fall, jump_speed
+from ..physics.character import ABOVE, GRAVITY, CharacterBodies, fall_one, jump_speed
 
 FORWARD_KEYS = ("W", "UP")
 BACK_KEYS = ("S", "DOWN")
@@ -215,7 +215,7 @@ class Player:
         person). Sets the vertical speed in ``bodies`` (gravity, jump)."""
         s = self.settings
         i = self.row
-        grounded = bool(bodies.grounded[i])
+        grounded = bodies.is_grounded(i)
         # 1. keys
         right, fwd = move_axes(inp)
         self.aim_left = "left" in inp.buttons
@@ -261,17 +261,18 @@ class Player:
         if grounded and inp.went_down(*JUMP_KEYS) and self._jump_speed > 0.0:
             bodies.vertical_speed[i] = self._jump_speed
             self.jumped = True
-        dy, vy = fall(bodies.vertical_speed[i:i + 1], dt, s.gravity, s.max_fall_speed)
-        bodies.vertical_speed[i] = vy[0]
-        return vx * dt, float(dy[0]), vz * dt
+        dy, vy = fall_one(float(bodies.vertical_speed[i]), dt, s.gravity, s.max_fall_speed)
+        bodies.vertical_speed[i] = vy
+        return vx * dt, dy, vz * dt
 
     def end_step(self, bodies: CharacterBodies) -> None:
         """After the controller's move: landing and ceilings stop the vertical speed."""
         i = self.row
-        if bodies.grounded[i] and bodies.vertical_speed[i] < 0.0:
-            bodies.vertical_speed[i] = 0.0
-        if (bodies.flags[i] & 2) and bodies.vertical_speed[i] > 0.0:  # ABOVE
-            bodies.vertical_speed[i] = 0.0
+        vs = bodies.vertical_speed
+        if bodies.is_grounded(i) and vs[i] < 0.0:
+            vs[i] = 0.0
+        if (bodies.flags_of(i) & ABOVE) and vs[i] > 0.0:
+            vs[i] = 0.0
 
     def animator_params(self, bodies: CharacterBodies, dt: float) -> AnimatorParams:
         """Step 6: the animator's parameters from the last move."""
@@ -287,7 +288,7 @@ class Player:
             velocity_x=local_x,
             velocity_z=local_z,
             direction_deg=direction,
-            grounded=bool(bodies.grounded[i]),
+            grounded=bodies.is_grounded(i),
             vertical_speed=float(bodies.vertical_speed[i]),
             aim_left=self.aim_left,
             aim_right=self.aim_right,

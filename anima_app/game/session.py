@@ -116,7 +116,7 @@ class GameSession:
         # 2. look, view cycling
         self.camera.look(inp)
         # 3. the player's intent
-        zone = self.world.speed_zone_at(bodies.position[i]) if bodies.grounded[i] else None
+        zone = self.world.speed_zone_at(bodies.position[i]) if bodies.is_grounded(i) else None
         face_camera = self.camera.mode == FIRST_PERSON
         tr = self._translations
         if tr.shape[0] != len(bodies):

@@ -257,6 +257,14 @@ class CharacterBodies:
     sliding = property(lambda self: self.state[:, _SLIDING] != 0.0)
     flags = property(lambda self: self.state[:, _FLAGS].astype(np.uint8))
 
+    def is_grounded(self, i: int) -> bool:
+        """Character ``i`` stands on walkable ground (a scalar read, no array made)."""
+        return self.state[i, _GROUNDED] != 0.0
+
+    def flags_of(self, i: int) -> int:
+        """Character ``i``'s collision flags of the last move."""
+        return int(self.state[i, _FLAGS])
+
     def add(self, feet_ws, grounded: bool = True) -> int:
         """A new character standing (or not) at ``feet_ws``; returns its index."""
         p = np.asarray(feet_ws, dtype=np.float64).reshape(3)
@@ -297,6 +305,15 @@ def fall(vertical_speed: np.ndarray, dt: float, gravity: float = GRAVITY,
         v1 = np.maximum(v1, -max_fall_speed)
         dy = np.where(capped, 0.5 * (np.maximum(v0, -max_fall_speed) + v1) * dt, dy)
     return dy, v1
+
+
+def fall_one(v0: float, dt: float, gravity: float = GRAVITY, max_fall_speed: float = 50.0) -> tuple[float, float]:
+    """:func:`fall` for one character, in plain floats: (dy, new speed)."""
+    v1 = v0 - gravity * dt
+    if v1 < -max_fall_speed:
+        v1 = -max_fall_speed
+        return 0.5 * (max(v0, -max_fall_speed) + v1) * dt, v1
+    return 0.5 * (v0 + v1) * dt, v1
 
 
 def jump_speed(height: float, gravity: float = GRAVITY) -> float:
