@@ -18,8 +18,10 @@ One step, in order:
    sprint, jump, gravity -> a desired translation (``Player.begin_step``);
 4. the character controller moves every character (one batch: player and, later, NPCs);
 5. landing and ceilings stop the vertical speed (``Player.end_step``);
-6. the camera follows the player;
-7. the animator's parameters are read from the move (``Player.animator_params``);
+6. the animator's parameters are read from the move (``Player.animator_params``) and, with
+   an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
+   the animator, which advances the pose;
+7. the camera follows the player (first person: the eye between the animated eyes);
 8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
 
 Characters are rows of :class:`~anima_app.physics.character.CharacterBodies` and of the
@@ -31,6 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -40,8 +43,24 @@ from ..physics.world import PhysicsWorld
 from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
 from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wrap_angle
 
+if TYPE_CHECKING:
+    from .animation import CharacterAnimation
+
 SIM_DT = 1.0 / 60.0
 ESCAPE_KEY = "ESCAPE"
+
+
+@dataclass(frozen=True, eq=False)
+class CharacterView:
+    """What the renderer needs of one character this frame: its model matrix ``world``
+    (4, 4), its joints' model-space matrices ``joints_ms`` (J, 4, 4), the skeleton joints
+    to leave out (``hidden_joints``: the player's head in first person), and which
+    ``model`` (a :class:`~anima_app.assets.model.Model`) it is."""
+
+    world: np.ndarray
+    joints_ms: np.ndarray
+    hidden_joints: tuple[int, ...]
+    model: object
 
 
 @dataclass(frozen=True)
@@ -58,14 +77,16 @@ class GameSession:
 
     ``world`` may be given to share one :class:`PhysicsWorld` between sessions (tests);
     ``spawn`` = (feet (3,), yaw in degrees) overrides the scene's spawn (the camera starts
-    looking along the same yaw).
+    looking along the same yaw). ``animation`` animates the player (its row 0);
+    ``camera_mode`` is the view to start in (F1 cycles on from it).
     ``on_escape`` is called when Esc goes down in a step; the default sets
     ``quit_requested``.
     """
 
     def __init__(self, scene, settings: GameSettings | None = None, world: PhysicsWorld | None = None,
                  dt: float = SIM_DT, on_escape: Callable[[], None] | None = None,
-                 spawn: tuple | None = None):
+                 spawn: tuple | None = None, animation: CharacterAnimation | None = None,
+                 camera_mode: CameraMode | None = None):
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be > 0, got {dt}")
         self.scene = scene
@@ -82,7 +103,13 @@ class GameSession:
         row = self.bodies.add(feet)
         self.facing = np.array([yaw])
         self.player = Player(self.settings.movement, row=row, facing=yaw)
-        self.camera = CameraRig(self.world, self.settings.camera, yaw=yaw)
+        self.camera = CameraRig(self.world, self.settings.camera, yaw=yaw,
+                                mode=CameraMode.THIRD_PERSON if camera_mode is None else camera_mode)
+        self.animation = animation
+        if animation is not None:
+            animation.apply(0, self.params)
+            animation.update(self.dt)
+            self.head_ws = self._eye_ws()
         self.steps = 0
         self.params = AnimatorParams()
         self.head_ws: np.ndarray | None = None   # the player's head joint, once animated
@@ -128,10 +155,14 @@ class GameSession:
         self.controller.move(bodies, tr, dt)
         # 5. landing, ceilings
         player.end_step(bodies)
-        # 6. camera
-        self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
-        # 7. animator parameters
+        # 6. animator parameters, the animator
         self.params = player.animator_params(bodies, dt)
+        if self.animation is not None:
+            self.animation.apply(0, self.params)
+            self.animation.update(dt)
+            self.head_ws = self._eye_ws()
+        # 7. camera
+        self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
         # 8. Esc
         if inp.went_down(ESCAPE_KEY):
             self.on_escape()
@@ -167,6 +198,21 @@ class GameSession:
         yaw = self.character_facing(alpha)
         return np.stack([facing_matrix(p, y) for p, y in zip(pos, yaw)]) if len(pos) else np.zeros((0, 4, 4))
 
+    def _eye_ws(self) -> np.ndarray:
+        i = self.player.row
+        m = facing_matrix(self.bodies.position[i], float(self.facing[i]))
+        return m[:3, :3] @ self.animation.eye_ms(0) + m[:3, 3]
+
+    def character_views(self, alpha: float = 1.0) -> list[CharacterView]:
+        """The animated characters to draw: their interpolated model matrices and their
+        current poses (poses are not interpolated: a step is 1/60 s). The player's head is
+        hidden in first person."""
+        if self.animation is None:
+            return []
+        world = self.character_matrices(alpha)
+        hide = self.animation.head_joints if self.camera.mode == FIRST_PERSON else ()
+        return [CharacterView(world[self.player.row], self.animation.joints_ms(0), hide, self.animation.model)]
+
     def snapshot(self) -> dict:
         """The simulation state as plain values (for determinism checks and debugging)."""
         b = self.bodies
@@ -182,4 +228,4 @@ class GameSession:
         }
 
 
-__all__ = ["GameSession", "GameSettings", "SIM_DT", "wrap_angle"]
+__all__ = ["CharacterView", "GameSession", "GameSettings", "SIM_DT", "wrap_angle"]
