@@ -100,10 +100,10 @@ class CameraSettings:
     first_person_fov_deg: float = 70.0
     eye_height: float = 1.62
     eye_forward: float = 0.1
-    foot_distance: float = 1.3
-    foot_height: float = 0.55
+    foot_distance: float = 1.5
+    foot_height: float = 0.6
     foot_target_height: float = 0.08
-    foot_angle_deg: float = 60.0
+    foot_angle_deg: float = 75.0
     foot_fov_deg: float = 50.0
 
     RANGES = {
@@ -316,7 +316,8 @@ class CameraRig:
         s = self.settings
         target = feet + (0.0, s.foot_target_height, 0.0)
         a = self.yaw - math.radians(s.foot_angle_deg)     # toward the right of the heading
-        origin = target + (0.0, 0.15, 0.0)                # the ball starts between the shins
+        origin = feet + (0.0, s.foot_height, 0.0)         # the ball starts above the feet, at the eye's
+        #                                                   height: over the next steps of a staircase
         goal = feet + (math.sin(a) * s.foot_distance, s.foot_height, math.cos(a) * s.foot_distance)
         eye_dir = goal - origin
         dist = float(np.linalg.norm(eye_dir))

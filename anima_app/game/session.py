@@ -105,11 +105,6 @@ class GameSession:
         self.player = Player(self.settings.movement, row=row, facing=yaw)
         self.camera = CameraRig(self.world, self.settings.camera, yaw=yaw,
                                 mode=CameraMode.THIRD_PERSON if camera_mode is None else camera_mode)
-        self.animation = animation
-        if animation is not None:
-            animation.apply(0, self.params)
-            animation.update(self.dt)
-            self.head_ws = self._eye_ws()
         self.steps = 0
         self.params = AnimatorParams()
         self.head_ws: np.ndarray | None = None   # the player's head joint, once animated
@@ -118,6 +113,11 @@ class GameSession:
         self.prev_position = self.bodies.position.copy()
         self.prev_facing = self.facing.copy()
         self._translations = np.zeros((len(self.bodies), 3))
+        self.animation = animation
+        if animation is not None:
+            animation.apply(0, self.params)
+            animation.update(self.dt)
+            self.head_ws = self._eye_ws()
         self.camera.update(self.bodies.position[row], yaw, self.dt)
 
     def _request_quit(self) -> None:
