@@ -18,6 +18,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "casts": ("anima_app.bench.casts", "ray and box casts on the test scene (foot IK queries)"),
     "gltf-load": ("anima_app.bench.gltf_load", "glTF load time per file, and CPU skinning of one pose"),
     "animator": ("anima_app.bench.animator", "animator update: microseconds per character (player.json)"),
+    "controller": ("anima_app.bench.controller", "character controller moves on the test scene (us per move)"),
 }
 
 
