@@ -1,0 +1,85 @@
+"""The foot IK's lean path to rapier: box casts and ray casts with everything prebuilt.
+
+A rapier shape cast from Python costs about 5 us here, and most of it is the binding's fixed
+cost (a cast that misses everything in the air costs 3.7 us); the general
+``PhysicsWorld.box_cast`` wrapper adds 3-4 us more on top (checks, caches by key, result
+objects). ``FootCaster`` calls ``QueryPipeline.cast_shape`` / ``cast_ray_and_get_normal``
+directly with prebuilt shapes, options and filters, from plain tuples, and writes plain
+lists. The biggest saving is not casting at all: see ``castReuse`` in foot_ik.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rapier3d as rp
+
+_DOWN = (0.0, -1.0, 0.0)
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+class FootCaster:
+    """Casts against one physics world. ``shape(half_extents)`` and ``options(max_dist)``
+    are cached; ``filter(mask)`` comes from the world's cache."""
+
+    def __init__(self, world):
+        self.world = world
+        self.qp = world.query_pipeline
+        self._shapes: dict[tuple, rp.SharedShape] = {}
+        self._opts: dict[float, rp.ShapeCastOptions] = {}
+        self.casts = 0  # shape and ray casts made (a counter for the benchmark)
+
+    def shape(self, half_extents) -> rp.SharedShape:
+        key = tuple(float(x) for x in half_extents)
+        s = self._shapes.get(key)
+        if s is None:
+            s = self._shapes[key] = rp.SharedShape.cuboid(*key)
+        return s
+
+    def options(self, max_dist: float) -> rp.ShapeCastOptions:
+        key = float(max_dist)
+        o = self._opts.get(key)
+        if o is None:
+            o = self._opts[key] = rp.ShapeCastOptions(max_time_of_impact=key)
+        return o
+
+    def filter(self, mask: int | None):
+        return self.world.query_filter(mask)
+
+    def boxes(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list):
+        """Downward box casts. centers (K, 3), rotations (K, 4) xyzw; shapes, options,
+        filters: K prebuilt objects. Returns (toi (K,) inf = miss, witness (K, 3), normal (K, 3))
+        as arrays; NaN where missed."""
+        K = len(shapes)
+        toi = [math.inf] * K
+        wit = [_NAN3] * K
+        nrm = [_NAN3] * K
+        if K:
+            cast = self.qp.cast_shape
+            for i, (c, q, s, o, f) in enumerate(zip(centers.tolist(), rotations.tolist(), shapes, options, filters)):
+                hit = cast((c, q), _DOWN, s, o, f)
+                if hit is not None:
+                    sh = hit[1]
+                    toi[i] = sh.time_of_impact
+                    wit[i] = sh.witness1.to_tuple()
+                    nrm[i] = sh.normal1.to_tuple()
+            self.casts += K
+        return np.array(toi), np.array(wit, dtype=np.float64).reshape(K, 3), np.array(nrm, dtype=np.float64).reshape(K, 3)
+
+    def rays(self, origins: np.ndarray, directions: np.ndarray, max_dists, filters: list):
+        """Ray casts (solid). Returns (toi (K,), normal (K, 3)); inf / NaN where missed."""
+        K = len(filters)
+        toi = [math.inf] * K
+        nrm = [_NAN3] * K
+        if K:
+            cast = self.qp.cast_ray_and_get_normal
+            Ray = rp.Ray
+            for i, (o, d, m, f) in enumerate(zip(origins.tolist(), directions.tolist(), list(max_dists), filters)):
+                hit = cast(Ray(o, d), m, True, f)
+                if hit is not None:
+                    inter = hit[1]
+                    toi[i] = inter.toi
+                    nrm[i] = inter.normal.to_tuple()
+            self.casts += K
+        return np.array(toi), np.array(nrm, dtype=np.float64).reshape(K, 3)
