@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -257,7 +258,7 @@ class FootIKSettings:
         p = Path(path or self.file or "")
         if not str(p):
             raise SettingsError(None, "/", "no file to save to")
-        p.write_text(json.dumps(self.to_json(), indent=2) + "\n")
+        p.write_text(dumps(self.to_json()))
         return p
 
     def copy(self) -> FootIKSettings:
@@ -269,6 +270,12 @@ class FootIKSettings:
         s.values.update(self.values)
         s.beyond.update(self.beyond)
         return s
+
+
+def dumps(doc: dict) -> str:
+    """JSON text of a settings document: indented, with short arrays on one line."""
+    text = json.dumps(doc, indent=2)
+    return re.sub(r"\[\s+([^\[\]{}]*?)\s+\]", lambda m: "[" + re.sub(r"\s*\n\s*", " ", m.group(1)) + "]", text) + "\n"
 
 
 def _check_beyond_consistency(b: dict, file) -> None:

@@ -275,16 +275,16 @@ def two_bone_ik(
     reached = (~soft) & (st0 <= chain * (1.0 + 1e-9) + 1e-9) & (st0 >= diff_abs * (1.0 - 1e-9) - 1e-9)
     reached = reached & (np.asarray(weight) >= 1.0)
 
-    # 3. middle joint: law of cosines, corrected vs initial interior angle
-    start_end = start_mid + mid_end
-    ses = _dot(start_end, start_end)
-    half_rlen = 0.5 / np.sqrt(l0s * l1s)
-    cos_corr = np.clip((l0s + l1s - sts) * half_rlen, -1.0, 1.0)
-    cos_init = np.clip((l0s + l1s - ses) * half_rlen, -1.0, 1.0)
+    # 3. middle joint: the interior angle the target asks for (law of cosines, in its
+    #    half-angle form, exact near full extension) against the current one
+    st_c = np.clip(st_len, diff_abs, chain)
+    half_per = 0.5 * (l0 + l1 + st_c)
+    corr = 2.0 * np.arctan2(np.sqrt(np.maximum((half_per - l0) * (half_per - l1), 0.0)),
+                            np.sqrt(np.maximum(half_per * (half_per - st_c), 0.0)))
+    init = np.arctan2(np.sqrt(np.maximum(_dot(c := _cross(start_mid, mid_end), c), 0.0)), -_dot(start_mid, mid_end))
     bent_side_ref = _cross(start_mid, mid_axis_ss)
-    init = np.arccos(cos_init)
     init = np.where(_dot(bent_side_ref, mid_end) < 0.0, -init, init)
-    mid_angle = np.arccos(cos_corr) - init
+    mid_angle = corr - init
     mid_axis_unit = mid_axis / np.sqrt(_dot(mid_axis, mid_axis))[..., None]
     mid_rot = _from_axis_angle(mid_axis_unit, mid_angle)  # local to the middle joint
 
