@@ -17,6 +17,7 @@ import rapier3d as rp
 
 _DOWN = (0.0, -1.0, 0.0)
 _NAN3 = (math.nan, math.nan, math.nan)
+_MISS = (math.inf, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, -1.0)
 
 
 class FootCaster:
@@ -49,23 +50,19 @@ class FootCaster:
 
     def boxes(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list):
         """Downward box casts. centers (K, 3), rotations (K, 4) xyzw; shapes, options,
-        filters: K prebuilt objects. Returns (toi (K,) inf = miss, witness (K, 3), normal (K, 3))
-        as arrays; NaN where missed."""
+        filters: K prebuilt objects. Returns (toi (K,) inf = miss, witness (K, 3), normal (K, 3),
+        collider (K,) int: the world's element index of what was hit, -1 for a miss) as arrays;
+        NaN where missed."""
         K = len(shapes)
-        toi = [math.inf] * K
-        wit = [_NAN3] * K
-        nrm = [_NAN3] * K
-        if K:
-            cast = self.qp.cast_shape
-            for i, (c, q, s, o, f) in enumerate(zip(centers.tolist(), rotations.tolist(), shapes, options, filters)):
-                hit = cast((c, q), _DOWN, s, o, f)
-                if hit is not None:
-                    sh = hit[1]
-                    toi[i] = sh.time_of_impact
-                    wit[i] = sh.witness1.to_tuple()
-                    nrm[i] = sh.normal1.to_tuple()
-            self.casts += K
-        return np.array(toi), np.array(wit, dtype=np.float64).reshape(K, 3), np.array(nrm, dtype=np.float64).reshape(K, 3)
+        cast = self.qp.cast_shape
+        hits = [cast((c, q), _DOWN, s, o, f)
+                for c, q, s, o, f in zip(centers.tolist(), rotations.tolist(), shapes, options, filters)]
+        self.casts += K
+        index_of = self.world._index_of
+        rows = [(h[1].time_of_impact, *h[1].witness1.to_tuple(), *h[1].normal1.to_tuple(), index_of.get(h[0], -2))
+                if h is not None else _MISS for h in hits]
+        a = np.array(rows, dtype=np.float64).reshape(K, 8)
+        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
 
     def rays(self, origins: np.ndarray, directions: np.ndarray, max_dists, filters: list):
         """Ray casts (solid). Returns (toi (K,), normal (K, 3)); inf / NaN where missed."""

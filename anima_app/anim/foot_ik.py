@@ -6,108 +6,133 @@
 
 ``model_ms`` (N, J, 4, 4) and ``local_pose`` (a Pose of (N, J, ...)) are the animator's
 output; ``solve`` writes the result into both, in place: the hips' translation and the
-legs' rotations in the local pose, and the model matrices of the body, refreshed from the
-hips down. ``world_from_model`` (N, 4, 4) places each character (the controller: a
-translation and a turn about +Y). ``curves`` (N, 2) are the left and right IK weight curves
+legs' rotations in the local pose, the model matrices of the body (moved with the hips)
+and of the legs. ``world_from_model`` (N, 4, 4) places each character: the controller's
+position and a turn about +Y. ``curves`` (N, 2) are the left and right IK weight curves
 (SPEC: 0 when planted, 1 at the foot's highest), ``step_dy`` (N,) the controller's vertical
 step in its last move (for the pelvis damper), ``dt`` the step length.
 
-Methods (per group; ``FootIKSystem`` routes characters with different methods):
+Methods (one per group; ``FootIKSystem`` routes characters with different methods):
 
 - ``none``: pure FK, nothing is touched.
 - ``raycast`` (Linhart 2020, the method the thesis improves on): per foot a ray straight
-  down from the ankle, and one from the ankle along the hit's normal; the ankle rises by
-  the ground's height relative to the character, the foot turns to the normal (weight =
-  curve), the hips drop by the lower foot's offset. No smoothing.
-- ``thesis``: SPEC algorithms 2-4 exactly (see docs/foot-ik.md for each step).
+  down from the ankle and one from the ankle along the hit's normal; the ankle rises by the
+  ground's height relative to the character, the foot turns to the normal (weight = curve),
+  the hips drop by the lower foot's offset. No smoothing.
+- ``thesis``: SPEC algorithms 2-4 exactly (docs/foot-ik.md, each step).
 - ``full``: the thesis plus the switches of ``settings.beyond``: knee hints, foot roll,
-  pelvis damper, no overextension, stance locking, raised casts with overlap retry, a
-  stance-based rotation weight (1 - curve: planted feet fit the ground, the SPEC's
-  weight = curve does the opposite), cast reuse for locked feet, adaptive smoothing.
+  pelvis damper, no overextension, stance locking, raised casts with an overlap retry, the
+  stance rotation weight (1 - curve: planted feet fit the ground; the SPEC's weight = curve
+  does the opposite), cast reuse for locked feet, adaptive smoothing.
 
-Per-character state (smoothed values, locks, the damper) lives here, in (N, ...) arrays;
-``reset(chars)`` clears it (a character teleported or respawned).
+Everything is batched: arrays have a leading character axis (feet: 2 per character, left
+first); the casts are the only per-foot calls. Per-character state (smoothed values, locks,
+the hips follower) lives in (N, ...) arrays here; ``reset(chars)`` clears it.
+
+The legs are solved directly in model space (the analytic two-bone solution of
+``anim.ik.two_bone_ik`` for a hinge knee, written for few numpy calls): the knee goes into
+the plane of the hip, the goal and the pole vector, the thigh and shin turn onto it about
+the rig's knee axis, the foot takes its goal rotation and the toes follow the foot.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
 import numpy as np
 
 from ..errors import JobError, SettingsError
-from ..mathx import quat
+from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
-from .ik import two_bone_ik
 from .leg_rig import LegRig
 from .pose import Pose
 
 UP = np.array([0.0, 1.0, 0.0])
 FWD = np.array([0.0, 0.0, 1.0])
-IDQ = np.array([0.0, 0.0, 0.0, 1.0])
+I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
+_SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
+             "stanceRotation", "castReuse", "adaptiveSmoothing")
+_TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
+           "hipsMaxAccel")
 
 
-def _rate(speed: np.ndarray, dt: float) -> np.ndarray:
+def _rate(speed, dt: float):
     """A per-1/60-s lerp factor for a step of dt seconds."""
     if abs(dt - STEP_60) < 1e-9:
         return speed
     return 1.0 - np.power(np.clip(1.0 - speed, 0.0, 1.0), dt / STEP_60)
 
 
-def _pos(m, joints):
-    """Model positions (N, K, 3) of joints (K,) from matrices (N, J, 4, 4)."""
-    return m[:, joints, :3, 3:4][..., 0]
+def _mv(m, v):
+    """m @ v for matrices (..., 3, 3) and vectors (..., 3)."""
+    return (m @ v[..., None])[..., 0]
 
 
-def _yaw_quat(yaw):
-    h = 0.5 * yaw
-    z = np.zeros_like(h)
-    return np.stack([z, np.sin(h), z, np.cos(h)], axis=-1)
+def _mtv(m, v):
+    """m^T @ v."""
+    return (v[..., None, :] @ m)[..., 0, :]
 
 
-def _clamp_angle(q, max_angle):
-    """Rotations q (..., 4) with their angle limited to max_angle (...,) radians."""
-    q = np.where(q[..., 3:4] < 0.0, -q, q)
-    s = np.linalg.norm(q[..., :3], axis=-1)
-    angle = 2.0 * np.arctan2(s, q[..., 3])
-    over = angle > max_angle
-    if not np.any(over):
-        return q
-    axis = q[..., :3] / np.where(s > 1e-12, s, 1.0)[..., None]
-    half = 0.5 * np.minimum(angle, max_angle)
-    clamped = np.concatenate([axis * np.sin(half)[..., None], np.cos(half)[..., None]], axis=-1)
-    return np.where(over[..., None], clamped, q)
-
-
-def _support_half_height(rot, half):
-    """Half extent of boxes (..., 3 half extents) turned by rot (..., 4) along world up."""
-    m = quat.to_matrix3(rot)
-    return np.abs(m[..., 1, 0]) * half[..., 0] + np.abs(m[..., 1, 1]) * half[..., 1] + np.abs(m[..., 1, 2]) * half[..., 2]
-
-
-def _contact_height(origin, toi, wit, nrm, half_up):
+def _contact_height(oy, ox, oz, toi, wit, nrm, half_up):
     """Ground height under each cast's centre line: the plane of the contact (witness point
     and normal) where it is walkable, never above the box's lowest point at impact."""
-    lowest = origin[..., 1] - toi - half_up
-    ny = nrm[..., 1]
+    lowest = oy - toi - half_up
+    ny = nrm[:, 1]
     ok = ny > 0.5
-    safe = np.where(ok, ny, 1.0)
-    plane = wit[..., 1] - (nrm[..., 0] * (origin[..., 0] - wit[..., 0]) + nrm[..., 2] * (origin[..., 2] - wit[..., 2])) / safe
+    plane = wit[:, 1] - (nrm[:, 0] * (ox - wit[:, 0]) + nrm[:, 2] * (oz - wit[:, 2])) / np.where(ok, ny, 1.0)
     g = np.where(ok, np.minimum(plane, lowest), lowest)
-    return np.where(np.isfinite(toi), g, np.nan)
+    return np.where(toi < math.inf, g, np.nan)
+
+
+def _tilt(h, c_p, s_p, c_r, s_r):
+    """Rotation matrices (F, 3, 3) that pitch by (cos, sin) c_p, s_p about the side axis of
+    heading h (F, 3) (unit, horizontal; positive lifts the toes) and then roll by c_r, s_r
+    about the pitched forward axis."""
+    z = np.zeros_like(c_p)
+    side = np.stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
+    f1 = h * c_p[:, None] + UP * s_p[:, None]
+    u1 = UP * c_p[:, None] - h * s_p[:, None]
+    u2 = u1 * c_r[:, None] + side * s_r[:, None]
+    s2 = side * c_r[:, None] - u1 * s_r[:, None]
+    new = np.stack((f1, u2, s2), axis=-1)
+    old = np.stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
+    return new @ old.transpose(0, 2, 1)
+
+
+def _tilt_quat(h, pitch, roll, yaw):
+    """Quaternions (F, 4) of tilt(pitch, roll) @ yaw(yaw): a cast box turned to the ground."""
+    hp, hr, hy = 0.5 * pitch, 0.5 * roll, 0.5 * yaw
+    sp, cp, sr, cr, sy, cy = np.sin(hp), np.cos(hp), np.sin(hr), np.cos(hr), np.sin(hy), np.cos(hy)
+    # yaw (0, sy, 0, cy); pitch about side (-hz, 0, hx); roll about the pitched forward
+    c2, s2 = np.cos(pitch), np.sin(pitch)
+    f1 = h * c2[:, None] + UP * s2[:, None]
+    qp = np.stack((-h[:, 2] * sp, np.zeros_like(sp), h[:, 0] * sp, cp), axis=-1)
+    qr = np.concatenate((f1 * sr[:, None], cr[:, None]), axis=-1)
+    qy = np.stack((np.zeros_like(sy), sy, np.zeros_like(sy), cy), axis=-1)
+    return _qmul(_qmul(qr, qp), qy)
+
+
+def _qmul(a, b):
+    ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
 
 
 class _Params:
-    """The settings of N characters as arrays (rebuilt when any of them changes)."""
+    """The settings of N characters as arrays, per character (N,) and per foot (F,);
+    rebuilt when any of the settings changes (their ``version``)."""
 
     def __init__(self, settings: list[FootIKSettings], world, caster: FootCaster):
-        self.signature = tuple((id(s), s.version) for s in settings)
-        v = lambda k: np.array([s.values[k] for s in settings], dtype=np.float64)  # noqa: E731
-        b = lambda k: np.array([s.beyond[k] for s in settings])  # noqa: E731
+
+        def v(k):
+            return np.array([s.values[k] for s in settings], dtype=np.float64)
+
         self.max_step = v("maxStepOffset")
         self.dtg = v("distanceToGround")
         self.foot_speed = v("footIKSpeed")
@@ -118,33 +143,59 @@ class _Params:
         self.max_rot = np.radians(v("maxAnkleRotation"))
         self.max_fld = v("maxFootLengthDifference")
         self.curves = [(s.values["leftWeightCurve"], s.values["rightWeightCurve"]) for s in settings]
-        for k in ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
-                  "stanceRotation", "castReuse", "adaptiveSmoothing"):
-            setattr(self, k, b(k).astype(bool))
-        for k in ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
-                  "hipsMaxAccel"):
-            setattr(self, k, b(k).astype(np.float64))
+        for k in _SWITCHES:
+            setattr(self, k, np.array([s.beyond[k] for s in settings], dtype=bool))
+        for k in _TUNING:
+            setattr(self, k, np.array([s.beyond[k] for s in settings], dtype=np.float64))
         masks = []
         for s in settings:
             try:
                 masks.append(world.mask(*s.values["groundLayer"]))
             except (KeyError, ValueError) as exc:
                 raise SettingsError(s.file, "/groundLayer", f"not a layer of the scene: {exc}") from None
-        self.filters = [caster.filter(m) for m in masks]
-        self.ankle_shape = [caster.shape(h) for h in self.ankle_half]
-        self.toes_shape = [caster.shape(h) for h in self.toes_half]
-        self.opts_full = [caster.options(d) for d in self.max_step]
-        self.opts_half = [caster.options(0.5 * d) for d in self.max_step]
+        filters = [caster.filter(m) for m in masks]
+        ankle = [caster.shape(h) for h in self.ankle_half]
+        toes = [caster.shape(h) for h in self.toes_half]
+        full = [caster.options(d) for d in self.max_step]
+        half = [caster.options(0.5 * d) for d in self.max_step]
+        # per foot (left, right of each character)
+        two = lambda xs: [x for x in xs for _ in range(2)]  # noqa: E731
+        self.f_filter = two(filters)
+        self.f_ankle_shape = two(ankle)
+        self.f_toes_shape = two(toes)
+        self.f_opts_full = two(full)
+        self.f_opts_half = two(half)
+        rep = lambda a: np.repeat(a, 2, axis=0)  # noqa: E731
+        self.f_max_step = rep(self.max_step)
+        self.f_dtg = rep(self.dtg)
+        self.f_ankle_half = rep(self.ankle_half)
+        self.f_toes_half = rep(self.toes_half)
+        self.f_max_rot = rep(self.max_rot)
+        self.f_max_fld = rep(self.max_fld)
+        self.f_raise = rep(np.where(self.raisedCasts, 0.5 * self.max_step, 0.0))
+        self.f_lock = rep(self.lockThreshold)
+        self.f_unlock = rep(self.unlockThreshold)
+        self.f_blend_time = rep(np.maximum(self.unlockBlendTime, 1e-6))
+        self.f_lock_dist = rep(self.maxLockDistance)
+        self.f_stance_locking = rep(self.stanceLocking)
+        self.f_reuse = rep(self.castReuse)
+        self.f_roll = rep(self.footRoll)
+        self.f_stance_rot = rep(self.stanceRotation)
+        self.f_adaptive = rep(self.adaptiveSmoothing)
+        self.f_hints = rep(self.kneeHints)
+        self.f_soften = rep(self.soften)
+        self.f_reach = rep(np.minimum(self.maxReach, self.soften))
+        self.f_overext = rep(self.noOverextension)
+        self.any_raised = bool(np.any(self.raisedCasts))
 
 
 class FootIK:
     """Foot IK for a group of N characters that share a rig and a method; see the module
-    docstring. ``debug`` (a FootIKDebug) collects the geometry of the last solve when set.
+    docstring. ``debug`` (a FootIKDebug) collects the geometry of each solve when set.
 
-    After ``solve``: ``goal_ws`` (N, 2, 3) ankle goals, ``goal_rot_ws`` (N, 2, 4) foot goal
-    rotations, ``rot_weight`` (N, 2), ``hips_offset`` (N,) (model units, added to the hips'
-    height, the pelvis damper's part included), ``reached`` (N, 2), ``locked`` (N, 2),
-    ``casts`` (casts made in that solve) and ``cast_seconds``.
+    After ``solve``: ``goal_ws`` (N, 2, 3) ankle goals, ``goal_rot_ws`` (N, 2, 3, 3) foot goal
+    rotations, ``rot_weight`` (N, 2), ``hips_offset`` (N,) (metres up, applied to the body),
+    ``reached`` (N, 2), ``locked`` (N, 2), ``casts`` (casts made) and ``cast_seconds``.
     """
 
     def __init__(self, rig: LegRig, world, settings, n: int | None = None, method: str | None = None):
@@ -162,34 +213,68 @@ class FootIK:
             method = methods.pop()
         if method not in METHODS:
             raise JobError(f"FootIK: unknown method {method!r} (one of {', '.join(METHODS)})")
+        scale = np.linalg.norm(rig.rest_ms[np.concatenate([rig.upper, rig.lower, rig.foot, rig.toes]), :3, :3], axis=-2)
+        if np.any(np.abs(scale - 1.0) > 1e-4):
+            raise JobError("FootIK: the leg joints must not be scaled")
         self.rig = rig
         self.world = world
         self.settings = settings
         self.n = n
         self.method = method
         self.caster = FootCaster(world)
+        self._unique = list({id(s): s for s in settings}.values())
         self._params: _Params | None = None
         self.debug: FootIKDebug | None = None
-        layers = tuple(world.scene.layers) if hasattr(world, "scene") else None
-        if layers is not None:
+        scene = getattr(world, "scene", None)
+        if scene is not None:
             for s in settings:
-                s.check_layers(layers)
-        self._alloc(n)
-        self.params  # check the settings now
+                s.check_layers(tuple(scene.layers))
+        self._setup(n)
+        _ = self.params  # the settings are checked now, not at the first frame
 
-    # ---- state ----------------------------------------------------------------------------
-    def _alloc(self, n):
+    # ---- setup and state ------------------------------------------------------------------
+    def _setup(self, n):
+        rig = self.rig
+        F = 2 * n
+        self.F = F
+        self.leg8 = np.array([j for k in range(2) for j in (rig.upper[k], rig.lower[k], rig.foot[k], rig.toes[k])])
+        skel = rig.skeleton
+        self.extra = []  # joints below the toes (none in the humanoid): carried with the foot
+        for k in range(2):
+            sub = set(rig.leg_subtree[k].tolist()) - {int(rig.upper[k]), int(rig.lower[k]), int(rig.foot[k]),
+                                                       int(rig.toes[k])}
+            if sub:
+                bad = [skel.names[j] for j in sub if not np.isin(j, rig.foot_subtree[k])]
+                if bad:
+                    raise JobError(f"FootIK: joints {bad} hang from the thigh or shin; only the foot may have "
+                                   "children besides the toes")
+                self.extra.append((k, np.array(sorted(sub))))
+        self.hips_parent = int(skel.parents[rig.hips])
+        self.upper_parents = skel.parents[rig.upper].astype(np.intp)
+        self.local_cols = np.concatenate([rig.upper, rig.lower, rig.foot])
+        b = rig.body
+        contiguous = len(b) and np.array_equal(b, np.arange(b[0], b[0] + len(b)))
+        self.body_index = slice(int(b[0]), int(b[0]) + len(b)) if contiguous else b
+        tile = lambda a: np.tile(np.asarray(a, dtype=np.float64), (n,) + (1,) * (np.ndim(a) - 1))  # noqa: E731
+        self.f_mid_axis = tile(rig.mid_axis_ls)
+        self.f_knee_fwd = tile(rig.knee_fwd_ls)
+        self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
+        self.f_l0 = tile(rig.bone_lengths[:, 0])
+        self.f_l1 = tile(rig.bone_lengths[:, 1])
+        self.f_foot_len = tile(rig.foot_length)
+        self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
         self.fresh = np.ones(n, dtype=bool)
-        self.y_s = np.zeros((n, 2))
-        self.rot_s = np.tile(IDQ, (n, 2, 1))
-        self.hips_y = np.zeros(n)  # thesis: smoothed hips world height; full: smoothed offset
+        self.y_s = np.zeros(F)  # smoothed ground offset of each foot
+        self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
+        self.rot_s = np.tile(I3, (F, 1, 1))  # smoothed foot goal rotation (thesis)
+        self.hips_y = np.zeros(n)  # thesis: smoothed hips height (world); full: the hips offset
         self.hips_v = np.zeros(n)
-        self.locked = np.zeros((n, 2), dtype=bool)
-        self.lock_pos = np.zeros((n, 2, 3))
-        self.lock_rot = np.tile(IDQ, (n, 2, 1))
-        self.unlock_t = np.full((n, 2), np.inf)
+        self.locked = np.zeros(F, dtype=bool)
+        self.lock_pos = np.zeros((F, 3))
+        self.lock_rot = np.tile(I3, (F, 1, 1))
+        self.unlock_t = np.full(F, np.inf)
         self.goal_ws = np.zeros((n, 2, 3))
-        self.goal_rot_ws = np.tile(IDQ, (n, 2, 1))
+        self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
         self.rot_weight = np.zeros((n, 2))
         self.hips_offset = np.zeros(n)
         self.reached = np.ones((n, 2), dtype=bool)
@@ -197,18 +282,20 @@ class FootIK:
         self.cast_seconds = 0.0
 
     def reset(self, chars=None) -> None:
-        """Forget the smoothed values, locks and damper of these characters (None: all)."""
-        idx = slice(None) if chars is None else np.atleast_1d(np.asarray(chars, dtype=np.intp))
+        """Forget the smoothed values, locks and hips state of these characters (None: all)."""
+        idx = np.arange(self.n) if chars is None else np.atleast_1d(np.asarray(chars, dtype=np.intp))
+        feet = np.concatenate([2 * idx, 2 * idx + 1])
         self.fresh[idx] = True
-        self.locked[idx] = False
-        self.unlock_t[idx] = np.inf
-        self.hips_offset[idx] = 0.0
+        self.locked[feet] = False
+        self.unlock_t[feet] = np.inf
+        self.hips_v[idx] = 0.0
 
     @property
     def params(self) -> _Params:
         p = self._params
-        if p is None or p.signature != tuple((id(s), s.version) for s in self.settings):
+        if p is None or p.signature != tuple(s.version for s in self._unique):
             p = self._params = _Params(self.settings, self.world, self.caster)
+            p.signature = tuple(s.version for s in self._unique)
         return p
 
     def curve_names(self) -> list[tuple[str, str]]:
@@ -218,458 +305,514 @@ class FootIK:
     # ---- the frame ------------------------------------------------------------------------
     def solve(self, model_ms, local: Pose, world_from_model, curves, step_dy=None, dt: float = STEP_60,
               weight=None) -> None:
-        """Fit feet and hips; writes ``model_ms`` and ``local`` in place (see the module
-        docstring). ``weight`` (N,) scales the whole IK; where it is 0 the pose stays FK
-        exactly."""
+        """Fit feet and hips; writes ``model_ms`` and ``local`` in place (module docstring).
+        ``weight`` (N,) scales the whole IK; where it is 0 the pose stays exactly FK."""
         N = self.n
         if model_ms.shape[0] != N:
             raise JobError(f"FootIK.solve: {model_ms.shape[0]} characters, the group has {N}")
         if not (dt > 0.0 and math.isfinite(dt)):
             raise JobError(f"FootIK.solve: dt must be > 0, got {dt}")
-        W = np.asarray(world_from_model, dtype=np.float64).reshape(N, 4, 4)
-        c = np.clip(np.asarray(curves, dtype=np.float64).reshape(N, 2), 0.0, 1.0)
-        c = np.where(np.isfinite(c), c, 0.0)
-        dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
-        wgt = np.ones(N) if weight is None else np.clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
         self.casts = 0
         self.cast_seconds = 0.0
         if self.debug is not None:
             self.debug.clear()
         if self.method == "none":
-            self.hips_offset[:] = 0.0
-            self.rot_weight[:] = 0.0
             return
-        active = wgt > 0.0
-        if not np.any(active):
+        W = np.asarray(world_from_model, dtype=np.float64).reshape(N, 4, 4)
+        c = np.asarray(curves, dtype=np.float64).reshape(2 * N)
+        c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
+        dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
+        wgt = None if weight is None else np.clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
+        if wgt is not None and not np.any(wgt > 0.0):
             self.fresh[:] = True
             return
         p = self.params
-        t0 = self.caster.casts
+        cast0 = self.caster.casts
+        fr = _Frame(self, model_ms, W)
         if self.method == "raycast":
-            goals, rots, rw, hips = self._raycast(model_ms, W, c, p)
-            soften = np.ones(N)
-            poles = self._knee_plane_poles(model_ms)
+            goals, rots, rw, hips, poles = self._raycast(fr, c, p)
         elif self.method == "thesis":
-            goals, rots, rw, hips = self._thesis(model_ms, W, c, p, dt)
-            soften = np.ones(N)
-            poles = self._knee_plane_poles(model_ms)
+            goals, rots, rw, hips, poles = self._thesis(fr, c, p, dt)
         else:
-            goals, rots, rw, hips = self._full(model_ms, W, c, dy, p, dt)
-            soften = p.soften
-            hint = self._knee_hint_poles(model_ms)
-            poles = np.where(p.kneeHints[:, None, None], hint, self._knee_plane_poles(model_ms))
-        self.casts = self.caster.casts - t0
-        rw = rw * wgt[:, None]
-        hips = hips * wgt
-        self.goal_ws[:] = goals
-        self.goal_rot_ws[:] = rots
-        self.rot_weight[:] = rw
+            goals, rots, rw, hips, poles = self._full(fr, c, dy, p, dt)
+        self.casts = self.caster.casts - cast0
+        if wgt is not None:
+            rw = rw * np.repeat(wgt, 2)
+            hips = hips * wgt
+        self.goal_ws[:] = goals.reshape(N, 2, 3)
+        self.goal_rot_ws[:] = rots.reshape(N, 2, 3, 3)
+        self.rot_weight[:] = rw.reshape(N, 2)
         self.hips_offset[:] = hips
-        self._apply(model_ms, local, W, goals, rots, rw, hips, poles, soften, wgt, active)
-        self.fresh[:] = ~active
+        self._apply(fr, model_ms, local, goals, rots, rw, hips, poles, wgt)
+        self.fresh[:] = False if wgt is None else ~(wgt > 0.0)
 
-    # ---- shared pieces --------------------------------------------------------------------
-    def _frames(self, model_ms, W):
-        """World positions of ankles and toes (N, 2, 3), the character's yaw quaternion (N, 4),
-        the animated foot world rotations (N, 2, 4)."""
+    # ---- applying goals: the body, the legs, the local pose --------------------------------
+    def _apply(self, fr, model_ms, local: Pose, goals, rots, rw, hips, poles, wgt):
         rig = self.rig
-        R = W[:, :3, :3]
-        t = W[:, :3, 3]
-        a = np.einsum("nij,nkj->nki", R, _pos(model_ms, rig.foot)) + t[:, None]
-        toe = np.einsum("nij,nkj->nki", R, _pos(model_ms, rig.toes)) + t[:, None]
-        yaw = np.arctan2(R[:, 0, 2], R[:, 2, 2])
-        qc = _yaw_quat(yaw)
-        fm = model_ms[:, rig.foot, :3, :3]
-        fm = fm / np.linalg.norm(fm, axis=-2, keepdims=True)
-        q_foot_ms = quat.from_matrix3(fm)
-        return a, toe, qc, quat.mul(qc[:, None], q_foot_ms)
-
-    def _knee_plane_poles(self, model_ms):
-        """The current knee bend direction (model): the knee's offset from the hip-ankle line;
-        the character's forward where the leg is straight. (No hint: what the thesis had.)"""
-        rig = self.rig
-        h = _pos(model_ms, rig.upper)
-        k = _pos(model_ms, rig.lower)
-        a = _pos(model_ms, rig.foot)
-        d = a - h
-        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
-        off = (k - h) - np.sum((k - h) * d, axis=-1, keepdims=True) * d
-        n = np.linalg.norm(off, axis=-1, keepdims=True)
-        return np.where(n > 1e-4, off / np.maximum(n, 1e-12), FWD)
-
-    def _knee_hint_poles(self, model_ms):
-        """Knee hints: the rig's knee forward direction carried by the animated thigh."""
-        rig = self.rig
-        m = model_ms[:, rig.upper, :3, :3]
-        return np.einsum("nkij,kj->nki", m, rig.knee_fwd_ls)
-
-    def _box_casts(self, origins, rots, which, p, need, raised_h=None):
-        """Box casts for the feet where ``need`` (N, 2); ``which`` 'ankle' | 'toes' | 'mid'.
-        origins (N, 2, 3) (already raised), rots (N, 2, 4). Returns toi, wit, nrm (N, 2, ...),
-        inf / NaN where not cast or missed; with ``raised_h`` (N,) a cast that starts
-        penetrating is retried from raised_h lower with half the reach (raisedCasts)."""
         N = self.n
-        toi = np.full((N, 2), np.inf)
-        wit = np.full((N, 2, 3), np.nan)
-        nrm = np.full((N, 2, 3), np.nan)
-        ni, ki = np.nonzero(need)
-        if not len(ni):
-            return toi, wit, nrm
-        shapes_of = p.toes_shape if which == "toes" else p.ankle_shape
+        R, Rf_w, t_f = fr.R, fr.Rf, fr.t_f
+        # 1. the body moves with the hips: one model-space translation of the hips' subtree
+        shift = R[:, 1, :] * hips[:, None]  # world up in model space, times the offset
+        shift_f = np.repeat(shift, 2, axis=0)
+        P = fr.P + shift_f[:, None, :]  # leg joint positions after the shift (F, 4, 3)
+        Rm = fr.Rm  # leg joint model rotations (F, 4, 3, 3)
+        # 2. the leg: analytic two-bone solution for a hinge knee, in model space
+        hip, knee, ank, toe = P[:, 0], P[:, 1], P[:, 2], P[:, 3]
+        goal = _mtv(Rf_w, goals - t_f)
+        d = goal - hip
+        L = np.sqrt(np.sum(d * d, axis=-1))
+        u = d / np.maximum(L, 1e-12)[:, None]
+        l0, l1 = self.f_l0, self.f_l1
+        chain = l0 + l1
+        soften = self.soften_f
+        da = chain * soften
+        ds = chain - da
+        soft = (L > da) & (ds > 1e-12)
+        alpha = (L - da) / np.where(soft, ds, 1.0)
+        Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
+        Le = np.clip(Ls, np.abs(l0 - l1), chain)
+        reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
+        axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
+        v = poles - np.sum(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(np.sum(v * v, axis=-1))
+        bad = vn <= 1e-9
+        v = v / np.maximum(vn, 1e-12)[:, None]
+        if np.any(bad):  # a hint along the hip-goal line: bend about the knee's own axis
+            v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
+        s = 0.5 * (l0 + l1 + Le)
+        a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
+                                 np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
+        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
+        knee_n = hip + thigh * l0[:, None]
+        ank_n = hip + u * Le[:, None]
+        shin = (ank_n - knee_n) / l1[:, None]
+        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
+        thigh_o = (knee - hip) / l0[:, None]
+        shin_o = (ank - knee) / l1[:, None]
+        ax_t = fm.normalize(axis_o - np.sum(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
+        ax_s = fm.normalize(axis_o - np.sum(axis_o * shin_o, axis=-1)[:, None] * shin_o)
+        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
+        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
+        R_up = d_up @ Rm[:, 0]
+        R_lo = d_lo @ Rm[:, 1]
+        # 3. the foot: its goal rotation (world -> model) by the rotation weight, from the
+        #    animated (FK) foot, so that a bent knee does not tip the foot
+        goal_rot = Rf_w.transpose(0, 2, 1) @ rots
+        R_ft = self._weighted_rotation(Rm[:, 2], goal_rot, rw)
+        to_toe = R_ft @ Rm[:, 2].transpose(0, 2, 1)  # the foot's delta carries the toes
+        R_to = to_toe @ Rm[:, 3]
+        toe_n = ank_n + _mv(to_toe, toe - ank)
+        self.reached[:] = reached.reshape(N, 2)
+        # 4. write: characters with weight 0 keep FK exactly
+        keep = None if wgt is None else np.repeat(wgt <= 0.0, 2)
+        G = fr.G.copy()
+        G[:, 0, :3, :3], G[:, 1, :3, :3], G[:, 2, :3, :3], G[:, 3, :3, :3] = R_up, R_lo, R_ft, R_to
+        G[:, 0, :3, 3], G[:, 1, :3, 3], G[:, 2, :3, 3], G[:, 3, :3, 3] = hip, knee_n, ank_n, toe_n
+        if keep is not None:
+            G = np.where(keep[:, None, None, None], fr.G, G)
+            shift = np.where((wgt <= 0.0)[:, None], 0.0, shift)
+            to_toe = np.where(keep[:, None, None], I3, to_toe)
+            ank_n = np.where(keep[:, None], ank, ank_n)
+        if isinstance(self.body_index, slice):
+            model_ms[:, self.body_index, :3, 3] += shift[:, None, :]
+        else:
+            model_ms[:, self.body_index, :3, 3:4] += shift[:, None, :, None]
+        for k, joints in self.extra:  # joints below the toes follow the foot
+            sub = model_ms[:, joints]
+            dk = to_toe.reshape(N, 2, 3, 3)[:, k]
+            pk = P.reshape(N, 2, 4, 3)[:, k, 2]
+            sub[..., :3, :3] = dk[:, None] @ sub[..., :3, :3]
+            rel = sub[..., :3, 3] - pk[:, None]
+            sub[..., :3, 3] = (dk[:, None] @ rel[..., None])[..., 0] + ank_n.reshape(N, 2, 3)[:, k, None]
+            model_ms[:, joints] = sub
+        model_ms[:, self.leg8] = G.reshape(N, 8, 4, 4)
+        # local rotations: parent^T @ child, as quaternions
+        Rh = model_ms[:, self.upper_parents, :3, :3].reshape(-1, 3, 3)
+        parents = np.stack([Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]], axis=1)
+        children = G[:, :3, :3, :3]
+        q = fm.matrix_to_quat(parents.transpose(0, 1, 3, 2) @ children)  # (F, 3, 4)
+        q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
+        cols = self.local_cols
+        if keep is not None:
+            q = np.where((wgt <= 0.0)[:, None, None], local.rotations[:, cols], q)
+        local.rotations[:, cols] = q
+        if self.hips_parent >= 0:
+            pm = model_ms[:, self.hips_parent, :3, :3]
+            local.translations[:, rig.hips] += _mtv(pm, shift) / np.sum(pm * pm, axis=-2)
+        else:
+            local.translations[:, rig.hips] += shift
+
+    @property
+    def soften_f(self):
+        return self.params.f_soften if self.method == "full" else np.ones(self.F)
+
+
+    @staticmethod
+    def _weighted_rotation(r_fk, r_goal, w):
+        """r_fk toward r_goal by w (F,): exact at 0 and 1, the matrix nlerp between."""
+        if np.all(w >= 1.0):
+            return r_goal
+        mixed = fm.lerp_rotation(r_fk, r_goal, w)
+        return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
+
+    # ---- casts ----------------------------------------------------------------------------
+    def _box_casts(self, origins, quats, shapes, p, need, retry: bool):
+        """Box casts straight down for the feet where ``need`` (F,): origins (F, 3), quats
+        (F, 4), shapes (F prebuilt). Returns toi (F,) (inf: no hit or not cast), witness and
+        normal (F, 3), collider (F,) (element index, -1: none). With ``retry`` a cast that
+        starts inside something is cast again from its foot's raise lower with half the
+        reach (raisedCasts)."""
+        F = self.F
+        toi = np.full(F, np.inf)
+        wit = np.full((F, 3), np.nan)
+        nrm = np.full((F, 3), np.nan)
+        col = np.full(F, -1.0)
+        idx = np.nonzero(need)[0]
+        if not len(idx):
+            return toi, wit, nrm, col
         t0 = time.perf_counter()
-        nl = ni.tolist()
-        shapes = [shapes_of[i] for i in nl]
-        opts = [p.opts_full[i] for i in nl]
-        filt = [p.filters[i] for i in nl]
-        o = origins[ni, ki]
-        T, Wt, Nr = self.caster.boxes(o, rots[ni, ki], shapes, opts, filt)
-        if raised_h is not None:
-            pen = T <= 0.0
-            if np.any(pen):
-                j = np.nonzero(pen)[0]
+        il = idx.tolist()
+        T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
+                                          [p.f_opts_full[i] for i in il], [p.f_filter[i] for i in il])
+        if retry:
+            pen = np.nonzero(T <= 0.0)[0]
+            if len(pen):
+                j = idx[pen]
                 jl = j.tolist()
-                o2 = o[j].copy()
-                o2[:, 1] -= raised_h[ni[j]]
-                T2, W2, N2 = self.caster.boxes(o2, rots[ni[j], ki[j]], [shapes[x] for x in jl],
-                                               [p.opts_half[nl[x]] for x in jl], [filt[x] for x in jl])
-                T2 = np.where(T2 <= 0.0, np.inf, T2)  # still inside: no usable ground
-                T[j] = T2 + raised_h[ni[j]]
-                Wt[j] = W2
-                Nr[j] = N2
+                o2 = origins[j].copy()
+                o2[:, 1] -= p.f_raise[j]
+                T2, W2, N2, C2 = self.caster.boxes(o2, quats[j], [shapes[x] for x in jl],
+                                                   [p.f_opts_half[x] for x in jl], [p.f_filter[x] for x in jl])
+                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + p.f_raise[j]  # still inside: no ground
+                Wt[pen] = W2
+                Nr[pen] = N2
+                Co[pen] = C2
         self.cast_seconds += time.perf_counter() - t0
-        toi[ni, ki] = T
-        wit[ni, ki] = Wt
-        nrm[ni, ki] = Nr
-        return toi, wit, nrm
+        toi[idx] = T
+        wit[idx] = Wt
+        nrm[idx] = Nr
+        col[idx] = Co
+        return toi, wit, nrm, col
 
     # ---- raycast (Linhart 2020) ----------------------------------------------------------
-    def _raycast(self, model_ms, W, c, p):
-        N = self.n
-        a, _toe, qc, q_foot = self._frames(model_ms, W)
-        root_y = W[:, 1, 3]
-        flat_a = a.reshape(-1, 3)
-        filt = [p.filters[i] for i in range(N) for _ in range(2)]
-        dist = np.repeat(p.max_step, 2)
+    def _raycast(self, fr, c, p):
+        a = fr.a
         t0 = time.perf_counter()
-        down = np.broadcast_to(-UP, flat_a.shape)
-        t1, n1 = self.caster.rays(flat_a, down, dist.tolist(), filt)
-        hit = np.isfinite(t1)
+        dist = p.f_max_step.tolist()
+        t1, n1 = self.caster.rays(a, np.broadcast_to(-UP, a.shape), dist, p.f_filter)
+        hit = t1 < math.inf
         n1 = np.where(hit[:, None], n1, UP)
-        t2, _ = self.caster.rays(flat_a, -n1, dist.tolist(), filt)
+        t2, _ = self.caster.rays(a, -n1, dist, p.f_filter)
         self.cast_seconds += time.perf_counter() - t0
-        p1 = flat_a - UP * np.where(hit, t1, 0.0)[:, None]
-        p2 = np.where(np.isfinite(t2)[:, None], flat_a - n1 * np.where(np.isfinite(t2), t2, 0.0)[:, None], p1)
-        dtg = np.repeat(p.dtg, 2)
-        rel = (p2[:, 1] + n1[:, 1] * dtg) - dtg - np.repeat(root_y, 2)
-        rel = np.where(hit, rel, 0.0).reshape(N, 2)
-        n1 = n1.reshape(N, 2, 3)
-        goals = a + UP * rel[..., None]
-        rots = quat.mul(quat.from_two_vectors(np.broadcast_to(UP, n1.shape), n1), q_foot)
-        hips = np.min(rel, axis=1) + p.hips_offset
+        p1 = a - UP * np.where(hit, t1, 0.0)[:, None]
+        p2 = np.where((t2 < math.inf)[:, None], a - n1 * np.where(t2 < math.inf, t2, 0.0)[:, None], p1)
+        # the ankle sits distanceToGround along the normal above the surface point, relative
+        # to where it sits over the character's own floor
+        rel = np.where(hit, p2[:, 1] + n1[:, 1] * p.f_dtg - p.f_dtg - fr.root_f, 0.0)
+        goals = a + UP * rel[:, None]
+        # the foot turned from up onto the normal (Unity's FromToRotation(up, normal) * foot)
+        axis = np.cross(UP, n1)
+        sn = np.sqrt(np.sum(axis * axis, axis=-1))
+        rots = fm.axis_angle_matrix(axis / np.maximum(sn, 1e-12)[:, None], np.arctan2(sn, n1[:, 1])) @ fr.Rf_anim
+        hips = np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
         if self.debug is not None:
             dbg = self.debug
-            dbg.segments(a, a - UP * p.max_step[:, None, None], ORANGE)
-            dbg.segments(a, a - n1 * p.max_step[:, None, None], ORANGE)
-            dbg.crosses(p1.reshape(N, 2, 3)[hit.reshape(N, 2)], 0.03, GREEN)
-            self._debug_goals(model_ms, W, goals, rots, hips)
-        return goals, rots, c.copy(), hips
+            dbg.segments(a, a - UP * p.f_max_step[:, None], ORANGE)
+            dbg.segments(a, a - n1 * p.f_max_step[:, None], ORANGE)
+            dbg.crosses(p1[hit], 0.03, GREEN)
+            self._debug_goals(fr, goals, rots, hips)
+        return goals, rots, c.copy(), hips, self._knee_plane_poles(fr)
 
     # ---- thesis (SPEC algorithms 2-4) ----------------------------------------------------
-    def _thesis(self, model_ms, W, c, p, dt):
-        N = self.n
-        rig = self.rig
-        a, toe, qc, _q_foot = self._frames(model_ms, W)
-        root_y = W[:, 1, 3]
-        s_foot = _rate(p.foot_speed, dt)[:, None]
-        s_hips = _rate(p.hips_speed, dt)
-        need = np.ones((N, 2), dtype=bool)
-        qc2 = np.broadcast_to(qc[:, None], (N, 2, 4))
+    def _thesis(self, fr, c, p, dt):
+        F = self.F
+        a, toe = fr.a, fr.toe
+        fresh = np.repeat(self.fresh, 2)
+        s_foot = _rate(np.repeat(p.foot_speed, 2), dt)
+        qc = fr.q_char_f  # the character's rotation, as the boxes' (F, 4)
+        need = np.ones(F, dtype=bool)
         # 1. box casts down from the ankle and from the toes
-        tA, wA, nA = self._box_casts(a, qc2, "ankle", p, need)
-        tT, wT, nT = self._box_casts(toe, qc2, "toes", p, need)
-        gA = _contact_height(a, tA, wA, nA, p.ankle_half[:, None, 1])
-        gT = _contact_height(toe, tT, wT, nT, p.toes_half[:, None, 1])
+        tA, wA, nA, _ = self._box_casts(a, qc, p.f_ankle_shape, p, need, False)
+        tT, wT, nT, _ = self._box_casts(toe, qc, p.f_toes_shape, p, need, False)
+        gA = _contact_height(a[:, 1], a[:, 0], a[:, 2], tA, wA, nA, p.f_ankle_half[:, 1])
+        gT = _contact_height(toe[:, 1], toe[:, 0], toe[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
         # 2. pitch: the rotation taking forward * footLength onto toesHit - ankleHit
-        v_anim = quat.rotate(qc2, FWD * rig.foot_length[None, :, None])
-        hitA = np.concatenate([a[..., [0]], gA[..., None], a[..., [2]]], axis=-1)
-        hitT = np.concatenate([toe[..., [0]], gT[..., None], toe[..., [2]]], axis=-1)
-        v_hit = hitT - hitA
+        v_anim = fr.fwd_f * self.f_foot_len[:, None]
+        v_hit = np.stack((toe[:, 0] - a[:, 0], gT - gA, toe[:, 2] - a[:, 2]), axis=-1)
         ok = np.isfinite(gA) & np.isfinite(gT)
-        ok &= np.abs(np.linalg.norm(np.where(ok[..., None], v_hit, 0.0), axis=-1) - rig.foot_length) <= p.max_fld[:, None]
-        q_pitch = quat.from_two_vectors(v_anim, np.where(ok[..., None], v_hit, v_anim))
-        q_pitch = _clamp_angle(q_pitch, p.max_rot[:, None])
-        neutral = quat.mul(qc2, rig.foot_neutral_ms[None])
-        r_target = quat.mul(q_pitch, neutral)
-        prev = np.where(self.fresh[:, None, None], r_target, self.rot_s)
-        r_s = quat.nlerp(prev, r_target, s_foot[..., None])
+        v_hit = np.where(ok[:, None], v_hit, v_anim)
+        ok &= np.abs(np.sqrt(np.sum(v_hit * v_hit, axis=-1)) - self.f_foot_len) <= p.f_max_fld
+        v_hit = np.where(ok[:, None], v_hit, v_anim)
+        axis = np.cross(v_anim, v_hit)
+        sn = np.sqrt(np.sum(axis * axis, axis=-1))
+        ang = np.minimum(np.arctan2(sn, np.sum(v_anim * v_hit, axis=-1)), p.f_max_rot)  # clamped
+        axis = np.where((sn > 1e-12)[:, None], axis / np.maximum(sn, 1e-12)[:, None], UP)
+        pitch_m = fm.axis_angle_matrix(axis, ang)
+        neutral = fr.Rc_f @ self.f_neutral
+        r_target = pitch_m @ neutral
+        prev = np.where(fresh[:, None, None], r_target, self.rot_s)
+        r_s = fm.lerp_rotation(prev, r_target, s_foot)
         self.rot_s[:] = r_s
-        q_ps = quat.mul(r_s, quat.conjugate(neutral))  # the smoothed pitch
+        p_s = r_s @ neutral.transpose(0, 2, 1)  # the smoothed pitch
         # 3. cast again from mid-foot with the box turned by that rotation
         mid = 0.5 * (a + toe)
-        box_rot = quat.mul(q_ps, qc2)
-        tM, _wM, _nM = self._box_casts(mid, box_rot, "mid", p, need)
+        box_q = fm.matrix_to_quat(p_s @ fr.Rc_f)
+        tM, _, _, _ = self._box_casts(mid, box_q, p.f_ankle_shape, p, need, False)
         # 4. the ankle target: mid-foot minus half the turned ankle->toes vector, lowered by
         #    the hit distance plus distanceToGround; kept relative to the character
-        v_rot = quat.rotate(q_ps, v_anim)
+        v_rot = _mv(p_s, v_anim)
         target = mid - 0.5 * v_rot
-        ty = mid[..., 1] - 0.5 * v_rot[..., 1] - tM - p.dtg[:, None]
-        rel = np.where(np.isfinite(tM), ty - root_y[:, None], 0.0)
-        prev_y = np.where(self.fresh[:, None], rel, self.y_s)
+        ty = target[:, 1] - tM - p.f_dtg
+        rel = np.where(tM < math.inf, ty - fr.root_f, 0.0)
+        prev_y = np.where(fresh, rel, self.y_s)
         y = prev_y + (rel - prev_y) * s_foot
         self.y_s[:] = y
-        goals = a + UP * y[..., None]
+        goals = a + UP * y[:, None]
         # hips: offset = min(left.y, right.y) - normal hips height, lerped in world space
-        hips_ms = model_ms[:, rig.hips, :3, 3]
-        hips_ws_y = np.einsum("nj,nj->n", W[:, 1, :3], hips_ms) + root_y
-        h_target = hips_ws_y + np.min(rel, axis=1) + p.hips_offset
+        hips_ws_y = fr.hips_ws_y
+        h_target = hips_ws_y + np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
         prev_h = np.where(self.fresh, h_target, self.hips_y)
-        h_y = prev_h + (h_target - prev_h) * s_hips
+        h_y = prev_h + (h_target - prev_h) * _rate(p.hips_speed, dt)
         self.hips_y[:] = h_y
         hips = h_y - hips_ws_y
         if self.debug is not None:
             dbg = self.debug
-            for o, tt, half, col in ((a, tA, p.ankle_half, GREEN), (toe, tT, p.toes_half, GREEN)):
-                dbg.segments(o, o - UP * p.max_step[:, None, None], YELLOW)
-                h = np.isfinite(tt)
-                centers = o - UP * np.where(h, tt, 0.0)[..., None]
-                dbg.boxes(centers[h], np.broadcast_to(half[:, None], (N, 2, 3))[h], qc2[h], col)
-            dbg.segments(mid, mid - UP * p.max_step[:, None, None], PURPLE)
-            h = np.isfinite(tM)
-            centers = mid - UP * np.where(h, tM, 0.0)[..., None]
-            dbg.boxes(centers[h], np.broadcast_to(p.ankle_half[:, None], (N, 2, 3))[h], box_rot[h], BLUE)
-            dbg.crosses(np.concatenate([target[..., [0]], ty[..., None], target[..., [2]]], axis=-1), 0.02, WHITE)
-            self._debug_goals(model_ms, W, goals, r_s, hips)
-        return goals, r_s, c.copy(), hips
+            for o, tt, half in ((a, tA, p.f_ankle_half), (toe, tT, p.f_toes_half)):
+                dbg.segments(o, o - UP * p.f_max_step[:, None], YELLOW)
+                h = tt < math.inf
+                dbg.boxes((o - UP * np.where(h, tt, 0.0)[:, None])[h], half[h], qc[h], GREEN)
+            dbg.segments(mid, mid - UP * p.f_max_step[:, None], PURPLE)
+            h = tM < math.inf
+            dbg.boxes((mid - UP * np.where(h, tM, 0.0)[:, None])[h], p.f_ankle_half[h], box_q[h], BLUE)
+            dbg.crosses(np.stack((target[:, 0], ty, target[:, 2]), axis=-1)[h], 0.02, WHITE)
+            self._debug_goals(fr, goals, r_s, hips)
+        return goals, r_s, c.copy(), hips, self._knee_plane_poles(fr)
 
     # ---- full (ours) ---------------------------------------------------------------------
-    def _full(self, model_ms, W, c, step_dy, p, dt):
-        N = self.n
-        rig = self.rig
-        fresh = self.fresh
-        a, toe, qc, q_foot = self._frames(model_ms, W)
-        root_y = W[:, 1, 3]
+    def _full(self, fr, c, step_dy, p, dt):
+        F = self.F
+        fresh_n = self.fresh
+        fresh = np.repeat(fresh_n, 2)
+        a, toe = fr.a, fr.toe
         # 1. locks: a planted foot keeps its goal; it lets go when its curve rises or the
         #    animation has carried it too far
-        lock_ok = p.stanceLocking[:, None] & ~fresh[:, None]
-        far = np.linalg.norm((a - self.lock_pos)[..., [0, 2]], axis=-1) > p.maxLockDistance[:, None]
-        stay = self.locked & lock_ok & (c < p.unlockThreshold[:, None]) & ~far
-        letting_go = self.locked & ~stay
-        self.unlock_t = np.where(letting_go, 0.0, self.unlock_t + dt)
-        new_lock = lock_ok & ~self.locked & (c <= p.lockThreshold[:, None])
-        reuse = stay & p.castReuse[:, None]
-        need = ~reuse
+        lock_ok = p.f_stance_locking & ~fresh
+        dxz = a - self.lock_pos
+        far = dxz[:, 0] ** 2 + dxz[:, 2] ** 2 > p.f_lock_dist ** 2
+        stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
+        self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
+        new_lock = lock_ok & ~self.locked & (c <= p.f_lock)
+        need = ~(stay & p.f_reuse)
         # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
         #    turned with the foot's heading
-        heading = toe - a
-        heading[..., 1] = 0.0
-        hl = np.linalg.norm(heading, axis=-1)
-        fwd_ws = quat.rotate(qc, FWD)[:, None]
-        heading = np.where((hl > 1e-4)[..., None], heading / np.maximum(hl, 1e-12)[..., None], fwd_ws)
-        q_yaw = _yaw_quat(np.arctan2(heading[..., 0], heading[..., 2]))
-        raise_h = np.where(p.raisedCasts, 0.5 * p.max_step, 0.0)
-        lift = UP * raise_h[:, None, None]
-        retry = raise_h if np.any(p.raisedCasts) else None
-        tA, wA, nA = self._box_casts(a + lift, q_yaw, "ankle", p, need, retry)
-        tT, wT, nT = self._box_casts(toe + lift, q_yaw, "toes", p, need, retry)
-        gA = _contact_height(a + lift, tA, wA, nA, p.ankle_half[:, None, 1])
-        gT = _contact_height(toe + lift, tT, wT, nT, p.toes_half[:, None, 1])
+        hd = toe - a
+        hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
+        okh = hxz > 1e-4
+        hx = np.where(okh, hd[:, 0] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 0])
+        hz = np.where(okh, hd[:, 2] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 2])
+        h = np.stack((hx, np.zeros(F), hz), axis=-1)
+        yaw = np.arctan2(hx, hz)
+        half_yaw = 0.5 * yaw
+        q_yaw = np.stack((np.zeros(F), np.sin(half_yaw), np.zeros(F), np.cos(half_yaw)), axis=-1)
+        lift = p.f_raise
+        oa = a.copy()
+        oa[:, 1] += lift
+        ot = toe.copy()
+        ot[:, 1] += lift
+        tA, wA, nA, cA = self._box_casts(oa, q_yaw, p.f_ankle_shape, p, need, p.any_raised)
+        tT, wT, nT, cT = self._box_casts(ot, q_yaw, p.f_toes_shape, p, need, p.any_raised)
+        gA = _contact_height(oa[:, 1], oa[:, 0], oa[:, 2], tA, wA, nA, p.f_ankle_half[:, 1])
+        gT = _contact_height(ot[:, 1], ot[:, 0], ot[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
         hA, hT = np.isfinite(gA), np.isfinite(gT)
-        # 3. the ground's tilt under the foot: pitch from the two hits, roll from their normals
+        # 3. the ground's tilt under the foot: pitch from the two hits (rejected past
+        #    maxFootLengthDifference), roll from their normals; smoothed like the position
         both = hA & hT
-        dz = np.linalg.norm((toe - a)[..., [0, 2]], axis=-1)
         rise = np.where(both, gT - gA, 0.0)
-        ok = both & (np.abs(np.hypot(dz, rise) - rig.foot_length) <= p.max_fld[:, None])
-        pitch = np.where(ok, np.arctan2(rise, np.maximum(dz, 1e-6)), 0.0)
-        pitch = np.clip(pitch, -p.max_rot[:, None], p.max_rot[:, None])
-        side = np.cross(heading, UP)  # the foot's right side
-        q_p = quat.from_axis_angle(side, pitch)  # about heading x up: positive pitch lifts the toes
-        nsum = np.where(hA[..., None], nA, 0.0) + np.where(hT[..., None], nT, 0.0)
-        nn = np.linalg.norm(nsum, axis=-1, keepdims=True)
-        nbar = np.where(nn > 1e-9, nsum / np.maximum(nn, 1e-12), UP)
-        walkable = nbar[..., 1] > 0.5
-        roll = np.where(p.footRoll[:, None] & walkable & (hA | hT),
-                        np.arctan2(np.sum(nbar * side, axis=-1), nbar[..., 1]), 0.0)
-        roll = np.clip(roll, -p.max_rot[:, None], p.max_rot[:, None])
-        fwd_p = quat.rotate(q_p, heading)
-        q_ground = quat.mul(quat.from_axis_angle(fwd_p, roll), q_p)
-        # 4. cast again from mid-foot with the box turned to the ground
-        mid = 0.5 * (a + toe)
-        box_rot = quat.mul(q_ground, q_yaw)
-        tM, wM, nM = self._box_casts(mid + lift, box_rot, "mid", p, need, retry)
-        half_up = _support_half_height(box_rot, np.broadcast_to(p.ankle_half[:, None], (N, 2, 3)))
-        gM = _contact_height(mid + lift, tM, wM, nM, half_up)
-        hM = np.isfinite(gM)
+        ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
+        pitch = np.clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
+        nsum = np.where(hA[:, None], nA, 0.0) + np.where(hT[:, None], nT, 0.0)
+        side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
+        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.sum(nsum * nsum, axis=-1))),
+                        np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
+        roll = np.clip(roll, -p.f_max_rot, p.f_max_rot)
+        s = _rate(np.repeat(p.foot_speed, 2), dt)
+        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * np.clip(c * 4.0, 0.0, 1.0), s)
+        ang = np.stack((pitch, roll), axis=-1)
+        prev_ang = np.where(fresh[:, None], ang, self.ang_s)
+        ang_s = prev_ang + (ang - prev_ang) * s[:, None]
+        # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
+        #    one plane of one collider (same normal, the toes' height on the ankle's plane) the
+        #    two boxes, which together cover the mid-foot box, have seen that plane: the mid
+        #    cast's answer is the plane's height there, and it is not cast
+        om = 0.5 * (oa + ot)
+        ny = np.where(hA, nA[:, 1], 1.0)
+        on_plane = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
+        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
+                  & (np.max(np.abs(nA - nT), axis=1) < 1e-4) & (np.abs(on_plane - gT) < 1e-3)
+                  & (np.abs(gA - (wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2]))
+                                   / ny)) < 1e-3))
+        box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
+        tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
+        cp, sp, cr, sr = np.cos(ang_s[:, 0]), np.sin(ang_s[:, 0]), np.cos(ang_s[:, 1]), np.sin(ang_s[:, 1])
+        ah = p.f_ankle_half
+        half_up = np.abs(sp) * ah[:, 2] + np.abs(cp * cr) * ah[:, 1] + np.abs(cp * sr) * ah[:, 0]
+        gM = _contact_height(om[:, 1], om[:, 0], om[:, 2], tM, wM, nM, half_up)
+        gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
-        rw = np.where(p.stanceRotation[:, None], 1.0 - c, c)
-        q_tilt = quat.nlerp(np.broadcast_to(IDQ, q_ground.shape), q_ground, rw[..., None])
-        r_goal = quat.mul(q_tilt, q_foot)
-        # 6. the ankle height that rests the turned sole on the highest ground under it, plus
-        #    the animation's own lift of the foot above the character's floor
-        heel = quat.rotate(r_goal, rig.heel_ls[None])
-        ball = quat.rotate(r_goal, rig.ball_ls[None])
-        midp = 0.5 * (heel + ball)
-        cand = np.stack([np.where(hA, gA - heel[..., 1], -np.inf),
-                         np.where(hT, gT - ball[..., 1], -np.inf),
-                         np.where(hM, gM - midp[..., 1], -np.inf)], axis=-1)
-        support = np.max(cand, axis=-1)
-        heel0 = quat.rotate(q_foot, rig.heel_ls[None])
-        ball0 = quat.rotate(q_foot, rig.ball_ls[None])
-        flat = root_y[:, None] + np.maximum(-heel0[..., 1], -ball0[..., 1])
-        found = np.isfinite(support)
-        target = np.where(found, support - flat, 0.0)  # ground offset, relative to the root
-        # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot
-        #    follows the ground exactly, so it lands where the ground is
-        s = _rate(p.foot_speed, dt)[:, None]
-        s = np.where(p.adaptiveSmoothing[:, None], 1.0 - (1.0 - s) * np.clip(c / 0.25, 0.0, 1.0), s)
-        prev_y = np.where(fresh[:, None], target, self.y_s)
+        rw = np.where(p.f_stance_rot, 1.0 - c, c)
+        aw = ang_s * rw[:, None]
+        r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ fr.Rf_anim
+        # 6. the ankle height that rests the turned sole on the highest ground under it
+        #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
+        #    cast), against where the animated foot rests on the character's own floor
+        sole = r_goal @ self.f_sole  # (F, 3, 2)
+        sole0 = fr.Rf_anim @ self.f_sole
+        sy = sole[:, 1]
+        support = np.fmax(np.fmax(gA - sy[:, 0], gT - sy[:, 1]), gM - 0.5 * (sy[:, 0] + sy[:, 1]))
+        flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
+        target = np.where(np.isfinite(support), support - flat, 0.0)  # the ground offset
+        # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
+        #    the ground exactly, so that it lands where the ground is
+        prev_y = np.where(fresh, target, self.y_s)
         y = prev_y + (target - prev_y) * s
-        prev_r = np.where(fresh[:, None, None], r_goal, self.rot_s)
-        r_s = quat.nlerp(prev_r, r_goal, s[..., None])
-        live = a + UP * y[..., None]
-        # 8. locked feet keep their goal; newly planted feet lock where they are now; a foot
+        live = a + UP * y[:, None]
+        # 8. locked feet keep their goal; newly planted feet lock where they are; a foot
         #    that lets go blends back to the live goal over unlockBlendTime
-        goals = np.where(stay[..., None], self.lock_pos, live)
-        rots = np.where(stay[..., None], self.lock_rot, r_s)
-        blend = np.clip(self.unlock_t / np.maximum(p.unlockBlendTime[:, None], 1e-6), 0.0, 1.0)
-        blend = blend * blend * (3.0 - 2.0 * blend)
-        unlocking = ~stay & (blend < 1.0) & p.stanceLocking[:, None]
-        goals = np.where(unlocking[..., None], self.lock_pos + (live - self.lock_pos) * blend[..., None], goals)
-        rots = np.where(unlocking[..., None], quat.nlerp(self.lock_rot, r_s, blend[..., None]), rots)
-        self.lock_pos = np.where(new_lock[..., None], goals, self.lock_pos)
-        self.lock_rot = np.where(new_lock[..., None], rots, self.lock_rot)
+        goals = np.where(stay[:, None], self.lock_pos, live)
+        rots = np.where(stay[:, None, None], self.lock_rot, r_goal)
+        unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
+        if np.any(unlocking):
+            b = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+            b = b * b * (3.0 - 2.0 * b)
+            goals = np.where(unlocking[:, None], self.lock_pos + (live - self.lock_pos) * b[:, None], goals)
+            rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
+        self.lock_pos = np.where(new_lock[:, None], goals, self.lock_pos)
+        self.lock_rot = np.where(new_lock[:, None, None], rots, self.lock_rot)
         self.locked = stay | new_lock
         self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
-        offs = goals[..., 1] - a[..., 1]  # each foot's applied offset
+        offs = goals[:, 1] - a[:, 1]  # each foot's applied offset
         self.y_s[:] = np.where(stay, offs, y)
-        self.rot_s[:] = np.where(stay[..., None], rots, r_s)
-        # 9. hips: down by the lower foot's offset (thesis), further where a goal is out of
-        #    the legs' reach (noOverextension); lerped by hipsIKSpeed with the change of the
-        #    hips' speed limited to hipsMaxAccel, so they never pop. The controller's step pop
-        #    is taken into the offset (pelvisDamper) and smoothed away the same way.
-        base = np.min(offs, axis=1) + p.hips_offset
-        hip_ws = np.einsum("nij,nkj->nki", W[:, :3, :3], _pos(model_ms, rig.upper)) + W[:, None, :3, 3]
-        hip_ws[..., 1] += base[:, None]
-        # the goals, and where each foot would stand if it were put down here now (its ground
-        # under it, without the animation's lift): the hips start down before a foot that
-        # swings over lower ground lands there
-        grounded = goals.copy()
-        grounded[..., 1] = np.minimum(goals[..., 1], flat + offs)
-        v_leg = np.concatenate([goals, grounded], axis=1) - np.concatenate([hip_ws, hip_ws], axis=1)
-        horiz = np.linalg.norm(v_leg[..., [0, 2]], axis=-1)
-        reach = np.minimum(p.maxReach, p.soften)[:, None] * np.concatenate([rig.leg_length, rig.leg_length])[None]
-        below = -v_leg[..., 1]
-        drop = np.where(horiz < reach, below - np.sqrt(np.maximum(reach * reach - horiz * horiz, 0.0)), below)
-        drop = np.where(p.noOverextension[:, None], np.maximum(drop, 0.0), 0.0)
-        h_target = base - np.max(drop, axis=1)
-        prev_h = np.where(fresh, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy, 0.0))
-        s_h = _rate(p.hips_speed, dt)
-        want = (h_target - prev_h) * s_h / dt
-        hv = np.where(fresh, want, self.hips_v)
+        self.ang_s[:] = ang_s
+        # 9. hips: down by the lower foot's offset (thesis), further where a goal, or the
+        #    ground a swinging foot is over, is out of the legs' reach (noOverextension);
+        #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
+        #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
+        #    offset (pelvisDamper) and smoothed away the same way.
+        base = np.min(offs.reshape(-1, 2), axis=1) + p.hips_offset
+        base_f = np.repeat(base, 2)
+        hip = fr.hip.copy()
+        hip[:, 1] += base_f
+        grounded = np.minimum(goals[:, 1], flat + offs)
+        reach = p.f_reach * (self.f_l0 + self.f_l1)
+        dx, dz = goals[:, 0] - hip[:, 0], goals[:, 2] - hip[:, 2]
+        horiz2 = dx * dx + dz * dz
+        room = np.sqrt(np.maximum(reach * reach - horiz2, 0.0))
+        inside = horiz2 < reach * reach
+        drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
+                          np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
+        drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
+        h_target = base - np.max(drop.reshape(-1, 2), axis=1)
+        prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy, 0.0))
+        want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
+        hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt
         hv = hv + np.clip(want - hv, -acc, acc)
-        h = prev_h + hv * dt
+        hh = prev_h + hv * dt
         self.hips_v[:] = hv
-        self.hips_y[:] = h
+        self.hips_y[:] = hh
+        poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
         if self.debug is not None:
             dbg = self.debug
-            reach_len = np.where(raise_h > 0.0, 2.0 * raise_h, p.max_step)[:, None, None]
-            for o, tt, half in ((a, tA, p.ankle_half), (toe, tT, p.toes_half)):
-                src = o + lift
-                dbg.segments(src[need], (src - UP * reach_len)[need], YELLOW)
-                hh = np.isfinite(tt)
-                centers = src - UP * np.where(hh, tt, 0.0)[..., None]
-                dbg.boxes(centers[hh], np.broadcast_to(half[:, None], (N, 2, 3))[hh], q_yaw[hh], GREEN)
-            src = mid + lift
-            dbg.segments(src[need], (src - UP * reach_len)[need], PURPLE)
-            centers = src - UP * np.where(hM, tM, 0.0)[..., None]
-            dbg.boxes(centers[hM], np.broadcast_to(p.ankle_half[:, None], (N, 2, 3))[hM], box_rot[hM], BLUE)
-            self._debug_goals(model_ms, W, goals, rots, h)
-        return goals, rots, np.ones((N, 2)), h
+            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
+            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
+                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
+                hit = tt < math.inf
+                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
+            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
+            hit = tM < math.inf
+            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
+            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
+        return goals, rots, np.ones(F), hh, poles
 
-    def _debug_goals(self, model_ms, W, goals, rots, hips):
+    # ---- knee poles (model space) --------------------------------------------------------
+    def _knee_plane_poles(self, fr):
+        """No hint (what the thesis had): the current knee bend direction, the knee's offset
+        from the hip-ankle line; the character's forward where the leg is straight."""
+        P = fr.P
+        h, k, a = P[:, 0], P[:, 1], P[:, 2]
+        d = fm.normalize(a - h)
+        off = (k - h) - np.sum((k - h) * d, axis=-1)[:, None] * d
+        n = np.sqrt(np.sum(off * off, axis=-1))
+        return np.where((n > 1e-4)[:, None], off / np.maximum(n, 1e-12)[:, None], FWD)
+
+    def _debug_goals(self, fr, goals, rots, hips, poles_ws=None):
         dbg = self.debug
-        rig = self.rig
         dbg.crosses(goals, 0.03, RED)
-        dbg.segments(goals, goals + quat.rotate(rots, np.broadcast_to(quat.rotate(
-            quat.conjugate(rig.foot_neutral_ms), FWD)[None], goals.shape)) * 0.12, RED)
-        R, t = W[:, :3, :3], W[:, :3, 3]
-        knee = np.einsum("nij,nkj->nki", R, _pos(model_ms, rig.lower)) + t[:, None]
-        pole = np.einsum("nij,nkj->nki", R, self._knee_hint_poles(model_ms))
-        dbg.segments(knee, knee + 0.25 * pole, MAGENTA)
-        hp = np.einsum("nij,nj->ni", R, model_ms[:, rig.hips, :3, 3]) + t
+        fwd = _mv(rots, _mtv(self.f_neutral, FWD * np.ones((self.F, 1))))
+        dbg.segments(goals, goals + 0.12 * fwd, RED)
+        knee = fr.Pw[:, 1]
+        if poles_ws is None:
+            poles_ws = _mv(fr.R_f, _mv(fr.Rm[:, 0], self.f_knee_fwd))
+        dbg.segments(knee, knee + 0.25 * poles_ws, MAGENTA)
+        hp = fr.hips_ws
         dbg.segments(hp, hp + UP * hips[:, None], CYAN)
         dbg.crosses(hp + UP * hips[:, None], 0.04, CYAN)
 
-    # ---- applying the goals ---------------------------------------------------------------
-    def _apply(self, model_ms, local: Pose, W, goals_ws, rots_ws, rot_w, hips, poles, soften, wgt, active):
-        rig = self.rig
-        idx = np.nonzero(active)[0] if not np.all(active) else slice(None)
-        Wa = W[idx]
-        R = Wa[:, :3, :3]
-        t = Wa[:, :3, 3]
-        m = model_ms[idx]  # a copy when some are inactive
-        n = m.shape[0]
-        # 1. the body moves with the hips: one model-space translation of the hips' subtree
-        shift = np.einsum("nji,j->ni", R, UP) * hips[idx][:, None]  # world up in model space
-        body = rig.body
-        m[:, body, :3, 3:4] += shift[:, None, :, None]
-        fk = m[:, rig.foot, :3, :3]
-        q_fk = quat.from_matrix3(fk / np.linalg.norm(fk, axis=-2, keepdims=True))
-        # 2. two-bone IK toward the ankle goals (model space), knee toward the pole
-        goal_ms = np.einsum("nji,nkj->nki", R, goals_ws[idx] - t[:, None])
-        S = m[:, rig.upper]
-        M = m[:, rig.lower]
-        E = m[:, rig.foot]
-        cs, cm, reached = two_bone_ik(S, M, E, goal_ms, poles[idx], np.broadcast_to(rig.mid_axis_ls, (n, 2, 3)),
-                                      soften[idx][:, None], wgt[idx][:, None], validate=False)
-        self.reached[idx] = reached
-        # corrections rotate each subtree about its joint: D = M C M^-1 applied on the left
-        for k in range(2):
-            self._rotate_subtree(m, rig.leg_subtree[k], rig.upper[k], cs[:, k])
-            self._rotate_subtree(m, rig.lower_subtree[k], rig.lower[k], cm[:, k])
-        # 3. the foot's rotation goal (world -> model), by the rotation weight
-        #    from the animated (FK) foot rotation: a bent knee does not tip the foot
-        q_goal_ms = quat.mul(quat.conjugate(_yaw_quat(np.arctan2(R[:, 0, 2], R[:, 2, 2])))[:, None], rots_ws[idx])
-        fm = m[:, rig.foot, :3, :3]
-        fm = fm / np.linalg.norm(fm, axis=-2, keepdims=True)
-        q_cur = quat.from_matrix3(fm)
-        q_new = quat.slerp(q_fk, q_goal_ms, (rot_w[idx] * wgt[idx][:, None]))
-        cf = quat.mul(quat.conjugate(q_cur), q_new)  # local-space correction of the Foot
-        for k in range(2):
-            self._rotate_subtree(m, rig.foot_subtree[k], rig.foot[k], cf[:, k])
-        # 4. the local pose
-        lr = local.rotations
-        lt = local.translations
-        hp = int(rig.skeleton.parents[rig.hips])
-        if hp >= 0:
-            pm = m[:, hp, :3, :3]
-            d_local = np.einsum("nji,nj->ni", pm / np.sum(pm * pm, axis=-2, keepdims=True), shift)
-        else:
-            d_local = shift
-        if isinstance(idx, slice):
-            lt[:, rig.hips] += d_local
-            lr[:, rig.upper] = quat.mul(lr[:, rig.upper], cs)
-            lr[:, rig.lower] = quat.mul(lr[:, rig.lower], cm)
-            lr[:, rig.foot] = quat.mul(lr[:, rig.foot], cf)
-            model_ms[...] = m
-        else:
-            lt[idx, rig.hips] += d_local
-            for j, corr in ((rig.upper, cs), (rig.lower, cm), (rig.foot, cf)):
-                lr[idx[:, None], j[None]] = quat.mul(lr[idx[:, None], j[None]], corr)
-            model_ms[idx] = m
 
-    @staticmethod
-    def _rotate_subtree(m, joints, pivot, corr):
-        """Post-multiply joint ``pivot``'s model matrix by the local rotation ``corr`` (n, 4) and
-        carry every joint of ``joints`` (its subtree, pivot included) along."""
-        P = m[:, pivot]
-        rp = P[:, :3, :3]
-        C = quat.to_matrix3(corr)
-        inv = np.linalg.inv(rp)
-        D = rp @ C @ inv  # (n, 3, 3) model-space rotation about the pivot
-        piv = P[:, :3, 3]
-        sub = m[:, joints]
-        sub[..., :3, :3] = D[:, None] @ sub[..., :3, :3]
-        sub[..., :3, 3] = np.einsum("nij,nkj->nki", D, sub[..., :3, 3] - piv[:, None]) + piv[:, None]
-        m[:, joints] = sub
+class _Frame:
+    """What every method reads from one frame's FK pose, gathered once: the leg joints'
+    model matrices ``G`` (F, 4, 4, 4) (upper, lower, foot, toes), their positions ``P`` and
+    rotations ``Rm`` (model), world positions ``Pw``, the world rotation per foot ``R_f``,
+    the animated foot's world rotation ``Rf_anim``, the root height; the character's
+    forward, yaw quaternion and matrix and the hips' world position when asked for."""
+
+    def __init__(self, ik: FootIK, model_ms, W):
+        N = ik.n
+        self.n = N
+        self._ik = ik
+        self._model = model_ms
+        self._W = W
+        self.G = model_ms[:, ik.leg8].reshape(2 * N, 4, 4, 4)
+        self.P = self.G[:, :, :3, 3]
+        self.Rm = self.G[:, :, :3, :3]
+        self.R = W[:, :3, :3]
+        self.R_f = self.Rf = np.repeat(self.R, 2, axis=0)  # world <- model rotation per foot
+        self.t_f = np.repeat(W[:, :3, 3], 2, axis=0)
+        self.Pw = self.P @ self.R_f.transpose(0, 2, 1) + self.t_f[:, None, :]
+        self.hip, self.a, self.toe = self.Pw[:, 0], self.Pw[:, 2], self.Pw[:, 3]
+        self.Rf_anim = self.R_f @ self.Rm[:, 2]
+        self.root = W[:, 1, 3]
+        self.root_f = np.repeat(self.root, 2)
+
+    @functools.cached_property
+    def yaw_f(self):
+        return np.repeat(np.arctan2(self.R[:, 0, 2], self.R[:, 2, 2]), 2)
+
+    @functools.cached_property
+    def fwd_f(self):
+        f = np.zeros((2 * self.n, 3))
+        f[:, 0] = self.R_f[:, 0, 2]
+        f[:, 2] = self.R_f[:, 2, 2]
+        return fm.normalize(f, FWD)
+
+    @functools.cached_property
+    def q_char_f(self):
+        hy = 0.5 * self.yaw_f
+        q = np.zeros((2 * self.n, 4))
+        q[:, 1] = np.sin(hy)
+        q[:, 3] = np.cos(hy)
+        return q
+
+    @functools.cached_property
+    def Rc_f(self):
+        return fm.yaw_matrix(self.yaw_f)
+
+    @functools.cached_property
+    def hips_ws(self):
+        hips_ms = self._model[:, self._ik.rig.hips, :3, 3]
+        return (self.R @ hips_ms[..., None])[..., 0] + self._W[:, :3, 3]
+
+    @property
+    def hips_ws_y(self):
+        return self.hips_ws[:, 1]

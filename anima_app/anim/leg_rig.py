@@ -109,7 +109,8 @@ class LegRig:
         rest = rest_model(skeleton)
         pos = rest[:, :3, 3]
         rot = rest[:, :3, :3] / np.linalg.norm(rest[:, :3, :3], axis=-2, keepdims=True)
-        up_, lo_, ft_, to_ = (np.array([idx[f"{s}{b}"] for s in SIDES]) for b in ("UpperLeg", "LowerLeg", "Foot", "Toes"))
+        up_, lo_, ft_, to_ = (np.array([idx[f"{s}{b}"] for s in SIDES])
+                              for b in ("UpperLeg", "LowerLeg", "Foot", "Toes"))
         hip_p, knee_p, ank_p, toe_p = pos[up_], pos[lo_], pos[ft_], pos[to_]
         thigh = knee_p - hip_p
         shin = ank_p - knee_p
