@@ -58,7 +58,7 @@ STEP_60 = 1.0 / 60.0
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
-           "hipsMaxAccel")
+           "hipsMaxAccel", "hipsLookAhead")
 
 
 def _rate(speed, dt: float):
@@ -269,9 +269,13 @@ class FootIK:
         self.rot_s = np.tile(I3, (F, 1, 1))  # smoothed foot goal rotation (thesis)
         self.hips_y = np.zeros(n)  # thesis: smoothed hips height (world); full: the hips offset
         self.hips_v = np.zeros(n)
+        self.prev_root_xz = np.zeros((n, 2))
         self.locked = np.zeros(F, dtype=bool)
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
+        self.lock_xz = np.zeros((F, 2))
+        self.lock_g = np.zeros((F, 3))
+        self.lock_h = np.zeros((F, 2))
         self.unlock_t = np.full(F, np.inf)
         self.goal_ws = np.zeros((n, 2, 3))
         self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
@@ -594,26 +598,32 @@ class FootIK:
         fresh_n = self.fresh
         fresh = np.repeat(fresh_n, 2)
         a, toe = fr.a, fr.toe
-        # 1. locks: a planted foot keeps its goal; it lets go when its curve rises or the
-        #    animation has carried it too far
+        # 1. locks: a planted foot (curve <= lockThreshold) keeps where it stands; it lets go
+        #    when its curve rises past unlockThreshold or the animation has carried it too far
         lock_ok = p.f_stance_locking & ~fresh
-        dxz = a - self.lock_pos
-        far = dxz[:, 0] ** 2 + dxz[:, 2] ** 2 > p.f_lock_dist ** 2
+        dxz = a[:, [0, 2]] - self.lock_xz
+        far = np.sum(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
         new_lock = lock_ok & ~self.locked & (c <= p.f_lock)
-        need = ~(stay & p.f_reuse)
-        # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
-        #    turned with the foot's heading
+        # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
         okh = hxz > 1e-4
         hx = np.where(okh, hd[:, 0] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 0])
         hz = np.where(okh, hd[:, 2] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 2])
-        h = np.stack((hx, np.zeros(F), hz), axis=-1)
+        turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
+        reuse = stay & p.f_reuse & ~turned
+        need = ~reuse
+        # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
+        #    turned with the foot's heading (a locked foot keeps the heading it locked with)
+        hx = np.where(reuse, self.lock_h[:, 0], hx)
+        hz = np.where(reuse, self.lock_h[:, 1], hz)
+        h = np.zeros((F, 3))
+        h[:, 0], h[:, 2] = hx, hz
         yaw = np.arctan2(hx, hz)
-        half_yaw = 0.5 * yaw
-        q_yaw = np.stack((np.zeros(F), np.sin(half_yaw), np.zeros(F), np.cos(half_yaw)), axis=-1)
+        q_yaw = np.zeros((F, 4))
+        q_yaw[:, 1], q_yaw[:, 3] = np.sin(0.5 * yaw), np.cos(0.5 * yaw)
         lift = p.f_raise
         oa = a.copy()
         oa[:, 1] += lift
@@ -639,18 +649,17 @@ class FootIK:
         s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * np.clip(c * 4.0, 0.0, 1.0), s)
         ang = np.stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
-        ang_s = prev_ang + (ang - prev_ang) * s[:, None]
+        ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
         # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
         #    one plane of one collider (same normal, the toes' height on the ankle's plane) the
         #    two boxes, which together cover the mid-foot box, have seen that plane: the mid
         #    cast's answer is the plane's height there, and it is not cast
         om = 0.5 * (oa + ot)
         ny = np.where(hA, nA[:, 1], 1.0)
-        on_plane = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
-        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
-                  & (np.max(np.abs(nA - nT), axis=1) < 1e-4) & (np.abs(on_plane - gT) < 1e-3)
-                  & (np.abs(gA - (wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2]))
-                                   / ny)) < 1e-3))
+        plane_t = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
+        plane_a = wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2])) / ny
+        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5) & (np.max(np.abs(nA - nT), axis=1) < 1e-4)
+                  & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
         cp, sp, cr, sr = np.cos(ang_s[:, 0]), np.sin(ang_s[:, 0]), np.cos(ang_s[:, 1]), np.sin(ang_s[:, 1])
@@ -658,6 +667,9 @@ class FootIK:
         half_up = np.abs(sp) * ah[:, 2] + np.abs(cp * cr) * ah[:, 1] + np.abs(cp * sr) * ah[:, 0]
         gM = _contact_height(om[:, 1], om[:, 0], om[:, 2], tM, wM, nM, half_up)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
+        # a locked foot's ground is what it found when it locked (static world: exact)
+        g3 = np.stack((gA, gT, gM), axis=-1)
+        g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
         rw = np.where(p.f_stance_rot, 1.0 - c, c)
@@ -669,27 +681,39 @@ class FootIK:
         sole = r_goal @ self.f_sole  # (F, 3, 2)
         sole0 = fr.Rf_anim @ self.f_sole
         sy = sole[:, 1]
-        support = np.fmax(np.fmax(gA - sy[:, 0], gT - sy[:, 1]), gM - 0.5 * (sy[:, 0] + sy[:, 1]))
+        support = np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 1] - sy[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]))
         flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
-        target = np.where(np.isfinite(support), support - flat, 0.0)  # the ground offset
+        found = np.isfinite(support)
+        target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
         #    the ground exactly, so that it lands where the ground is
         prev_y = np.where(fresh, target, self.y_s)
         y = prev_y + (target - prev_y) * s
         live = a + UP * y[:, None]
-        # 8. locked feet keep their goal; newly planted feet lock where they are; a foot
-        #    that lets go blends back to the live goal over unlockBlendTime
-        goals = np.where(stay[:, None], self.lock_pos, live)
-        rots = np.where(stay[:, None, None], self.lock_rot, r_goal)
+        # 8. a locked foot stands on its ground where it locked, the animation's last lift
+        #    fading out with the curve; a foot that lets go blends back to the live goal over
+        #    unlockBlendTime
+        lifted = a[:, 1] - flat
+        fade = np.clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
+        held = np.empty((F, 3))
+        held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
+        held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
+        goals = np.where(stay[:, None], held, live)
+        rots = r_goal
         unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
         if np.any(unlocking):
             b = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
             b = b * b * (3.0 - 2.0 * b)
             goals = np.where(unlocking[:, None], self.lock_pos + (live - self.lock_pos) * b[:, None], goals)
             rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
-        self.lock_pos = np.where(new_lock[:, None], goals, self.lock_pos)
-        self.lock_rot = np.where(new_lock[:, None, None], rots, self.lock_rot)
-        self.locked = stay | new_lock
+        self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+        fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
+        self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
+        self.lock_h = np.where(fresh_g[:, None], np.stack((hx, hz), axis=-1), self.lock_h)
+        held_now = stay | new_lock
+        self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
+        self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
+        self.locked = held_now
         self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
         offs = goals[:, 1] - a[:, 1]  # each foot's applied offset
         self.y_s[:] = np.where(stay, offs, y)
@@ -712,7 +736,32 @@ class FootIK:
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
-        h_target = base - np.max(drop.reshape(-1, 2), axis=1)
+        drop = np.max(drop.reshape(-1, 2), axis=1)
+        # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
+        # next foot lands about there, so the hips start down before a step down, not after
+        root_xz = fr.root_xz
+        vel = np.where(fresh_n[:, None], 0.0, (root_xz - self.prev_root_xz) / dt)
+        self.prev_root_xz[:] = root_xz
+        ahead = root_xz + vel * p.hipsLookAhead[:, None]
+        moving = p.f_overext[::2] & (np.sum((ahead - root_xz) ** 2, axis=1) > 1e-6)
+        if np.any(moving):
+            m = np.nonzero(moving)[0]
+            org = np.stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
+            t0 = time.perf_counter()
+            ta, _ = self.caster.rays(org, np.broadcast_to(-UP, org.shape), (1.5 * p.max_step[m]).tolist(),
+                                     [p.f_filter[2 * i] for i in m.tolist()])
+            self.cast_seconds += time.perf_counter() - t0
+            ga = org[:, 1] - ta + (flat - fr.root_f).reshape(-1, 2)[m].max(axis=1)  # an ankle standing there
+            hm = hip.reshape(-1, 2, 3)[m]
+            hz2 = (hm[..., 0] - org[:, None, 0]) ** 2 + (hm[..., 2] - org[:, None, 2]) ** 2
+            rm = reach.reshape(-1, 2)[m]
+            need_d = hm[..., 1] - ga[:, None] - np.sqrt(np.maximum(rm * rm - hz2, 0.0))
+            need_d = np.where(np.isfinite(ta)[:, None] & (hz2 < rm * rm), need_d, 0.0)
+            drop[m] = np.maximum(drop[m], np.max(need_d, axis=1))
+            self._ahead = (org, ta)
+        else:
+            self._ahead = None
+        h_target = base - drop
         prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy, 0.0))
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
         hv = np.where(fresh_n, want, self.hips_v)
@@ -732,6 +781,9 @@ class FootIK:
             dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
             hit = tM < math.inf
             dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
+            if self._ahead is not None:
+                org, ta = self._ahead
+                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, np.ones(F), hh, poles
 
@@ -784,6 +836,7 @@ class _Frame:
         self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.root = W[:, 1, 3]
         self.root_f = np.repeat(self.root, 2)
+        self.root_xz = W[:, [0, 2], 3]
 
     @functools.cached_property
     def yaw_f(self):

@@ -92,6 +92,8 @@ BEYOND: tuple[Field, ...] = (
     Field("unlockThreshold", "float", 0.1, 0.0, 1.0, doc="curve value above which a locked foot lets go"),
     Field("unlockBlendTime", "float", 0.12, 0.0, 1.0, doc="s, blend from the locked position back to the live one"),
     Field("maxLockDistance", "float", 0.25, 0.0, 2.0, doc="m, a lock lets go when the animated foot is this far"),
+    Field("hipsLookAhead", "float", 0.25, 0.0, 1.0,
+          doc="s, how far ahead on its path (at its speed) the hips look for lower ground (0: off)"),
     Field("hipsMaxAccel", "float", 5.0, 0.5, 100.0,
           doc="m/s^2, largest change of the hips' vertical speed: the hips never pop"))
 
