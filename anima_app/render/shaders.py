@@ -134,8 +134,10 @@ class ShaderLibrary:
         fragment: str | None = None,
         *,
         defines: dict[str, object] | None = None,
+        varyings: tuple[str, ...] = (),
     ) -> moderngl.Program:
-        key = (vertex, fragment, tuple(sorted((defines or {}).items())))
+        """``varyings``: vertex outputs to capture with transform feedback (no fragment stage)."""
+        key = (vertex, fragment, tuple(sorted((defines or {}).items())), tuple(varyings))
         prog = self._cache.get(key)
         if prog is not None:
             return prog
@@ -143,13 +145,14 @@ class ShaderLibrary:
         if fragment is not None:
             stages["fragment_shader"] = fragment
         sources = {k: _with_defines(load_source(v, self.root), defines) for k, v in stages.items()}
-        prog = self._link(sources)
+        prog = self._link(sources, tuple(varyings))
         self._cache[key] = prog
         return prog
 
-    def _link(self, sources: dict[str, ShaderSource]) -> moderngl.Program:
+    def _link(self, sources: dict[str, ShaderSource], varyings: tuple[str, ...] = ()) -> moderngl.Program:
+        extra = {"varyings": list(varyings)} if varyings else {}
         try:
-            return self.ctx.program(**{k: s.text for k, s in sources.items()})
+            return self.ctx.program(**{k: s.text for k, s in sources.items()}, **extra)
         except moderngl.Error as exc:
             raise ShaderError(_explain_failure(str(exc), sources)) from None
 

@@ -1,0 +1,485 @@
+"""Skinned characters on the GPU: instanced draws with the joint palettes in a float texture.
+
+    chars = CharacterRenderer(renderer)              # once, after the Renderer (same context)
+    view.characters = chars.frame(character_views)   # every frame: a list of DynamicDrawables
+    renderer.draw(view, target)
+
+``character_views`` are :class:`~anima_app.game.session.CharacterView`-like objects:
+``world`` (4, 4) model matrix, ``joints_ms`` (J, 4, 4) model-space matrices of every
+skeleton joint (``pose_model`` / the animator), ``hidden_joints`` (skeleton joint indices;
+they and their descendants are left out of the colour pass, e.g. the head and hat in
+first person; the shadow still has them) and ``model`` (an ``assets.model.Model``).
+
+How it works:
+
+- **Upload once per model** (:class:`SkinnedModel`, cached by model object): all
+  primitives merged into one vertex buffer (position, normal, linear colour = vertex
+  colour x material base colour, uv, 4 palette entries, 4 weights) and one index buffer
+  sorted into draw groups by material texture / double-sidedness. The *palette* of a model
+  is every skin's joints plus one entry per rigid (unskinned) primitive's node, so rigid
+  parts parented to joints (RobotExpressive) are drawn by the same shader.
+- **Per frame** (:meth:`CharacterRenderer.frame`): for each model variant the palettes of
+  all its instances, ``world @ joints_ms[entry_joint] @ entry_bind`` (N, P, 3, 4), are
+  computed in one batched numpy product and written into ONE RGBA32F texture (a row per
+  instance, three texels per entry) with one ``write`` for all instances of all variants.
+  Nothing else is uploaded per frame.
+- **Draws**: per variant, one instanced draw per material group in the lit pass (the
+  instance's row is ``u_row_base + gl_InstanceID``), and one instanced depth draw per
+  shadow cascade (``skinned_shadow.vert``); instances with hidden joints get their own
+  draw with a cached index buffer that leaves out the triangles touching a vertex weighted
+  more than half to hidden joints.
+- ``skinning="dqs"`` switches to dual-quaternion skinning (the palette holds a rotation
+  quaternion, its dual part and a uniform scale per entry); the default is linear blend
+  skinning, which matches glTF and the CPU reference (``anim.skinning``).
+
+Lighting is the scene's (``skinned.frag`` includes the same ``lighting.glsl``): flat
+colours, sRGB base-colour textures sampled as linear, per-face normals from derivatives
+for models without normals. :meth:`CharacterRenderer.capture` returns the GPU-skinned
+vertices of one character through transform feedback (the GPU-vs-CPU test uses it).
+
+Why GPU skinning is the default on llvmpipe: see docs/performance.md ("Skinned
+characters"): skinning in the vertex shader costs less than CPU skinning with numpy plus
+the per-frame upload of the skinned vertices, for the crowd sizes measured.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..mathx import quat
+from .shadow import _mat
+
+SKINNING_MODES = ("lbs", "dqs")
+VERTEX_FORMAT = "3f 3f 3f 2f 4f 4f"
+VERTEX_ATTRS = ("in_position", "in_normal", "in_color", "in_uv", "in_joints", "in_weights")
+PALETTE_UNIT = 3
+TEXTURE_UNIT = 4
+HIDDEN_WEIGHT = 0.5   # a vertex whose weight on hidden joints exceeds this is left out
+_GL_SRGB8_ALPHA8 = 0x8C43
+
+
+@dataclass(frozen=True)
+class DrawGroup:
+    """A run of the index buffer drawn with one program and texture."""
+
+    first: int
+    count: int
+    texture: int | None      # index into Model.images
+    double_sided: bool
+    flat: bool               # no normals in the file: per-face normals in the shader
+
+
+def palette_layout(model) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Palette entries of a model: (entry skeleton joint (P,), entry bind (P, 4, 4)) and,
+    per primitive, its vertices' (V, 4) palette entries.
+
+    Skin s's joint k is entry ``skin_base[s] + k`` (bind = inverse bind matrix); each rigid
+    primitive's node gets one entry (bind = identity), shared by primitives of one node.
+    """
+    joints, binds, skin_base = [], [], []
+    n = 0
+    for skin in model.skins:
+        skin_base.append(n)
+        joints.append(np.asarray(skin.joints, dtype=np.int64))
+        binds.append(np.asarray(skin.inverse_bind, dtype=np.float64))
+        n += len(skin.joints)
+    rigid: dict[int, int] = {}
+    per_prim = []
+    for prim in model.primitives:
+        v = prim.positions.shape[0]
+        if prim.skin is not None:
+            per_prim.append(np.asarray(prim.joints, dtype=np.int64) + skin_base[prim.skin])
+            continue
+        if prim.node not in rigid:
+            rigid[prim.node] = n
+            joints.append(np.array([prim.node], dtype=np.int64))
+            binds.append(np.eye(4)[None])
+            n += 1
+        e = np.zeros((v, 4), dtype=np.int64)
+        e[:, 0] = rigid[prim.node]
+        per_prim.append(e)
+    if not joints:
+        return np.zeros(0, np.int64), np.zeros((0, 4, 4)), per_prim
+    return np.concatenate(joints), np.concatenate(binds), per_prim
+
+
+def hidden_joint_mask(skeleton, hidden) -> np.ndarray:
+    """(J,) bool: the hidden joints and all their descendants (parents come first)."""
+    parents = np.asarray(skeleton.parents)
+    mask = np.zeros(parents.shape[0], dtype=bool)
+    hidden = [int(h) for h in hidden if 0 <= int(h) < mask.shape[0]]
+    mask[hidden] = True
+    for i in range(mask.shape[0]):  # once per hidden set (cached), not per frame
+        if parents[i] >= 0 and mask[parents[i]]:
+            mask[i] = True
+    return mask
+
+
+def palettes_lbs(world: np.ndarray, joints_ms: np.ndarray, entry_joint: np.ndarray,
+                 entry_bind: np.ndarray) -> np.ndarray:
+    """(N, P, 3, 4) world-space skinning matrices (the top 3 rows), float32."""
+    m = np.matmul(joints_ms[:, entry_joint], entry_bind)          # (N, P, 4, 4)
+    return np.matmul(world[:, None, :3, :], m).astype(np.float32)  # (N, P, 3, 4)
+
+
+def palettes_dqs(lbs: np.ndarray) -> np.ndarray:
+    """(N, P, 3, 4) dual-quaternion palette from (N, P, 3, 4) matrices: rotation quaternion,
+    dual part, (uniform scale, 0, 0, 0). Non-uniform scale is approximated by its mean."""
+    m = lbs.astype(np.float64)
+    r = m[..., :3, :3]
+    det = np.linalg.det(r)
+    s = np.cbrt(np.abs(det))
+    safe = np.where(s > 1e-12, s, 1.0)
+    q = quat.from_matrix3(r / safe[..., None, None])                 # (N, P, 4) x, y, z, w
+    t = np.concatenate((m[..., :3, 3], np.zeros(m.shape[:-2] + (1,))), axis=-1)
+    d = 0.5 * quat.mul(t, q)                                         # dual = 0.5 * (t, 0) q
+    out = np.zeros(m.shape[:-2] + (3, 4))
+    out[..., 0, :] = q
+    out[..., 1, :] = d
+    out[..., 2, 0] = s
+    return out.astype(np.float32)
+
+
+class SkinnedModel:
+    """The GPU resources of one model variant, uploaded once (see the module docstring)."""
+
+    def __init__(self, owner: CharacterRenderer, model):
+        ctx = owner.ctx
+        self.model = model
+        self.entry_joint, self.entry_bind, entries = palette_layout(model)
+        self.palette_size = int(self.entry_joint.shape[0])
+        prims = [p for p in model.primitives if p.indices.size and p.positions.shape[0]]
+        idx_prims = {id(p) for p in prims}
+        entries = [e for p, e in zip(model.primitives, entries) if id(p) in idx_prims]
+        verts, tri_keys, tris, ranges = [], [], [], []
+        base = 0
+        for prim, ent in zip(prims, entries):
+            v = prim.positions.shape[0]
+            mat = model.materials[prim.material] if prim.material is not None and \
+                prim.material < len(model.materials) else None
+            color = np.ones((v, 3), np.float32) if prim.colors is None else prim.colors[:, :3]
+            tex = None
+            if mat is not None:
+                color = color * mat.base_color[:3]
+                if mat.texture is not None and prim.uvs is not None and mat.texture < len(model.images):
+                    tex = int(mat.texture)
+            normals = prim.normals if prim.normals is not None else np.zeros((v, 3), np.float32)
+            uvs = prim.uvs if prim.uvs is not None else np.zeros((v, 2), np.float32)
+            if prim.skin is not None:
+                weights = prim.weights
+            else:
+                weights = np.zeros((v, 4), np.float32)
+                weights[:, 0] = 1.0
+            verts.append(np.concatenate((prim.positions, normals, color, uvs, ent.astype(np.float32),
+                                         weights), axis=1).astype(np.float32))
+            t = prim.indices.reshape(-1, 3).astype(np.int64) + base
+            key = (tex if tex is not None else -1, bool(mat.double_sided) if mat else False,
+                   prim.normals is None)
+            tris.append(t)
+            tri_keys.append(key)
+            ranges.append((base, base + v))
+            base += v
+        self.vertex_ranges = ranges          # per drawn primitive: [v0, v1) in the vertex buffer
+        self.primitives = prims
+        self.vertex_count = base
+        self.triangle_count = int(sum(t.shape[0] for t in tris))
+        data = np.concatenate(verts) if verts else np.zeros((0, 19), np.float32)
+        self._vertex_data = data
+        self._tris = tris
+        self._tri_keys = tri_keys
+        self.vbo = ctx.buffer(data.tobytes()) if base else None
+        self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris])
+        self.ibo = ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
+        self.shadow_count = int(order.size)
+        self.textures = {}
+        for g in self.groups:
+            if g.texture is not None and g.texture not in self.textures:
+                self.textures[g.texture] = owner.upload_texture(model.images[g.texture])
+        self._owner = owner
+        self._vaos: dict[tuple, moderngl.VertexArray] = {}
+        self._hidden: dict[tuple, tuple[moderngl.Buffer | None, list[DrawGroup]]] = {}
+        sk = model.skeleton
+        self.joint_count = len(sk.names)
+
+    def _grouped(self, keep) -> tuple[list[DrawGroup], np.ndarray]:
+        """Sort the kept triangles by draw key: (groups, index array)."""
+        by_key: dict[tuple, list[np.ndarray]] = {}
+        for t, key, k in zip(self._tris, self._tri_keys, keep):
+            if k.any():
+                by_key.setdefault(key, []).append(t[k])
+        groups, parts, first = [], [], 0
+        for key in sorted(by_key, key=lambda k: (k[0], k[1], k[2])):
+            idx = np.concatenate(by_key[key]).reshape(-1)
+            groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2]))
+            parts.append(idx)
+            first += int(idx.size)
+        return groups, (np.concatenate(parts) if parts else np.zeros(0, np.int64))
+
+    def hidden_draw(self, hidden: tuple[int, ...]) -> tuple[moderngl.Buffer | None, list[DrawGroup]]:
+        """Index buffer and groups without the triangles weighted to ``hidden`` (cached)."""
+        hit = self._hidden.get(hidden)
+        if hit is not None:
+            return hit
+        mask_j = hidden_joint_mask(self.model.skeleton, hidden)
+        entry_hidden = mask_j[self.entry_joint].astype(np.float32) if self.palette_size else np.zeros(0)
+        d = self._vertex_data
+        ent = d[:, 11:15].astype(np.int64)
+        w = d[:, 15:19]
+        hw = (w * entry_hidden[ent]).sum(axis=1) if self.palette_size else np.zeros(d.shape[0])
+        gone = hw > HIDDEN_WEIGHT
+        keep = [~gone[t].any(axis=1) for t in self._tris]
+        groups, order = self._grouped(keep)
+        ibo = self._owner.ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
+        self._hidden[hidden] = (ibo, groups)
+        return ibo, groups
+
+    def vao(self, program: moderngl.Program, ibo: moderngl.Buffer | None = None) -> moderngl.VertexArray:
+        ibo = ibo or self.ibo
+        key = (program.glo, ibo.glo)
+        v = self._vaos.get(key)
+        if v is None:
+            attrs = [a for a in VERTEX_ATTRS if a in program]
+            fmt = " ".join(f if a in attrs else f"{_size(f)}x" for f, a in zip(VERTEX_FORMAT.split(), VERTEX_ATTRS))
+            v = self._owner.ctx.vertex_array(program, [(self.vbo, fmt, *attrs)], index_buffer=ibo,
+                                             index_element_size=4)
+            self._vaos[key] = v
+        return v
+
+    def release(self) -> None:
+        for v in self._vaos.values():
+            v.release()
+        self._vaos.clear()
+        for ibo, _ in self._hidden.values():
+            if ibo is not None:
+                ibo.release()
+        self._hidden.clear()
+        for t in self.textures.values():
+            t.release()
+        for b in (self.vbo, self.ibo):
+            if b is not None:
+                b.release()
+        self.vbo = self.ibo = None
+
+
+def _size(fmt: str) -> int:
+    n, t = int(fmt[:-1]), fmt[-1]
+    return n * {"f": 4}[t]
+
+
+@dataclass
+class _Run:
+    """Consecutive palette rows of one variant drawn together (hidden: its joint set)."""
+
+    row: int
+    count: int
+    hidden: tuple[int, ...]
+
+
+@dataclass
+class _Batch:
+    gpu: SkinnedModel
+    row: int
+    count: int
+    runs: list[_Run]
+
+
+class CharacterFrame:
+    """The skinned characters of one frame, a :class:`DynamicDrawable` for ``FrameView.characters``."""
+
+    casts_shadow = True
+
+    def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True):
+        self.owner = owner
+        self.batches = batches
+        self.casts_shadow = casts_shadow
+        self.instances = sum(b.count for b in batches)
+        self.triangles = sum(b.count * b.gpu.triangle_count for b in batches)
+
+    def draw_shadow(self, shadows, light_vp: np.ndarray) -> None:
+        o = self.owner
+        prog = o.shadow_program
+        prog["u_light_vp"].write(_mat(light_vp))
+        o.bind_palette(prog)
+        for b in self.batches:
+            if b.gpu.ibo is None:
+                continue
+            prog["u_row_base"].value = b.row
+            b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=b.count)
+
+    def draw_color(self, pass_ctx) -> None:
+        o = self.owner
+        ctx = o.ctx
+        prepared = set()
+        cull = o.renderer.settings.cull_back_faces if o.renderer is not None else True
+        for b in self.batches:
+            for run in b.runs:
+                if run.hidden:
+                    ibo, groups = b.gpu.hidden_draw(run.hidden)
+                else:
+                    ibo, groups = b.gpu.ibo, b.gpu.groups
+                if ibo is None:
+                    continue
+                for g in groups:
+                    prog = o.color_program(g.texture is not None, g.flat)
+                    if prog.glo not in prepared:
+                        pass_ctx.prepare_lit(prog)
+                        o.bind_palette(prog)
+                        prepared.add(prog.glo)
+                    if g.texture is not None:
+                        b.gpu.textures[g.texture].use(TEXTURE_UNIT)
+                        prog["u_base_texture"].value = TEXTURE_UNIT
+                    if cull and not g.double_sided:
+                        ctx.enable(moderngl.CULL_FACE)
+                    else:
+                        ctx.disable(moderngl.CULL_FACE)
+                    prog["u_row_base"].value = run.row
+                    b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=g.count, first=g.first,
+                                                instances=run.count)
+        if cull:
+            ctx.enable(moderngl.CULL_FACE)
+
+
+class CharacterRenderer:
+    """Owns the skinned-character programs, the per-model uploads and the palette texture.
+
+    ``renderer`` is the scene's :class:`~anima_app.render.renderer.Renderer` (its context
+    and shader library are used). ``skinning`` is ``"lbs"`` (default) or ``"dqs"``.
+    """
+
+    def __init__(self, renderer, skinning: str = "lbs"):
+        if skinning not in SKINNING_MODES:
+            raise ValueError(f"skinning must be one of {SKINNING_MODES}, got {skinning!r}")
+        self.renderer = renderer
+        self.ctx: moderngl.Context = renderer.ctx
+        self.shaders = renderer.shaders
+        self.skinning = skinning
+        self._defines = {"SKIN_DQS": 1} if skinning == "dqs" else {}
+        self.shadow_program = self.shaders.program("skinned_shadow.vert", "shadow.frag", defines=self._defines)
+        self._models: dict[int, SkinnedModel] = {}
+        self._palette: moderngl.Texture | None = None
+        self._palette_data = np.zeros((0, 0, 4), np.float32)
+        self.last_update_s = 0.0
+
+    # -- resources -------------------------------------------------------------------------
+
+    def color_program(self, textured: bool, flat: bool) -> moderngl.Program:
+        defines = dict(self._defines)
+        defines.update(getattr(self.renderer, "lit_defines", {}))
+        if textured:
+            defines["BASE_TEXTURE"] = 1
+        if flat:
+            defines["FLAT_NORMALS"] = 1
+        return self.shaders.program("skinned.vert", "skinned.frag", defines=defines)
+
+    def upload(self, model) -> SkinnedModel:
+        """The model's GPU resources (uploaded on first use, then cached)."""
+        gpu = self._models.get(id(model))
+        if gpu is None or gpu.model is not model:
+            gpu = SkinnedModel(self, model)
+            self._models[id(model)] = gpu
+        return gpu
+
+    def upload_texture(self, image: np.ndarray) -> moderngl.Texture:
+        img = np.ascontiguousarray(image, dtype=np.uint8)
+        h, w = img.shape[:2]
+        tex = self.ctx.texture((w, h), 4, img.tobytes(), internal_format=_GL_SRGB8_ALPHA8)
+        tex.build_mipmaps()
+        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        return tex
+
+    def bind_palette(self, prog: moderngl.Program) -> None:
+        self._palette.use(PALETTE_UNIT)
+        prog["u_palette"].value = PALETTE_UNIT
+
+    def _ensure_palette(self, rows: int, width: int) -> np.ndarray:
+        h, w = self._palette_data.shape[:2]
+        if rows > h or width > w:
+            h2 = max(rows, 2 * h, 16)
+            w2 = max(width, w)
+            if self._palette is not None:
+                self._palette.release()
+            self._palette = self.ctx.texture((w2, h2), 4, dtype="f4")
+            self._palette.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            self._palette_data = np.zeros((h2, w2, 4), np.float32)
+        return self._palette_data
+
+    # -- per frame -------------------------------------------------------------------------
+
+    def frame(self, views, casts_shadow: bool = True) -> list[CharacterFrame]:
+        """Write all palettes of this frame (one texture write) and return the drawable."""
+        import time
+
+        t0 = time.perf_counter()
+        by_model: dict[int, list] = {}
+        for v in views:
+            by_model.setdefault(id(v.model), []).append(v)
+        if not by_model:
+            self.last_update_s = time.perf_counter() - t0
+            return []
+        plans = []
+        rows = 0
+        width = 0
+        for group in by_model.values():
+            gpu = self.upload(group[0].model)
+            # instances without hidden joints first (one run), then one run per hidden set
+            group = sorted(group, key=lambda v: tuple(v.hidden_joints or ()))
+            plans.append((gpu, group, rows))
+            rows += len(group)
+            width = max(width, 3 * gpu.palette_size)
+        data = self._ensure_palette(rows, max(width, 3))
+        batches = []
+        for gpu, group, row0 in plans:
+            n = len(group)
+            if gpu.palette_size:
+                world = np.stack([np.asarray(v.world, np.float64) for v in group])
+                joints = np.stack([np.asarray(v.joints_ms) for v in group])
+                pal = palettes_lbs(world, joints, gpu.entry_joint, gpu.entry_bind)
+                if self.skinning == "dqs":
+                    pal = palettes_dqs(pal)
+                data[row0:row0 + n, :3 * gpu.palette_size] = pal.reshape(n, 3 * gpu.palette_size, 4)
+            runs: list[_Run] = []
+            for i, v in enumerate(group):
+                hid = tuple(sorted(int(h) for h in (v.hidden_joints or ())))
+                if runs and runs[-1].hidden == hid:
+                    runs[-1].count += 1
+                else:
+                    runs.append(_Run(row0 + i, 1, hid))
+            batches.append(_Batch(gpu, row0, n, runs))
+        self._palette.write(data[:rows].tobytes(), viewport=(0, 0, data.shape[1], rows))
+        self.last_update_s = time.perf_counter() - t0
+        return [CharacterFrame(self, batches, casts_shadow)]
+
+    def capture(self, view) -> tuple[np.ndarray, np.ndarray]:
+        """GPU-skinned world positions and normals (V, 3) of one character, through transform
+        feedback (vertex order: ``upload(model).vertex_ranges``, the model's primitives)."""
+        frame = self.frame([view])
+        gpu = frame[0].batches[0].gpu
+        prog = self.shaders.program("skinned.vert", None, defines=self._defines,
+                                    varyings=("v_pos_ws", "v_normal_ws"))
+        self.bind_palette(prog)
+        prog["u_row_base"].value = 0
+        out = self.ctx.buffer(reserve=max(gpu.vertex_count, 1) * 24)
+        attrs = [a for a in VERTEX_ATTRS if a in prog]
+        fmt = " ".join(f if a in attrs else f"{_size(f)}x" for f, a in zip(VERTEX_FORMAT.split(), VERTEX_ATTRS))
+        vao = self.ctx.vertex_array(prog, [(gpu.vbo, fmt, *attrs)])
+        fbo = self.ctx.simple_framebuffer((1, 1))   # a draw needs a complete framebuffer (EGL has none)
+        try:
+            fbo.use()
+            vao.transform(out, mode=moderngl.POINTS, vertices=gpu.vertex_count)
+            data = np.frombuffer(out.read(), np.float32).reshape(-1, 6)[: gpu.vertex_count]
+        finally:
+            vao.release()
+            out.release()
+            fbo.release()
+        return data[:, :3].astype(np.float64), data[:, 3:].astype(np.float64)
+
+    def release(self) -> None:
+        for m in self._models.values():
+            m.release()
+        self._models.clear()
+        if self._palette is not None:
+            self._palette.release()
+            self._palette = None

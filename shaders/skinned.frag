@@ -1,0 +1,37 @@
+#version 330 core
+// Lit surface of skinned characters: lit.frag's lighting, with the material's base-colour
+// texture (#define BASE_TEXTURE; an sRGB texture, so it samples linear) and, for models
+// without normals (#define FLAT_NORMALS), per-face normals from screen derivatives.
+
+#include "color.glsl"
+#include "lighting.glsl"
+
+in vec3 v_pos_ws;
+in vec3 v_normal_ws;
+in vec3 v_color;
+in vec2 v_uv;
+
+#ifdef BASE_TEXTURE
+uniform sampler2D u_base_texture;
+#endif
+
+out vec4 f_color;
+
+void main() {
+#ifdef FLAT_NORMALS
+    vec3 n = normalize(cross(dFdx(v_pos_ws), dFdy(v_pos_ws)));
+#else
+    vec3 n = normalize(v_normal_ws);
+#endif
+    vec3 to_eye = u_eye - v_pos_ws;
+    if (dot(n, to_eye) < 0.0) {
+        n = -n;
+    }
+    vec3 albedo = v_color;
+#ifdef BASE_TEXTURE
+    albedo *= texture(u_base_texture, v_uv).rgb;
+#endif
+    vec3 c = shade_surface(albedo, n, v_pos_ws);
+    c = apply_fog(c, length(to_eye));
+    f_color = vec4(encode_output(c), 1.0);
+}

@@ -1,0 +1,30 @@
+#version 330 core
+// Skinned characters, instanced: every instance of one model variant in one draw; the
+// joint palettes come from a float texture (skinning.glsl). Feeds skinned.frag (lit like
+// the scene) or, with transform feedback, captures the skinned vertices (tests).
+
+#include "skinning.glsl"
+
+uniform mat4 u_view_proj;
+
+in vec3 in_position;
+in vec3 in_normal;
+in vec3 in_color;      // linear RGB: vertex colour * material base colour
+in vec2 in_uv;
+in vec4 in_joints;     // palette entries (exact small integers)
+in vec4 in_weights;    // sum to 1
+
+out vec3 v_pos_ws;
+out vec3 v_normal_ws;
+out vec3 v_color;
+out vec2 v_uv;
+
+void main() {
+    vec3 p, n;
+    skin_vertex(in_position, in_normal, in_joints, in_weights, p, n);
+    v_pos_ws = p;
+    v_normal_ws = n;
+    v_color = in_color;
+    v_uv = in_uv;
+    gl_Position = u_view_proj * vec4(p, 1.0);
+}
