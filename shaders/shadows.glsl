@@ -52,6 +52,14 @@ float shadow_pcf(vec2 uv, float z, vec2 lo, vec2 hi) {
 }
 
 // Fraction of sunlight reaching surface point p_ws with (unit, facing the viewer) normal n.
+// SHADOWS_OFF compiles the frame-without-shadows variant: llvmpipe evaluates the lookups
+// below even when the uniform switch is off (about 80 ms of CPU per 1280x720 frame), so
+// the renderer picks this program when a frame has no shadows.
+#ifdef SHADOWS_OFF
+float sun_visibility(vec3 p_ws, vec3 n) {
+    return 1.0;
+}
+#else
 float sun_visibility(vec3 p_ws, vec3 n) {
     if (u_shadows_enabled == 0) {
         return 1.0;
@@ -81,3 +89,4 @@ float sun_visibility(vec3 p_ws, vec3 n) {
     vec2 hi = vec2(base + 0.5 - 0.5 * half_texel, 1.0 - half_texel);
     return shadow_pcf(vec2(base + uvz.x * 0.5, uvz.y), uvz.z, lo, hi);
 }
+#endif

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -160,12 +161,59 @@ def character_camera(radius_xz: float, height: float, aspect: float, fov: float 
                            far=dist + 300.0)
 
 
-def run_character(args: argparse.Namespace) -> int:
-    """``anima shot --character ...``."""
+@dataclass
+class CharacterShot:
+    """A rendered character: the image, and what was drawn (for tests and the CLI's message)."""
+
+    rgb: np.ndarray                 # (H, W * views, 3) uint8
+    views: list[dict]               # per view: name, world (4, 4), camera (CameraView)
+    scale: float
+    joints: np.ndarray              # (J, 4, 4) model-space pose
+    environment: object
+
+
+def render_character(model, clip, t: float, size: tuple[int, int], *, samples: int = 4, turntable: bool = False,
+                     skinning: str = "lbs", hidden_joints: tuple[int, ...] = (), ctx=None,
+                     shadows: bool = True) -> CharacterShot:
+    """Render ``model`` posed at ``t`` s of ``clip`` (None: rest pose) on a ground plane.
+
+    ``size`` is one view's size; a turntable is four views side by side.
+    """
     from ..anim.skinning import pose_model
     from ..render.frame import Environment, FrameView
-    from ..render.offscreen import HeadlessRenderer, save_png
+    from ..render.offscreen import HeadlessRenderer
     from ..render.skinned import CharacterRenderer
+
+    joints = pose_model(model, clip, t)
+    face = yaw_matrix(facing_yaw(model))
+    lo, hi = posed_bounds(model, joints, face)
+    place, scale = placement(lo, hi)
+    place = place @ face
+    plo = scale * lo + place[:3, 3]
+    phi = scale * hi + place[:3, 3]
+    # framing: a turntable frames the cylinder any turn fits in, a single view the bounds
+    r_xz = 0.5 * float(np.linalg.norm((phi - plo)[[0, 2]])) if turntable else 0.5 * float(phi[0] - plo[0])
+    yaws = TURNTABLE_YAWS if turntable else (("front", 0.0),)
+    env = Environment()
+    panels, views = [], []
+    with HeadlessRenderer(size, samples, ctx=ctx) as hr:
+        ground = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+        chars = CharacterRenderer(hr.renderer, skinning)
+        camera = character_camera(r_xz, float(phi[1] - plo[1]), hr.target.aspect)
+        for name, yaw in yaws:
+            world = yaw_matrix(yaw) @ place
+            fv = FrameView(camera=camera, environment=env, static=ground, ground_height=0.0, shadows=shadows,
+                           characters=chars.frame([_View(world, joints, tuple(hidden_joints), model)]))
+            panels.append(hr.render(fv))
+            views.append({"name": name, "world": world, "camera": camera})
+        chars.release()
+        ground.release()
+    return CharacterShot(np.concatenate(panels, axis=1), views, scale, joints, env)
+
+
+def run_character(args: argparse.Namespace) -> int:
+    """``anima shot --character ...``."""
+    from ..render.offscreen import save_png
     from .shot import parse_samples, parse_size
 
     full = parse_size(args.size)
@@ -177,32 +225,11 @@ def run_character(args: argparse.Namespace) -> int:
     t = parse_time(args.time)
     model = load_character(args.character)
     clip = find_clip(model, args.clip, args.character)
-    joints = pose_model(model, clip, t)
-    face = yaw_matrix(facing_yaw(model))
-    lo, hi = posed_bounds(model, joints, face)
-    place, scale = placement(lo, hi)
-    place = place @ face
-    # framing: the bounds of the placed character (a sphere: the same for every turn)
-    plo = scale * lo + place[:3, 3]
-    phi = scale * hi + place[:3, 3]
-    r_xz = 0.5 * float(np.linalg.norm((phi - plo)[[0, 2]])) if args.turntable else 0.5 * float(phi[0] - plo[0])
-    yaws = TURNTABLE_YAWS if args.turntable else (("front", 0.0),)
-    env = Environment()
-    panels = []
-    with HeadlessRenderer(size, samples) as hr:
-        ground = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
-        chars = CharacterRenderer(hr.renderer, args.skinning)
-        camera = character_camera(r_xz, float(phi[1] - plo[1]), hr.target.aspect)
-        for _name, yaw in yaws:
-            view = _View(yaw_matrix(yaw) @ place, joints, (), model)
-            fv = FrameView(camera=camera, environment=env, static=ground, ground_height=0.0,
-                           characters=chars.frame([view]))
-            panels.append(hr.render(fv))
-        chars.release()
-    out = save_png(np.concatenate(panels, axis=1), args.out)
+    shot = render_character(model, clip, t, size, samples=samples, turntable=args.turntable, skinning=args.skinning)
+    out = save_png(shot.rgb, args.out)
     what = f"clip {clip.name!r} at {t:g} s" if clip is not None else "rest pose"
-    note = f", scaled x{scale:.4g}" if scale != 1.0 else ""
-    print(f"wrote {out} ({len(panels)} view{'s' if len(panels) > 1 else ''} of {size[0]}x{size[1]}; "
+    note = f", scaled x{shot.scale:.4g}" if shot.scale != 1.0 else ""
+    print(f"wrote {out} ({n_views} view{'s' if n_views > 1 else ''} of {size[0]}x{size[1]}; "
           f"{Path(args.character).name}, {what}{note})")
     return 0
 

@@ -83,10 +83,23 @@ class GpuMesh:
             self.vao_shadow = ctx.vertex_array(shadow_prog, [(self.vbo, "3f 24x", "in_position")],
                                                index_buffer=self.ibo, index_element_size=4)
             self._objects = [self.vao_lit, self.vao_shadow, self.vbo, self.ibo]
+        self._ctx = ctx
+        self._lit_prog = lit_prog
+        self._vaos: dict[int, moderngl.VertexArray] = {}
 
-    def draw_lit(self) -> None:
-        if self.index_count:
-            self.vao_lit.render(moderngl.TRIANGLES, vertices=self.index_count)
+    def draw_lit(self, program: moderngl.Program | None = None) -> None:
+        """Draw all triangles with the lit program (or another one with the same inputs)."""
+        if not self.index_count:
+            return
+        vao = self.vao_lit
+        if program is not None and program is not self._lit_prog:
+            vao = self._vaos.get(program.glo)
+            if vao is None:
+                vao = self._ctx.vertex_array(program, [(self.vbo, VERTEX_FORMAT, *VERTEX_ATTRS)],
+                                             index_buffer=self.ibo, index_element_size=4)
+                self._vaos[program.glo] = vao
+                self._objects.insert(0, vao)
+        vao.render(moderngl.TRIANGLES, vertices=self.index_count)
 
     def draw_depth(self) -> None:
         if self.shadow_index_count:
@@ -125,7 +138,7 @@ class MeshInstance:
         prog["u_model"].write(_mat(self.model))
         nm = np.linalg.inv(self.model[:3, :3]).T
         prog["u_normal_matrix"].write(np.ascontiguousarray(nm.T.astype(np.float32)).tobytes())
-        self.mesh.draw_lit()
+        self.mesh.draw_lit(prog)
         prog["u_model"].write(_mat(np.eye(4)))
         prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
 
@@ -161,6 +174,11 @@ class Renderer:
         self.shaders = shaders or ShaderLibrary(ctx)
         self.lit_defines = {"SHADOW_PCF_TAPS": self.settings.pcf_taps}
         self.lit_program = self.shaders.program("static.vert", "lit.frag", defines=self.lit_defines)
+        # frames without shadows use a variant compiled without the lookups (see shadows.glsl)
+        self.unshadowed_defines = {**self.lit_defines, "SHADOWS_OFF": 1}
+        self.lit_program_unshadowed = self.shaders.program("static.vert", "lit.frag",
+                                                           defines=self.unshadowed_defines)
+        self.frame_lit_defines = self.lit_defines   # the defines of this frame's lit programs
         self.sky_program = self.shaders.program("sky.vert", "sky.frag")
         self.line_program = self.shaders.program("lines.vert", "lines.frag")
         self.shadows = ShadowMaps(ctx, self.shaders, self.settings.shadows)
@@ -200,6 +218,7 @@ class Renderer:
                                 [d for d in dynamic if d.casts_shadow])
             stats.shadow_static_renders = sum(self.shadows.static_renders) - before
         self._shadows_on = shadows_on
+        self.frame_lit_defines = self.lit_defines if shadows_on else self.unshadowed_defines
         if not target.use():
             return stats
         ctx.enable(moderngl.DEPTH_TEST)
@@ -207,7 +226,7 @@ class Renderer:
         ctx.depth_func = "<"
         ctx.clear(*view.environment.fog_color.tolist(), 1.0, depth=1.0)   # the target holds sRGB
 
-        prog = self.lit_program
+        prog = self.lit_program if shadows_on else self.lit_program_unshadowed
         self._set_lit_uniforms(prog, view)
         prog["u_model"].write(_mat(np.eye(4)))
         prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
@@ -218,7 +237,7 @@ class Renderer:
             ctx.front_face = "ccw"
             ctx.cull_face = "back"
         if static is not None:
-            static.draw_lit()
+            static.draw_lit(prog)
             stats.triangles += static.triangle_count
         if dynamic:
             pc = PassContext(self, view, prog)

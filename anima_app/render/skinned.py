@@ -367,7 +367,7 @@ class CharacterRenderer:
 
     def color_program(self, textured: bool, flat: bool) -> moderngl.Program:
         defines = dict(self._defines)
-        defines.update(getattr(self.renderer, "lit_defines", {}))
+        defines.update(getattr(self.renderer, "frame_lit_defines", {}))
         if textured:
             defines["BASE_TEXTURE"] = 1
         if flat:
