@@ -56,6 +56,10 @@ void skin_vertex(vec3 pos, vec3 nrm, vec4 joints, vec4 weights, out vec3 pos_ws,
     }
     vec4 p = vec4(pos, 1.0);
     pos_ws = vec3(dot(m0, p), dot(m1, p), dot(m2, p));
-    nrm_ws = vec3(dot(m0.xyz, nrm), dot(m1.xyz, nrm), dot(m2.xyz, nrm));
+    // normals: the cofactor of the blended 3x3 (its inverse transpose times det), which
+    // stays right where blending shears it; the sign follows det (mirrored bones)
+    vec3 c0 = vec3(m0.x, m1.x, m2.x), c1 = vec3(m0.y, m1.y, m2.y), c2 = vec3(m0.z, m1.z, m2.z);
+    vec3 k0 = cross(c1, c2), k1 = cross(c2, c0), k2 = cross(c0, c1);
+    nrm_ws = mat3(k0, k1, k2) * nrm * sign(dot(c0, k0));
 }
 #endif

@@ -1,0 +1,266 @@
+"""GPU skinning (``anima_app.render.skinned``) against CPU skinning, and in pixels.
+
+The GPU-skinned vertices are captured with transform feedback and compared with the CPU
+reference (``anim.skinning.posed_positions``) for third-party models and our characters.
+The pixel tests render a posed character on a ground plane and check that it shows where
+its posed vertices project, in its own colours, with its shadow on the ground beside it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anima_app.anim.skinning import pose_model, posed_positions, skin_normals, skinning_matrices
+from anima_app.assets.gltf import load_gltf
+from anima_app.render.renderer import Renderer
+from anima_app.render.skinned import CharacterRenderer, hidden_joint_mask, palette_layout
+
+ROOT = Path(__file__).resolve().parent.parent
+OURS = ["cowboy", "townswoman", "oldman", "bandit"]
+EXTERNAL = [("Fox.glb", "Walk"), ("Soldier.glb", "Walk"), ("CesiumMan.gltf", None),
+            ("RobotExpressive.glb", "Walking"), ("RiggedFigure.glb", None), ("greenman.glb", "2_move")]
+
+
+class View:
+    def __init__(self, world, joints_ms, model, hidden=()):
+        self.world, self.joints_ms, self.model, self.hidden_joints = world, joints_ms, model, hidden
+
+
+def world_matrix(yaw_deg=30.0, offset=(1.5, 0.25, -2.0)):
+    a = np.radians(yaw_deg)
+    m = np.eye(4)
+    m[0, 0], m[0, 2], m[2, 0], m[2, 2] = np.cos(a), np.sin(a), -np.sin(a), np.cos(a)
+    m[:3, 3] = offset
+    return m
+
+
+@pytest.fixture(scope="module")
+def chars(gl_ctx):
+    r = Renderer(gl_ctx)
+    out = {mode: CharacterRenderer(r, mode) for mode in ("lbs", "dqs")}
+    yield out
+    for c in out.values():
+        c.release()
+    r.release()
+
+
+def _load(shared_dir, name):
+    if name in OURS:
+        return load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")
+    return load_gltf(shared_dir / "assets" / "external" / name)
+
+
+def _posed(model, clip_name):
+    clip = model.clip(clip_name) if clip_name else (model.clips[0] if model.clips else None)
+    t = 0.37 * clip.duration if clip is not None else 0.0
+    return pose_model(model, clip, t)
+
+
+def _cpu(model, gpu, joints, world):
+    pts = np.concatenate([posed_positions(model, p, joints) for p in gpu.primitives])
+    return pts @ world[:3, :3].T + world[:3, 3]
+
+
+CASES = [(n, "Walk") for n in OURS] + EXTERNAL
+
+
+@pytest.fixture(scope="module")
+def shared_or_none(request):
+    try:
+        return request.getfixturevalue("shared_dir")
+    except pytest.skip.Exception:
+        return None
+
+
+@pytest.mark.parametrize("name, clip", CASES, ids=[c[0] for c in CASES])
+def test_gpu_skinned_positions_match_cpu(name, clip, chars, shared_or_none, record_property):
+    if name not in OURS and shared_or_none is None:
+        pytest.skip("third-party test data not found")
+    model = _load(shared_or_none, name)
+    joints = _posed(model, clip)
+    world = world_matrix()
+    cr = chars["lbs"]
+    pos, nrm = cr.capture(View(world, joints, model))
+    gpu = cr.upload(model)
+    ref = _cpu(model, gpu, joints, world)
+    size = float(np.linalg.norm(ref.max(axis=0) - ref.min(axis=0)))
+    err = float(np.abs(pos - ref).max()) / size
+    record_property("relative_error", err)
+    print(f"{name}: {gpu.vertex_count} vertices, max |GPU - CPU| / size = {err:.2e}")
+    assert pos.shape == ref.shape
+    assert err < 1e-4
+    # normals of skinned primitives that have them point the CPU's way
+    for prim, (v0, v1) in zip(gpu.primitives, gpu.vertex_ranges):
+        if prim.skin is None or prim.normals is None:
+            continue
+        mats = skinning_matrices(joints, model.skins[prim.skin])
+        n_ref = skin_normals(mats, prim.normals, prim.joints, prim.weights) @ world[:3, :3].T
+        n_gpu = nrm[v0:v1] / np.maximum(np.linalg.norm(nrm[v0:v1], axis=1, keepdims=True), 1e-12)
+        ok = np.linalg.norm(n_ref, axis=1) > 0.5
+        assert np.all(np.einsum("ij,ij->i", n_gpu[ok], n_ref[ok]) > 0.999)
+
+
+def test_dual_quaternion_skinning(chars):
+    """DQS equals LBS where one joint moves a vertex, differs where joints blend, and keeps
+    a blended vertex farther from the bone axis than LBS (no candy-wrapper collapse)."""
+    model = load_gltf(ROOT / "scenes" / "characters" / "cowboy.glb")
+    joints = _posed(model, "AimRight")
+    world = world_matrix()
+    lbs, _ = chars["lbs"].capture(View(world, joints, model))
+    dqs, _ = chars["dqs"].capture(View(world, joints, model))
+    gpu = chars["lbs"].upload(model)
+    w = gpu._vertex_data[:, 15:19]
+    size = float(np.linalg.norm(lbs.max(axis=0) - lbs.min(axis=0)))
+    single = w.max(axis=1) > 0.9999
+    assert single.sum() > 100
+    assert np.abs(dqs[single] - lbs[single]).max() / size < 1e-4
+    blended = ~single
+    assert np.abs(dqs[blended] - lbs[blended]).max() / size > 1e-3
+
+
+def test_palette_layout_covers_rigid_parts(shared_or_none):
+    """RobotExpressive: two skins plus rigid meshes on joints, all in one palette."""
+    if shared_or_none is None:
+        pytest.skip("third-party test data not found")
+    model = _load(shared_or_none, "RobotExpressive.glb")
+    joints, binds, per_prim = palette_layout(model)
+    rigid_nodes = {p.node for p in model.primitives if p.skin is None}
+    assert len(joints) == sum(len(s.joints) for s in model.skins) + len(rigid_nodes)
+    for p, e in zip(model.primitives, per_prim):
+        if p.skin is None:
+            assert np.all(joints[e[:, 0]] == p.node)
+            assert np.allclose(binds[e[:, 0]], np.eye(4))
+
+
+def test_hidden_joints_leave_out_the_head():
+    model = load_gltf(ROOT / "scenes" / "characters" / "cowboy.glb")
+    names = list(model.skeleton.names)
+    head = names.index("Head")
+    mask = hidden_joint_mask(model.skeleton, (head,))
+    assert mask[head] and mask.sum() >= 1
+    for i, p in enumerate(model.skeleton.parents):
+        if p >= 0 and mask[p]:
+            assert mask[i]   # descendants follow
+
+
+@pytest.fixture(scope="module")
+def cowboy():
+    return load_gltf(ROOT / "scenes" / "characters" / "cowboy.glb")
+
+
+def _render(gl_ctx, model, clip, t, hidden=(), shadows=True, size=(160, 240)):
+    from anima_app.commands.shot_character import render_character
+
+    return render_character(model, model.clip(clip) if clip else None, t, size, samples=0,
+                            hidden_joints=hidden, ctx=gl_ctx, shadows=shadows)
+
+
+def _project(shot, points):
+    cam = shot.views[0]["camera"]
+    xy, depth = cam.project(points, (160, 240))
+    return xy, depth
+
+
+def _ground_only(gl_ctx, shot):
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.frame import FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    with HeadlessRenderer((160, 240), 0, ctx=gl_ctx) as hr:
+        g = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+        rgb = hr.render(FrameView(camera=shot.views[0]["camera"], environment=shot.environment, static=g,
+                                  ground_height=0.0))
+        g.release()
+    return rgb
+
+
+def test_rendered_character_shows_its_colours_and_shadow(gl_ctx, cowboy):
+    shot = _render(gl_ctx, cowboy, "StandingStill", 0.0)
+    img = shot.rgb.astype(int)
+    bg = _ground_only(gl_ctx, shot).astype(int)
+    world = shot.views[0]["world"]
+    names = list(cowboy.skeleton.names)
+    j = shot.joints @ np.eye(4)
+    at = {n: (world @ j[names.index(n)])[:3, 3] for n in ("LeftUpperLeg", "LeftLowerLeg", "Spine", "Head")}
+    # the trousers (blue denim) between hip and knee, in front of the leg's axis
+    thigh = 0.5 * (at["LeftUpperLeg"] + at["LeftLowerLeg"]) + [0, 0, 0.08]
+    (x, y), = _project(shot, thigh[None])[0].astype(int)
+    px = img[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3).mean(axis=0)
+    assert px[2] > px[0] + 15, f"trousers should be blue, got {px}"
+    # the character covers the box its posed vertices project to, and nothing above it
+    pts = np.concatenate([posed_positions(cowboy, p, shot.joints) for p in cowboy.primitives])
+    pts = pts @ world[:3, :3].T + world[:3, 3]
+    xy = _project(shot, pts)[0]
+    x0, y0 = np.floor(xy.min(axis=0)).astype(int)
+    x1, y1 = np.ceil(xy.max(axis=0)).astype(int)
+    changed = np.abs(img - bg).sum(axis=2) > 30
+    assert changed[y0:y1, x0:x1].mean() > 0.25
+    assert not changed[: max(y0 - 2, 0)].any()
+    # the shadow: the ground point the sun ray through the chest reaches is darker than bare ground
+    sun = shot.environment.sun_direction
+    chest = at["Spine"]
+    ground_pt = chest + sun * (-chest[1] / sun[1])
+    (sx, sy), = _project(shot, ground_pt[None])[0].astype(int)
+    assert 0 <= sx < 160 and 0 <= sy < 240
+    assert img[sy, sx].sum() < 0.8 * bg[sy, sx].sum(), "no shadow where the chest's should fall"
+    # without shadows the same ground point is bare ground
+    plain = _render(gl_ctx, cowboy, "StandingStill", 0.0, shadows=False).rgb.astype(int)
+    assert abs(plain[sy, sx].sum() - bg[sy, sx].sum()) < 12
+
+
+def test_hidden_head_is_not_drawn_but_casts_its_shadow(gl_ctx, cowboy):
+    names = list(cowboy.skeleton.names)
+    head = names.index("Head")
+    full = _render(gl_ctx, cowboy, "StandingStill", 0.0)
+    hidden = _render(gl_ctx, cowboy, "StandingStill", 0.0, hidden=(head,))
+    world = full.views[0]["world"]
+    head_ws = (world @ full.joints[head])[:3, 3] + [0, 0.1, 0]
+    (x, y), = _project(full, head_ws[None])[0].astype(int)
+    bg = _ground_only(gl_ctx, full).astype(int)
+    a, b = full.rgb.astype(int), hidden.rgb.astype(int)
+    assert np.abs(a[y, x] - bg[y, x]).sum() > 30           # the head (hat) is there
+    assert np.abs(b[y, x] - bg[y, x]).sum() < 12           # and gone when hidden
+    chest = (world @ full.joints[names.index("Chest")])[:3, 3]
+    (cx, cy), = _project(full, chest[None])[0].astype(int)
+    assert np.abs(a[cy, cx] - b[cy, cx]).sum() < 6         # the body stays
+    # the head's shadow on the ground is still there
+    sun = full.environment.sun_direction
+    g = head_ws + sun * (-head_ws[1] / sun[1])
+    (gx, gy), = _project(full, g[None])[0].astype(int)
+    if 0 <= gx < 160 and 0 <= gy < 240:
+        assert abs(a[gy, gx].sum() - b[gy, gx].sum()) < 12
+
+
+def test_many_instances_in_one_draw_each_where_placed(gl_ctx, cowboy):
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.camera import CameraView
+    from anima_app.render.frame import Environment, FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    joints = _posed(cowboy, "Walk")
+    xs = [-2.0, 0.0, 2.0]
+    views = [View(world_matrix(0.0, (x, 0.0, 0.0)), joints, cowboy) for x in xs]
+    cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=2.0, near=0.1, far=300)
+    with HeadlessRenderer((320, 160), 0, ctx=gl_ctx) as hr:
+        g = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+        cr = CharacterRenderer(hr.renderer)
+        frame = cr.frame(views)
+        assert len(frame) == 1 and len(frame[0].batches) == 1 and frame[0].batches[0].count == 3
+        env = Environment()
+        img = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0, characters=frame,
+                                  shadows=False))
+        bg = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0, shadows=False))
+        cr.release()
+        g.release()
+    changed = np.abs(img.astype(int) - bg).sum(axis=2) > 30
+
+    def column(x):   # changed pixels in a strip from the feet to the head at world x
+        (xa, ya), (_, yb) = cam.project(np.array([[x, 1.7, 0.0], [x, 0.1, 0.0]]), (320, 160))[0].astype(int)
+        return changed[ya:yb, xa - 2:xa + 3].mean()
+
+    for x in xs:
+        assert column(x) > 0.3
+    assert column(1.0) < 0.02 and column(-1.0) < 0.02
