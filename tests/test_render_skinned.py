@@ -155,7 +155,8 @@ def _render(gl_ctx, model, clip, t, hidden=(), shadows=True, size=(160, 240)):
     from anima_app.commands.shot_character import render_character
 
     return render_character(model, model.clip(clip) if clip else None, t, size, samples=0,
-                            hidden_joints=hidden, ctx=gl_ctx, shadows=shadows)
+                            hidden_joints=hidden, ctx=gl_ctx, shadows=shadows,
+                            shadow_map=1024)
 
 
 def _project(shot, points):

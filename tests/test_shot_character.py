@@ -44,7 +44,8 @@ def test_every_clip_of_our_characters_renders(path, gl_ctx):
     model = load_gltf(path)
     assert len(model.clips) >= 10
     for clip in model.clips:
-        shot = render_character(model, clip, 0.5 * clip.duration, (48, 64), samples=0, turntable=True, ctx=gl_ctx)
+        shot = render_character(model, clip, 0.5 * clip.duration, (48, 64), samples=0, turntable=True, ctx=gl_ctx,
+                                shadow_map=256)
         assert shot.rgb.shape == (64, 192, 3)
         for i in range(4):
             assert _ground_share(shot.rgb[:, i * 48:(i + 1) * 48]) > 0.03, (path.stem, clip.name, i)
@@ -56,7 +57,7 @@ def test_every_clip_of_our_characters_renders(path, gl_ctx):
 def test_external_models_are_framed_by_their_posed_bounds(name, clip, scaled, shared_dir, gl_ctx):
     model = load_gltf(shared_dir / "assets" / "external" / name)
     c = model.clip(clip) if clip else model.clips[0]
-    shot = render_character(model, c, 0.5 * c.duration, (96, 96), samples=0, ctx=gl_ctx)
+    shot = render_character(model, c, 0.5 * c.duration, (96, 96), samples=0, ctx=gl_ctx, shadow_map=256)
     assert (shot.scale != 1.0) == scaled
     share = _ground_share(shot.rgb)
     assert 0.05 < share < 0.9   # in view, not a speck and not filling the frame

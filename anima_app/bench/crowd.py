@@ -204,8 +204,15 @@ def run(args: argparse.Namespace) -> dict:
     from ..anim.clip import sample_clip
     from ..anim.pose import local_to_model
     from ..commands.shot import parse_samples, parse_size
-    from ..commands.shot_character import (facing_yaw, find_clip, ground_plane, load_character, placement,
-                                           posed_bounds, yaw_matrix)
+    from ..commands.shot_character import (
+        facing_yaw,
+        find_clip,
+        ground_plane,
+        load_character,
+        placement,
+        posed_bounds,
+        yaw_matrix,
+    )
     from ..render.frame import Environment, FrameView
     from ..render.offscreen import HeadlessRenderer
     from ..render.skinned import CharacterRenderer

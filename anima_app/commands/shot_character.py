@@ -174,10 +174,11 @@ class CharacterShot:
 
 def render_character(model, clip, t: float, size: tuple[int, int], *, samples: int = 4, turntable: bool = False,
                      skinning: str = "lbs", hidden_joints: tuple[int, ...] = (), ctx=None,
-                     shadows: bool = True) -> CharacterShot:
+                     shadows: bool = True, shadow_map: int | None = None) -> CharacterShot:
     """Render ``model`` posed at ``t`` s of ``clip`` (None: rest pose) on a ground plane.
 
-    ``size`` is one view's size; a turntable is four views side by side.
+    ``size`` is one view's size; a turntable is four views side by side. ``shadow_map``
+    overrides the shadow map's texels per side (tests use small ones: faster).
     """
     from ..anim.skinning import pose_model
     from ..render.frame import Environment, FrameView
@@ -191,12 +192,18 @@ def render_character(model, clip, t: float, size: tuple[int, int], *, samples: i
     place = place @ face
     plo = scale * lo + place[:3, 3]
     phi = scale * hi + place[:3, 3]
-    # framing: a turntable frames the cylinder any turn fits in, a single view the bounds
-    r_xz = 0.5 * float(np.linalg.norm((phi - plo)[[0, 2]])) if turntable else 0.5 * float(phi[0] - plo[0])
+    # framing: the upright cylinder that holds the posed character in any turn
+    r_xz = 0.5 * float(np.linalg.norm((phi - plo)[[0, 2]]))
     yaws = TURNTABLE_YAWS if turntable else (("front", 0.0),)
     env = Environment()
     panels, views = [], []
-    with HeadlessRenderer(size, samples, ctx=ctx) as hr:
+    settings = None
+    if shadow_map is not None:
+        from ..render.renderer import RenderSettings
+        from ..render.shadow import ShadowSettings
+
+        settings = RenderSettings(shadows=ShadowSettings(size=shadow_map))
+    with HeadlessRenderer(size, samples, settings=settings, ctx=ctx) as hr:
         ground = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
         chars = CharacterRenderer(hr.renderer, skinning)
         camera = character_camera(r_xz, float(phi[1] - plo[1]), hr.target.aspect)
