@@ -73,6 +73,10 @@ class _Builder:
         """Accessor of (N, C) data (C in 1, 2, 3, 4, 16); matrices are passed column-major flat."""
         dtype = {FLOAT: "<f4", UBYTE: "<u1", USHORT: "<u2", UINT: "<u4"}[component]
         a = np.ascontiguousarray(a, dtype=dtype)
+        if component == FLOAT:
+            # Round-off noise (|x| < 1e-12, e.g. 7e-19 where an exact build gives 0) differs
+            # between numpy builds and CPUs; written as +0 it cannot make builds differ.
+            a = np.where(np.abs(a) < 1e-12, np.float32(0.0), a).astype(dtype)
         if a.ndim == 1:
             a = a[:, None]
         raw = a.tobytes()
