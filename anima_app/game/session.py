@@ -20,7 +20,8 @@ One step, in order:
 5. landing and ceilings stop the vertical speed (``Player.end_step``);
 6. the animator's parameters are read from the move (``Player.animator_params``) and, with
    an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
-   the animator, which advances the pose;
+   the animator, which advances the poses of every character and fits their feet to the
+   ground (given the characters' world matrices and the controller's vertical steps);
 7. the camera follows the player (first person: the eye between the animated eyes);
 8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
 
@@ -116,7 +117,7 @@ class GameSession:
         self.animation = animation
         if animation is not None:
             animation.apply(0, self.params)
-            animation.update(self.dt)
+            animation.update(self.dt, world=self.character_matrices(1.0), step_dy=self.bodies.step_dy)
             self.head_ws = self._eye_ws()
         self.camera.update(self.bodies.position[row], yaw, self.dt)
 
@@ -159,7 +160,7 @@ class GameSession:
         self.params = player.animator_params(bodies, dt)
         if self.animation is not None:
             self.animation.apply(0, self.params)
-            self.animation.update(dt)
+            self.animation.update(dt, world=self.character_matrices(1.0), step_dy=bodies.step_dy)
             self.head_ws = self._eye_ws()
         # 7. camera
         self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
@@ -210,8 +211,12 @@ class GameSession:
         if self.animation is None:
             return []
         world = self.character_matrices(alpha)
-        hide = self.animation.head_joints if self.camera.mode == FIRST_PERSON else ()
-        return [CharacterView(world[self.player.row], self.animation.joints_ms(0), hide, self.animation.model)]
+        anim = self.animation
+        views = []
+        for row in range(min(len(anim), len(world))):
+            hide = anim.head_joints_of(row) if row == self.player.row and self.camera.mode == FIRST_PERSON else ()
+            views.append(CharacterView(world[row], anim.joints_ms(row), hide, anim.model_of(row)))
+        return views
 
     def snapshot(self) -> dict:
         """The simulation state as plain values (for determinism checks and debugging)."""

@@ -1,0 +1,453 @@
+"""The game's characters' animation: animators and foot IK for many characters, batched by model.
+
+    anim = CharacterAnimation(world)                       # world: the session's PhysicsWorld
+    row = anim.add("characters/cowboy.glb", "animators/player.json")        # row 0: the player
+    npc = anim.add("characters/oldman.glb", "animators/townsfolk.json", method="thesis")
+    session = GameSession(scene, world=world, animation=anim)
+    ...per step (GameSession does this):
+    anim.apply(row, params)                 # AnimatorParams (or a dict) -> that row's parameters
+    anim.update(dt, world=W, step_dy=dy)    # W (N, 4, 4) world_from_model, dy (N,) controller pops
+    anim.joints_ms(row)                     # (J, 4, 4) model-space joint matrices, IK applied
+    anim.eye_ms(row)                        # (3,) between the eyes, model space
+
+Rows are characters. Row ``i`` is row ``i`` of the session's ``CharacterBodies`` (the player
+is row 0, NPCs are the next rows). Each row has a model (a glTF file, loaded once per file
+with :func:`~anima_app.assets.gltf.load_gltf`), an animator controller
+(:class:`~anima_app.anim.controller.AnimatorDef`), foot-IK settings
+(:class:`~anima_app.anim.foot_ik_settings.FootIKSettings`, by default
+``scenes/settings/<model>.footik.json``, one copy per row) and a foot-IK method (none,
+raycast, thesis, full; by default the settings' ``method``).
+
+Batching: the rows of one (model, controller) pair form a **group**: one
+:class:`~anima_app.anim.animator.AnimatorGroup` for all of them and one
+:class:`~anima_app.anim.foot_ik.FootIK` per method used in the group. One ``update``:
+
+1. every group's animator advances (``AnimatorGroup.update``) with the parameters ``apply``
+   set, and its pose is copied into the group's output buffers (allocated once);
+2. each row's IK weight eases toward 1 while grounded and 0 in the air
+   (``ik_fade_time``), so a jump does not pull the feet to the ground;
+3. each FootIK solves its rows with their world matrices (``world``, else the last given;
+   the session passes its characters' position + facing), the controller's vertical step
+   (``step_dy``, else the ``step_dy`` of the last ``apply``) and the weight curves named in
+   each row's settings, writing the hips and legs into the buffers.
+
+Run-time changes (the inspector): ``settings(row)`` is the row's own settings object; any
+change through it is validated and takes effect at the next update, a change of its
+``method`` (or ``set_method(row, m)``) regroups that group's foot IK (the group's smoothed
+IK state restarts). ``set_settings(row, s)`` swaps in another settings object. Rows are
+added with ``add`` (before or between updates; adding a row to a group restarts that group's
+playback, so add the characters at setup).
+
+Debug view (F3): ``debug = True`` makes every FootIK record its geometry; ``debug_lines()``
+returns ``(lines (M, 2, 3), colors (M, 4))`` float32 world-space segments for the renderer's
+``FrameView.lines`` / ``line_colors`` (:mod:`anima_app.anim.foot_ik_debug`).
+
+Timing: ``ik_seconds`` (the last update's foot-IK time) and ``ik_casts`` (casts made).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..anim.animator import AnimatorGroup
+from ..anim.bank import ClipBank
+from ..anim.controller import AnimatorDef
+from ..anim.foot_ik import FootIK
+from ..anim.foot_ik_debug import FootIKDebug
+from ..anim.foot_ik_settings import METHODS, FootIKSettings, load_foot_ik_settings
+from ..anim.leg_rig import LegRig
+from ..anim.pose import Pose
+from ..errors import JobError
+from ..resources import scene_path
+
+# AnimatorParams field -> controller parameter name (used where the controller has it)
+PARAM_NAMES = ("speed", "velocity_x", "velocity_z", "direction_deg", "grounded", "vertical_speed", "aim_left",
+               "aim_right", "sprint", "turn_rate")
+
+
+@dataclass(eq=False)
+class _ModelAsset:
+    """One loaded model file: the model, its clip bank and its leg rig (shared by rows)."""
+
+    path: str
+    model: object
+    bank: ClipBank
+    rig: LegRig | None
+    head_joints: tuple[int, ...]
+    eyes: tuple[int, ...]
+
+
+@dataclass(eq=False)
+class _Group:
+    """The rows of one (model, controller): one animator and one FootIK per method."""
+
+    asset: _ModelAsset
+    defn: AnimatorDef
+    rows: list[int] = field(default_factory=list)
+    anim: AnimatorGroup | None = None
+    model_ms: np.ndarray | None = None  # (n, J, 4, 4) the output, IK applied
+    local: Pose | None = None
+    iks: list[tuple[FootIK, np.ndarray]] = field(default_factory=list)  # (solver, local indices)
+    dirty: bool = True  # the animator must be rebuilt (rows added)
+    ik_dirty: bool = True  # the foot IK must be regrouped (methods or settings objects changed)
+    setters: dict[str, tuple[str, int]] = field(default_factory=dict)  # param -> (kind, column)
+    curve_cols: np.ndarray | None = None  # (n, 2) bank curve columns of each row's weight curves
+
+
+class CharacterAnimation:
+    """Animators and foot IK of many characters; see the module docstring."""
+
+    def __init__(self, world, ik_fade_time: float = 0.15):
+        self.world = world
+        self.ik_fade_time = float(ik_fade_time)
+        self._assets: dict[str, _ModelAsset] = {}
+        self._defs: dict[str, AnimatorDef] = {}
+        self._groups: dict[tuple[str, str], _Group] = {}
+        self._row_group: list[_Group] = []
+        self._row_local: list[int] = []
+        self._settings: list[FootIKSettings] = []
+        self._world = np.zeros((0, 4, 4))
+        self._step_dy = np.zeros(0)
+        self._grounded = np.zeros(0, dtype=bool)
+        self._weight = np.zeros(0)
+        self._debug = False
+        self.ik_seconds = 0.0
+        self.ik_casts = 0
+        self.updates = 0
+
+    # ---- building ----------------------------------------------------------------------------
+    def _asset(self, model) -> _ModelAsset:
+        if isinstance(model, (str, Path)):
+            path = scene_path(model)
+            key = str(Path(path).resolve())
+            a = self._assets.get(key)
+            if a is not None:
+                return a
+            from ..assets.gltf import load_gltf
+
+            m = load_gltf(path)
+        else:
+            m = model
+            key = f"model:{id(m)}"
+            a = self._assets.get(key)
+            if a is not None:
+                return a
+        skel = m.skeleton
+        bank = ClipBank.build(m.clips, skel)
+        try:
+            rig = LegRig.from_skeleton(skel)
+        except JobError:
+            rig = None  # no humanoid legs: foot IK is off for this model (method none)
+        h = skel.find("Head")
+        head = tuple(int(i) for i in skel.descendants(h)) if h is not None else ()
+        eyes = tuple(i for i in (skel.find("LeftEye"), skel.find("RightEye")) if i is not None)
+        if not eyes and h is not None:
+            eyes = (h,)
+        a = self._assets[key] = _ModelAsset(key, m, bank, rig, head, eyes)
+        return a
+
+    def _defn(self, animator) -> AnimatorDef:
+        if isinstance(animator, AnimatorDef):
+            return animator
+        path = scene_path(animator)
+        key = str(Path(path).resolve())
+        d = self._defs.get(key)
+        if d is None:
+            d = self._defs[key] = AnimatorDef.load(path)
+        return d
+
+    def add(self, model, animator="animators/player.json", settings=None, method: str | None = None) -> int:
+        """Add a character; returns its row. ``model``: a glTF path (scene-relative) or a
+        Model; ``animator``: a controller path or AnimatorDef; ``settings``: a foot-IK
+        settings path or FootIKSettings (None: ``settings/<model>.footik.json``, or the
+        built-in defaults if there is none); ``method``: overrides the settings' method."""
+        asset = self._asset(model)
+        defn = self._defn(animator)
+        if settings is None:
+            stem = Path(getattr(asset.model, "source", None) or asset.model.name).name.split(".")[0]
+            default = scene_path(f"settings/{stem}.footik.json")
+            s = load_foot_ik_settings(default) if default.exists() else FootIKSettings()
+        elif isinstance(settings, FootIKSettings):
+            s = settings
+        else:
+            s = load_foot_ik_settings(scene_path(settings))
+        scene = getattr(self.world, "scene", None)
+        if scene is not None:
+            s.check_layers(tuple(scene.layers))
+        if method is not None:
+            s.method = method
+        if asset.rig is None and s.method != "none":
+            raise JobError(f"{asset.model.name}: the model has no humanoid legs, foot IK method must be 'none'")
+        key = (asset.path, str(defn.file))
+        g = self._groups.get(key)
+        if g is None:
+            g = self._groups[key] = _Group(asset, defn)
+        row = len(self._row_group)
+        g.rows.append(row)
+        g.dirty = g.ik_dirty = True
+        self._row_group.append(g)
+        self._row_local.append(len(g.rows) - 1)
+        self._settings.append(s)
+        s.on_change(lambda pointer, _v, g=g: self._settings_changed(g, pointer))
+        W = np.eye(4)[None]
+        self._world = np.concatenate([self._world, W])
+        self._step_dy = np.append(self._step_dy, 0.0)
+        self._grounded = np.append(self._grounded, True)
+        self._weight = np.append(self._weight, 1.0)
+        return row
+
+    def _settings_changed(self, g: _Group, pointer: str) -> None:
+        if pointer.strip("/") in ("method", "leftWeightCurve", "rightWeightCurve", "groundLayer"):
+            g.ik_dirty = True
+
+    def _build(self, g: _Group) -> None:
+        n = len(g.rows)
+        if g.dirty:
+            g.anim = AnimatorGroup(g.defn, g.asset.bank, n)
+            g.model_ms = np.zeros((n, g.asset.model.skeleton.num_joints, 4, 4))
+            g.model_ms[:] = g.anim.model_matrices
+            lp = g.anim.local_pose
+            g.local = Pose(lp.translations.copy(), lp.rotations.copy(), lp.scales.copy())
+            g.setters = {}
+            for name in PARAM_NAMES:
+                if name in g.anim.param_names:
+                    col = g.anim.param_names.index(name)
+                    g.setters[name] = (g.anim.param_types[col], col)
+            g.dirty = False
+            g.ik_dirty = True
+        if g.ik_dirty:
+            g.iks = []
+            cols = np.zeros((n, 2), dtype=np.intp)
+            bank = g.asset.bank
+            by_method: dict[str, list[int]] = {}
+            for k, row in enumerate(g.rows):
+                s = self._settings[row]
+                for side, name in enumerate((s.leftWeightCurve, s.rightWeightCurve)):
+                    c = bank.curve_index(name)
+                    if c is None and s.method != "none":
+                        from ..errors import SettingsError
+
+                        raise SettingsError(s.file, "/leftWeightCurve" if side == 0 else "/rightWeightCurve",
+                                            f"{g.asset.model.name} has no curve {name!r} "
+                                            f"(curves: {', '.join(bank.curve_names) or 'none'})")
+                    cols[k, side] = -1 if c is None else c
+                by_method.setdefault(s.method, []).append(k)
+            for m, ks in by_method.items():
+                if m == "none":
+                    continue
+                idx = np.array(ks, dtype=np.intp)
+                ik = FootIK(g.asset.rig, self.world, [self._settings[g.rows[k]] for k in ks], method=m)
+                if self._debug:
+                    ik.debug = FootIKDebug()
+                g.iks.append((ik, idx))
+            g.curve_cols = cols
+            g.ik_dirty = False
+
+    # ---- per step -----------------------------------------------------------------------------
+    def apply(self, row: int, params) -> None:
+        """Set one row's animator parameters from an AnimatorParams (or a dict of them):
+        each field the row's controller has a parameter of that name for. ``grounded``
+        and ``step_dy`` are also kept for the foot IK."""
+        g = self._group(row)
+        if g.dirty:
+            self._build(g)
+        d = params if isinstance(params, dict) else params.as_dict()
+        k = self._row_local[row]
+        cols = g.anim.params
+        for name, (kind, col) in g.setters.items():
+            if name in d:
+                v = d[name]
+                if kind == "float":
+                    v = float(v)
+                    if not math.isfinite(v):
+                        raise JobError(f"row {row}: parameter {name!r} is not finite ({v})")
+                    cols[k, col] = v
+                elif kind == "bool":
+                    cols[k, col] = 1.0 if v else 0.0
+                elif v:  # trigger
+                    cols[k, col] = 1.0
+        if "grounded" in d:
+            self._grounded[row] = bool(d["grounded"])
+        if "step_dy" in d:
+            self._step_dy[row] = float(d["step_dy"])
+
+    def update(self, dt: float, world=None, step_dy=None) -> None:
+        """Advance every character by ``dt``: animators, then foot IK (module docstring).
+        ``world`` (N', 4, 4) and ``step_dy`` (N',) are for rows 0..N'-1 (N' may differ from
+        the number of rows: extra rows keep their last values)."""
+        dt = float(dt)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise JobError(f"CharacterAnimation.update: dt must be > 0, got {dt}")
+        n = len(self._row_group)
+        if world is not None:
+            W = np.asarray(world, dtype=np.float64).reshape(-1, 4, 4)
+            k = min(n, len(W))
+            self._world[:k] = W[:k]
+        if step_dy is not None:
+            dy = np.asarray(step_dy, dtype=np.float64).reshape(-1)
+            k = min(n, len(dy))
+            self._step_dy[:k] = dy[:k]
+        rate = dt / self.ik_fade_time if self.ik_fade_time > 0.0 else math.inf
+        self._weight += np.clip(np.where(self._grounded, 1.0, 0.0) - self._weight, -rate, rate)
+        self.ik_seconds = 0.0
+        self.ik_casts = 0
+        for g in self._groups.values():
+            if g.dirty or g.ik_dirty:
+                self._build(g)
+            g.anim.update(dt)
+            g.model_ms[:] = g.anim.model_matrices
+            lp = g.anim.local_pose
+            g.local.translations[:] = lp.translations
+            g.local.rotations[:] = lp.rotations
+            g.local.scales[:] = lp.scales
+            if not g.iks:
+                continue
+            rows = np.asarray(g.rows, dtype=np.intp)
+            curves_all = g.anim.curves
+            for ik, idx in g.iks:
+                t0 = time.perf_counter()
+                r = rows[idx]
+                cc = g.curve_cols[idx]
+                curves = np.take_along_axis(curves_all[idx], np.maximum(cc, 0), axis=1)
+                whole = len(idx) == len(rows)
+                if whole:
+                    ik.solve(g.model_ms, g.local, self._world[r], curves, self._step_dy[r], dt,
+                             weight=self._weight[r])
+                else:
+                    mm = g.model_ms[idx]
+                    lp = Pose(g.local.translations[idx], g.local.rotations[idx], g.local.scales[idx])
+                    ik.solve(mm, lp, self._world[r], curves, self._step_dy[r], dt, weight=self._weight[r])
+                    g.model_ms[idx] = mm
+                    g.local.translations[idx] = lp.translations
+                    g.local.rotations[idx] = lp.rotations
+                self.ik_seconds += time.perf_counter() - t0
+                self.ik_casts += ik.casts
+        self._step_dy[:] = 0.0  # a pop is reported once
+        self.updates += 1
+
+    # ---- results ------------------------------------------------------------------------------
+    def _group(self, row: int) -> _Group:
+        if not 0 <= row < len(self._row_group):
+            raise JobError(f"no character row {row} (there are {len(self._row_group)})")
+        return self._row_group[row]
+
+    def __len__(self) -> int:
+        return len(self._row_group)
+
+    def joints_ms(self, row: int) -> np.ndarray:
+        """(J, 4, 4) model-space joint matrices of a row after the last update (a view)."""
+        g = self._group(row)
+        if g.dirty:
+            self._build(g)
+        return g.model_ms[self._row_local[row]]
+
+    def local_pose(self, row: int) -> Pose:
+        g = self._group(row)
+        k = self._row_local[row]
+        return Pose(g.local.translations[k], g.local.rotations[k], g.local.scales[k])
+
+    def eye_ms(self, row: int) -> np.ndarray:
+        """(3,) model-space point between the eyes (the head joint without eyes)."""
+        g = self._group(row)
+        eyes = g.asset.eyes
+        if not eyes:
+            return np.array([0.0, 1.62, 0.0])
+        return self.joints_ms(row)[list(eyes), :3, 3].mean(axis=0)
+
+    def model_of(self, row: int):
+        return self._group(row).asset.model
+
+    def head_joints_of(self, row: int) -> tuple[int, ...]:
+        return self._group(row).asset.head_joints
+
+    @property
+    def model(self):
+        """The player's (row 0's) model."""
+        return self.model_of(0)
+
+    @property
+    def head_joints(self) -> tuple[int, ...]:
+        """The player's head joints (the head and below: hidden in first person)."""
+        return self.head_joints_of(0)
+
+    def animator(self, row: int) -> tuple[AnimatorGroup, int]:
+        """The row's AnimatorGroup and its index in it (for state names, curves...)."""
+        g = self._group(row)
+        if g.dirty:
+            self._build(g)
+        return g.anim, self._row_local[row]
+
+    def foot_ik(self, row: int) -> tuple[FootIK, int] | None:
+        """The FootIK solving the row and its index in it (None for method none)."""
+        g = self._group(row)
+        if g.dirty or g.ik_dirty:
+            self._build(g)
+        k = self._row_local[row]
+        for ik, idx in g.iks:
+            hit = np.nonzero(idx == k)[0]
+            if len(hit):
+                return ik, int(hit[0])
+        return None
+
+    def ik_weight(self, row: int) -> float:
+        return float(self._weight[row])
+
+    # ---- run-time changes ---------------------------------------------------------------------
+    def settings(self, row: int) -> FootIKSettings:
+        """The row's foot-IK settings (changes are validated and take effect next update)."""
+        self._group(row)
+        return self._settings[row]
+
+    def method(self, row: int) -> str:
+        return self.settings(row).method
+
+    def set_method(self, row: int, method: str) -> None:
+        if method not in METHODS:
+            raise JobError(f"unknown foot-IK method {method!r} (one of {', '.join(METHODS)})")
+        g = self._group(row)
+        if method != "none" and g.asset.rig is None:
+            raise JobError(f"{g.asset.model.name}: the model has no humanoid legs, foot IK method must be 'none'")
+        self._settings[row].method = method  # the change listener regroups
+
+    def set_settings(self, row: int, settings: FootIKSettings) -> None:
+        g = self._group(row)
+        scene = getattr(self.world, "scene", None)
+        if scene is not None:
+            settings.check_layers(tuple(scene.layers))
+        self._settings[row] = settings
+        settings.on_change(lambda pointer, _v, g=g: self._settings_changed(g, pointer))
+        g.ik_dirty = True
+
+    def set_world(self, rows, matrices) -> None:
+        """World matrices (K, 4, 4) of rows (K,) for the next update."""
+        self._world[np.atleast_1d(rows)] = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
+
+    # ---- debug view ---------------------------------------------------------------------------
+    @property
+    def debug(self) -> bool:
+        return self._debug
+
+    @debug.setter
+    def debug(self, on: bool) -> None:
+        self._debug = bool(on)
+        for g in self._groups.values():
+            for ik, _ in g.iks:
+                ik.debug = FootIKDebug() if on else None
+
+    def debug_lines(self) -> tuple[np.ndarray, np.ndarray]:
+        """The last update's foot-IK debug geometry of every character: world-space
+        segments (M, 2, 3) and their RGBA colours (M, 4), float32 (empty with debug off)."""
+        segs, cols = [], []
+        for g in self._groups.values():
+            for ik, _ in g.iks:
+                if ik.debug is not None:
+                    segs.append(ik.debug.lines)
+                    cols.append(ik.debug.colors)
+        if not segs:
+            return np.zeros((0, 2, 3), np.float32), np.zeros((0, 4), np.float32)
+        return np.concatenate(segs), np.concatenate(cols)
