@@ -42,7 +42,8 @@ Debug view (F3): ``debug = True`` makes every FootIK record its geometry; ``debu
 returns ``(lines (M, 2, 3), colors (M, 4))`` float32 world-space segments for the renderer's
 ``FrameView.lines`` / ``line_colors`` (:mod:`anima_app.anim.foot_ik_debug`).
 
-Timing: ``ik_seconds`` (the last update's foot-IK time) and ``ik_casts`` (casts made).
+Timing: ``ik_seconds`` (the last update's foot-IK time, all rows), ``ik_casts`` (casts
+made), and per solver ``FootIK.last_seconds`` (``foot_ik(row)``).
 """
 
 from __future__ import annotations
@@ -325,7 +326,8 @@ class CharacterAnimation:
                     g.model_ms[idx] = mm
                     g.local.translations[idx] = lp.translations
                     g.local.rotations[idx] = lp.rotations
-                self.ik_seconds += time.perf_counter() - t0
+                ik.last_seconds = time.perf_counter() - t0
+                self.ik_seconds += ik.last_seconds
                 self.ik_casts += ik.casts
         self._step_dy[:] = 0.0  # a pop is reported once
         self.updates += 1
