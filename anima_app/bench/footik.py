@@ -436,7 +436,8 @@ def run(args: argparse.Namespace) -> dict:
     print(format_table(["scenario"] + list(M), [[s] + [f"{M[m]['gap_mean_cm_by_scenario'].get(s, math.nan):.2f}"
                                                        for m in M] for s in sc_names]))
     fig["checks"] = _check(fig)
-    print("targets (full) and orderings:", ", ".join(f"{k} {'ok' if v else 'MISSED'}" for k, v in fig["checks"].items()))
+    checks = ", ".join(f"{k} {'ok' if v else 'MISSED'}" for k, v in fig["checks"].items())
+    print("targets (full) and orderings:", checks)
     if fig.get("plot"):
         print(f"plot: {fig['plot']}")
     return fig
