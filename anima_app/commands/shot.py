@@ -110,6 +110,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default=DEFAULT_SCENE, help=f"scene file (default {DEFAULT_SCENE})")
     add_camera_options(parser)
     add_output_options(parser)
+    from .shot_script import add_script_options
+
+    add_script_options(parser)
 
 
 @dataclass(frozen=True)
@@ -176,6 +179,10 @@ def render_view_to_png(hr: HeadlessRenderer, view: FrameView, out: str | Path) -
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "script", None):
+        from .shot_script import run_script
+
+        return run_script(args)
     req = shot_request(args)
     with HeadlessRenderer(req.size, req.samples) as hr:
         scene = load_scene_render(hr, req.scene)

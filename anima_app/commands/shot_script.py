@@ -1,0 +1,178 @@
+"""``anima shot --script F --frames N``: a scripted game session rendered headless.
+
+    anima shot --script walk.json --frames 120 --out walk.png
+    anima shot --script walk.json --frames 30,60,90 --out walk.png         # walk_0030.png ...
+    anima shot --script walk.json --frames 30,60,90 --strip --out strip.png
+    anima shot --script walk.json --frames 0:240:60 --camera foot --out foot.png
+
+The session (:class:`~anima_app.game.session.GameSession`) runs from the input script
+(docs/input-script.md) one fixed 60 Hz step at a time, exactly as the window would; after
+step N (frame N; frame 0 is the session's start) the frame is rendered through EGL from the
+session's own camera: third person, first person or the foot view, as the script's F1
+presses leave it, or starting in ``--camera`` (F1 presses then cycle on from it). Frames are
+``N``, ``A,B,C`` or ``START:STOP:STEP`` (STOP included). Several frames write one PNG each
+(``OUT_0030.png``), or with ``--strip`` one image with the frames side by side.
+
+The characters (the player and the townsfolk) are drawn from the session's
+``character_views()`` by the skinned-character renderer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import AnimaError
+from ..render.scene_render import clip_planes
+
+CAMERAS = {"third": 0, "first": 1, "foot": 2}
+MAX_FRAMES = 100_000
+MAX_STRIP = 64
+
+
+def add_script_options(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("scripted session (--script)")
+    g.add_argument("--script", metavar="JSON", help="run a game session from this input script and render it")
+    g.add_argument("--frames", metavar="N|A,B,..|START:STOP:STEP",
+                   help="the simulation steps after which to render (with --script; default: the script's end)")
+    g.add_argument("--camera", choices=sorted(CAMERAS), default=None,
+                   help="the view the session starts in (default third; the script's F1 presses cycle on)")
+    g.add_argument("--strip", action="store_true", help="several frames: one image, side by side")
+    g.add_argument("--npcs", metavar="N", default="0",
+                   help="townsfolk walking the scene's routes (default 0)")
+
+
+def parse_frames(text: str | None, default: int) -> list[int]:
+    """``N`` / ``A,B,C`` / ``START:STOP:STEP`` -> sorted distinct frame numbers."""
+    if text is None:
+        return [default]
+    s = str(text).strip()
+    frames: list[int] = []
+    try:
+        if re.fullmatch(r"\d+\s*:\s*\d+\s*:\s*\d+", s):
+            a, b, c = (int(p) for p in s.split(":"))
+            if c <= 0:
+                raise AnimaError(f"--frames: the step of {s!r} must be at least 1")
+            frames = list(range(a, b + 1, c))
+        else:
+            frames = [int(p) for p in s.split(",")]
+    except ValueError:
+        frames = []
+    if not frames or any(f < 0 for f in frames):
+        raise AnimaError(f"--frames: expected N, A,B,C or START:STOP:STEP of steps >= 0, got {text!r}")
+    if max(frames) > MAX_FRAMES:
+        raise AnimaError(f"--frames: at most {MAX_FRAMES} steps, got {max(frames)}")
+    return sorted(set(frames))
+
+
+def parse_npcs(text) -> int:
+    try:
+        n = int(text)
+    except (TypeError, ValueError):
+        raise AnimaError(f"--npcs: expected a number of townsfolk, got {text!r}") from None
+    if not 0 <= n <= 256:
+        raise AnimaError(f"--npcs: 0..256 townsfolk, got {n}")
+    return n
+
+
+@dataclass(frozen=True)
+class ScriptShot:
+    script: Path
+    frames: list[int]
+    camera: int | None
+    strip: bool
+    npcs: int
+
+
+def frame_paths(out: Path, frames: list[int]) -> list[Path]:
+    """One PNG per frame: ``out`` itself for one frame, else ``OUT_0030.png``..."""
+    if len(frames) == 1:
+        return [out]
+    return [out.with_name(f"{out.stem}_{f:04d}{out.suffix or '.png'}") for f in frames]
+
+
+def strip_image(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
+    """Frames side by side (same size), separated by ``gap`` dark pixels."""
+    h, w, _ = images[0].shape
+    out = np.full((h, len(images) * w + (len(images) - 1) * gap, 3), 24, np.uint8)
+    for k, img in enumerate(images):
+        out[:, k * (w + gap):k * (w + gap) + w] = img
+    return out
+
+
+def character_drawables(hr, views) -> list:
+    """The renderer's drawables of the session's character views (the skinned renderer)."""
+    if not views:
+        return []
+    from ..render import skinned
+
+    return skinned.drawables_for(hr.renderer, views)
+
+
+def render_session_frame(hr, scene_render, session, alpha: float = 1.0) -> np.ndarray:
+    """One frame of ``session`` from its camera, (H, W, 3) uint8."""
+    pose = session.camera_pose(alpha)
+    near, far = clip_planes(pose.eye, scene_render.bounds)
+    cam = pose.view(hr.target.aspect, near=near, far=far)
+    chars = character_drawables(hr, session.character_views(alpha))
+    return hr.render(scene_render.frame_view(cam, characters=chars))
+
+
+def make_session(scene, camera: int | None, npcs: int = 0):
+    """The game session a scripted shot runs (the player, ``npcs`` townsfolk)."""
+    from ..game.camera import CameraMode
+    from ..game.session import GameSession
+
+    mode = None if camera is None else CameraMode(camera)
+    session = GameSession(scene, camera_mode=mode)
+    if npcs:
+        from ..game.npc import add_townsfolk
+
+        add_townsfolk(session, npcs)
+    return session
+
+
+def run_script(args: argparse.Namespace) -> int:
+    """``anima shot --script``: run the session, render the frames, write the PNG(s)."""
+    from ..input import InputScript
+    from ..render.offscreen import HeadlessRenderer, save_png
+    from ..scene import load_scene
+    from .shot import parse_samples, parse_size, resolve_scene
+
+    path = Path(args.script)
+    if not path.is_file():
+        raise AnimaError(f"--script: input script not found: {args.script}")
+    inputs = InputScript.load(path)   # a FileFormatError names the file and the event
+    frames = parse_frames(args.frames, inputs.last_step + 1)
+    if args.strip and len(frames) > MAX_STRIP:
+        raise AnimaError(f"--strip: at most {MAX_STRIP} frames side by side, got {len(frames)}")
+    size = parse_size(args.size)
+    samples = parse_samples(args.samples)
+    npcs = parse_npcs(getattr(args, "npcs", 0))
+    scene_file = resolve_scene(args.scene)
+    camera = None if args.camera is None else CAMERAS[args.camera]
+    out = Path(args.out)
+    scene = load_scene(scene_file)
+    session = make_session(scene, camera, npcs)
+    images: list[np.ndarray] = []
+    with HeadlessRenderer(size, samples) as hr:
+        from ..render.scene_render import SceneRender
+
+        scene_render = SceneRender.upload(hr.renderer, scene)
+        for f in frames:
+            while session.steps < f:
+                session.step(inputs.state(session.steps))
+            images.append(render_session_frame(hr, scene_render, session))
+    w, h = size
+    if args.strip and len(images) > 1:
+        written = [save_png(strip_image(images), out)]
+    else:
+        written = [save_png(img, p) for img, p in zip(images, frame_paths(out, frames))]
+    views = ", ".join(f"{f}" for f in frames)
+    print(f"ran {session.steps} steps of {path.name}; rendered frame(s) {views} at {w}x{h}; wrote "
+          + ", ".join(str(p) for p in written))
+    return 0
