@@ -346,3 +346,32 @@ def test_escape_calls_the_hook(scene, world):
     s = GameSession(scene, world=world)
     s.run(Script().press(3, "ESCAPE").build(), 10)
     assert s.quit_requested
+
+
+# ---- a hitch ---------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("dt", [1.0 / 60.0, 0.25, 2.0])
+def test_a_2s_hitch_never_falls_through(scene, world, dt):
+    """A 2 s frame in the loop (capped to 0.25 s of 60 Hz steps), and sessions stepped at 0.25 s
+    and at a whole 2 s a step: walking down the stairs, against the 55 cm step and into the
+    high platform's side, falling from a jump, the feet never go below the ground under them
+    nor through the step."""
+    from anima_app.loop import FixedStep
+
+    starts = [((-14.3, 1.53, -15.0), 90.0),      # on the straight stairs' landing, walking down
+              ((-8.5, 0.0, 0.0), 90.0),          # toward the 55 cm step
+              ((0.0, 0.0, 9.25), 0.0)]           # toward the yellow platform's side, jumping
+    script = Script().hold("W", 0, 100000).press(20, "SPACE").build()
+    for start, yaw in starts:
+        s = GameSession(scene, world=world, spawn=(start, yaw), dt=dt)
+        clock = FixedStep(dt=dt, max_frame_time=max(0.25, dt))
+        frames = [1 / 60.0] * 30 + [2.0] + [1 / 60.0] * 60 + [2.0] + [1 / 60.0] * 30
+        for ft in frames:
+            for _ in range(clock.advance(ft)):
+                s.step(script.state(s.steps))
+                p = s.bodies.position[0]
+                ground = world.ground_height(p[0], p[2], top=p[1] + 0.05)
+                assert ground is not None and p[1] >= ground - 0.02, (start, dt, s.steps, p)
+                assert not (-6.5 + 0.05 < p[0] < -4.5 and abs(p[2]) < 1.5 and p[1] < 0.5), "through the step"
+                assert not (abs(p[0]) < 5.0 and 10.5 + 0.05 < p[2] < 12.5 - 0.05 and p[1] < 0.55), "into the platform"
