@@ -111,8 +111,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_camera_options(parser)
     add_output_options(parser)
     from .shot_character import add_character_options
+    from .shot_script import add_script_options
 
     add_character_options(parser)
+    add_script_options(parser)
 
 
 @dataclass(frozen=True)
@@ -179,10 +181,16 @@ def render_view_to_png(hr: HeadlessRenderer, view: FrameView, out: str | Path) -
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "character", None) and getattr(args, "script", None):
+        raise AnimaError("anima shot: --character and --script cannot be used together")
     if getattr(args, "character", None):
         from .shot_character import run_character
 
         return run_character(args)
+    if getattr(args, "script", None):
+        from .shot_script import run_script
+
+        return run_script(args)
     req = shot_request(args)
     with HeadlessRenderer(req.size, req.samples) as hr:
         scene = load_scene_render(hr, req.scene)
