@@ -1,13 +1,20 @@
-"""``anima``: the test scene in a window, with a free-fly camera.
+"""``anima``: the game in a window: menu, controls screen, the test scene.
 
-Controls: mouse to look (the cursor is captured), W A S D or the arrow keys to move,
-E / Space up, Q / C down, Shift faster, Esc quits.
+``anima`` opens a window on the start menu (Start, Controls, Quit: mouse or arrows +
+Enter). Start plays the test scene as the sheriff (``anima_app.app.game_app``; the controls
+table is on the Controls screen and in docs/app.md); Esc returns to the menu and Start
+(Resume) goes on. F12 saves a screenshot as ``./screenshots/anima-YYYYmmdd-HHMMSS.png``
+(``--screenshot-dir`` to choose the folder).
 
-The loop (``anima_app.loop``) steps the simulation at a fixed 60 Hz and renders each
-frame interpolated between the last two simulation states. ``--frames N --screenshot
-out.png`` runs exactly N frames, each counted as one 60 Hz step (a deterministic run for
-tests), saves the last frame and quits. Without a display it exits with status 2 and
-points to ``anima shot`` and ``xvfb-run -a anima``.
+``--start`` skips the menu (tests). ``--view NAME`` instead flies a free camera from the
+scene's camera preset NAME (mouse to look, W A S D / arrows, E / Space up, Q / C down,
+Shift faster, Esc quits): a way to look at the scene without the game.
+
+The loop (``anima_app.loop``) steps the simulation at a fixed 60 Hz and renders each frame
+interpolated between the last two simulation states. ``--frames N --screenshot out.png``
+runs exactly N frames, each counted as one 60 Hz step (a deterministic run for tests),
+saves the last frame and quits. Without a display it exits with status 2 and points to
+``anima shot`` and ``xvfb-run -a anima``.
 """
 
 from __future__ import annotations
@@ -27,7 +34,12 @@ DEFAULT_SCENE = "scenes/test_scene.json"
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
     parser.add_argument("--view", default=None, metavar="NAME",
-                        help="camera preset to start from (default: overview)")
+                        help="no game: fly a free camera from this camera preset of the scene")
+    parser.add_argument("--start", action="store_true", help="start in the scene, not on the menu")
+    parser.add_argument("--screenshot-dir", default="screenshots", metavar="DIR",
+                        help="where F12 saves screenshots (default ./screenshots)")
+    parser.add_argument("--hud", action="store_true", help="show the HUD from the start (F2 toggles it)")
+    parser.add_argument("--npcs", type=int, default=None, metavar="N", help="number of townsfolk")
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
     parser.add_argument("--samples", default="4", metavar="N", help="MSAA samples (default 4)")
     parser.add_argument("--frames", type=int, default=0,
@@ -73,9 +85,8 @@ class FreeFlyApp:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..commands.shot import DEFAULT_VIEW, parse_samples, parse_size, resolve_scene
+    from ..commands.shot import parse_samples, parse_size, resolve_scene
     from ..render.renderer import Renderer
-    from ..render.scene_render import CameraSpec
     from ..render.window import NO_DISPLAY_HINT, NoDisplayError, Window, display_available
 
     if not display_available():  # say so before loading anything
@@ -89,17 +100,13 @@ def run(args: argparse.Namespace) -> int:
         raise AnimaError("--screenshot needs --frames N (the frame to save)")
     scene_def = load_scene(resolve_scene(args.scene))   # validate the file before opening a window
 
+    if args.view is None:
+        return _run_game(args, scene_def, size, samples)
     scripted = args.frames > 0
     with Window(size, "7S-Anima", samples=samples, vsync=not scripted) as window:
         renderer = Renderer(window.ctx)
         scene = SceneRender.upload(renderer, scene_def)
-        if args.view is not None:
-            spec = scene.preset(args.view)
-        elif scene.cameras:
-            spec = scene.cameras.get(DEFAULT_VIEW) or next(iter(scene.cameras.values()))
-        else:
-            spawn = scene_def.spawn.position
-            spec = CameraSpec(spawn + [0.0, 2.0, 5.0], spawn + [0.0, 1.0, 0.0], 60.0)
+        spec = scene.preset(args.view)
         start = FlyState.looking_at(spec.eye, spec.look_at)
         app = FreeFlyApp(window, scene, renderer, window.input, start, spec.fov_deg)
         loop = FixedStepLoop(app.step, app.render)
@@ -121,4 +128,46 @@ def run(args: argparse.Namespace) -> int:
                 break
             window.swap()
         renderer.release()
+    return 0
+
+
+def _run_game(args: argparse.Namespace, scene_def, size, samples) -> int:
+    """The game: GameApp in the window, one fixed-step loop."""
+    from pathlib import Path
+
+    from ..app.game_app import AppOptions, GameApp
+    from ..render.renderer import Renderer
+    from ..render.window import Window
+
+    if args.npcs is not None and args.npcs < 0:
+        raise AnimaError(f"--npcs must be >= 0, got {args.npcs}")
+    scripted = args.frames > 0
+    opts = AppOptions(screenshot_dir=Path(args.screenshot_dir), start=args.start, hud=args.hud, npcs=args.npcs)
+    with Window(size, "7S-Anima", samples=samples, vsync=not scripted, capture_mouse=False) as window:
+        renderer = Renderer(window.ctx)
+        scene = SceneRender.upload(renderer, scene_def)
+        app = GameApp(window.ctx, window.target, renderer, scene, window.input, window, opts)
+        loop = FixedStepLoop(app.step, app.render)
+        last = window.time()
+        try:
+            while not (window.should_close or app.quit):
+                window.poll()
+                if window.target.empty:
+                    window.wait(0.1)   # minimised: do not spin, do not simulate a backlog
+                    last = window.time()
+                    continue
+                now = window.time()
+                loop.tick(SIM_DT if scripted else now - last)   # scripted: one step per frame
+                last = now
+                app.after_frame()
+                if scripted and loop.frames >= args.frames:
+                    if args.screenshot:
+                        out = app.save_screenshot(args.screenshot)
+                        w, h = window.target.size
+                        print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
+                    break
+                window.swap()
+        finally:
+            app.release()
+            renderer.release()
     return 0

@@ -107,8 +107,6 @@ class Window:
         name = _BUTTONS.get(button)
         if name is None:
             return
-        if action == glfw.PRESS and not self.mouse_captured:
-            self.capture_mouse(True)   # a click gives mouse look back
         self.input.button(name, action == glfw.PRESS)
 
     def _on_cursor(self, _win, x, y):
@@ -135,6 +133,29 @@ class Window:
             glfw.set_input_mode(self._win, glfw.RAW_MOUSE_MOTION, True)
         self.mouse_captured = on
         self._last_cursor = None  # the jump to the locked position is not a motion
+
+    def pointer_scale(self) -> tuple[float, float]:
+        """Framebuffer pixels per window coordinate (cursor positions are in the latter)."""
+        ww, wh = glfw.get_window_size(self._win)
+        fw, fh = glfw.get_framebuffer_size(self._win)
+        return (fw / ww if ww else 1.0, fh / wh if wh else 1.0)
+
+    @property
+    def fullscreen(self) -> bool:
+        return glfw.get_window_monitor(self._win) is not None
+
+    def toggle_fullscreen(self) -> None:
+        """F11: the primary monitor's current video mode, and back to the window as it was."""
+        if self.fullscreen:
+            x, y, w, h = self._windowed
+            glfw.set_window_monitor(self._win, None, x, y, w, h, 0)
+            return
+        monitor = glfw.get_primary_monitor()
+        if not monitor:
+            return
+        mode = glfw.get_video_mode(monitor)
+        self._windowed = (*glfw.get_window_pos(self._win), *glfw.get_window_size(self._win))
+        glfw.set_window_monitor(self._win, monitor, 0, 0, mode.size.width, mode.size.height, mode.refresh_rate)
 
     # -- frame ----------------------------------------------------------------------------
 

@@ -1,0 +1,1 @@
+"""The game application: menu, controls screen, the game session, HUD, inspector (GameApp)."""
