@@ -263,6 +263,7 @@ class FootIK:
         self.f_l1 = tile(rig.bone_lengths[:, 1])
         self.f_foot_len = tile(rig.foot_length)
         self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
+        self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -662,10 +663,11 @@ class FootIK:
                   & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
-        cp, sp, cr, sr = np.cos(ang_s[:, 0]), np.sin(ang_s[:, 0]), np.cos(ang_s[:, 1]), np.sin(ang_s[:, 1])
-        ah = p.f_ankle_half
-        half_up = np.abs(sp) * ah[:, 2] + np.abs(cp * cr) * ah[:, 1] + np.abs(cp * sr) * ah[:, 0]
-        gM = _contact_height(om[:, 1], om[:, 0], om[:, 2], tM, wM, nM, half_up)
+        # the turned box's bottom face is the sole's plane: the sole's middle rests where the
+        #    centre of that face is at impact (against an edge as well as on a surface)
+        cp, cr = np.cos(ang_s[:, 0]), np.cos(ang_s[:, 1])
+        gM = np.where(tM < math.inf, om[:, 1] - np.where(tM < math.inf, tM, 0.0) - np.abs(cp * cr)
+                      * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
         g3 = np.stack((gA, gT, gM), axis=-1)
@@ -681,7 +683,13 @@ class FootIK:
         sole = r_goal @ self.f_sole  # (F, 3, 2)
         sole0 = fr.Rf_anim @ self.f_sole
         sy = sole[:, 1]
-        support = np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 1] - sy[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]))
+        # the ends of the sole over the boxes' far edges: behind the heel (ankle box) and at
+        # the toe tip (toes box), so that a pitched foot does not dig an end in
+        fy = _mv(r_goal, self.f_fwd_foot)[:, 1]
+        back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
+        tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
+        support = np.fmax(np.fmax(g3[:, 0] - np.minimum(sy[:, 0], back), g3[:, 1] - np.minimum(sy[:, 1], tip)),
+                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]))
         flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
