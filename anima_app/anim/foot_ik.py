@@ -606,7 +606,9 @@ class FootIK:
         far = np.sum(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
-        new_lock = lock_ok & ~self.locked & (c <= p.f_lock)
+        # (a foot that let go locks again once it is back on its live goal: locking during the
+        #  blend would hold it where it let go, and it would let go again at once)
+        new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= p.f_blend_time)
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
@@ -670,7 +672,9 @@ class FootIK:
                       * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
-        g3 = np.stack((gA, gT, gM), axis=-1)
+        # toes over a drop too deep to be one surface with the heel's (the pitch was
+        # rejected) hang: the foot rests on the ankle's ground and the mid cast
+        g3 = np.stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
