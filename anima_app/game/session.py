@@ -16,7 +16,8 @@ One step, in order:
 2. the camera's look: the mouse's yaw and pitch, F1 cycles the view;
 3. the player's intent: move keys relative to the look heading, speed zone under the feet,
    sprint, jump, gravity -> a desired translation (``Player.begin_step``);
-4. the character controller moves every character (one batch: player and, later, NPCs);
+4. the townsfolk's brains (``townsfolk``, :mod:`anima_app.game.npc`) add their translations,
+   and the character controller moves every character in one batch;
 5. landing and ceilings stop the vertical speed (``Player.end_step``);
 6. the animator's parameters are read from the move (``Player.animator_params``) and, with
    an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
@@ -25,7 +26,7 @@ One step, in order:
 8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
 
 Characters are rows of :class:`~anima_app.physics.character.CharacterBodies` and of the
-per-character arrays here (``facing``), so non-player characters are added as more rows.
+per-character arrays here (``facing``); the townsfolk are more rows (``add_townsfolk``).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wra
 
 if TYPE_CHECKING:
     from .animation import CharacterAnimation
+    from .npc import Townsfolk
 
 SIM_DT = 1.0 / 60.0
 ESCAPE_KEY = "ESCAPE"
@@ -113,6 +115,7 @@ class GameSession:
         self.prev_position = self.bodies.position.copy()
         self.prev_facing = self.facing.copy()
         self._translations = np.zeros((len(self.bodies), 3))
+        self.townsfolk: Townsfolk | None = None
         self.animation = animation
         if animation is not None:
             animation.apply(0, self.params)
@@ -122,6 +125,23 @@ class GameSession:
 
     def _request_quit(self) -> None:
         self.quit_requested = True
+
+    def attach_townsfolk(self, folk: Townsfolk) -> None:
+        """Let ``folk`` (rows already added to ``bodies``) walk with the player: their
+        translations join the player's in the one batched move of each step."""
+        if self.townsfolk is not None:
+            raise ValueError("the session already has its townsfolk")
+        n = len(self.bodies)
+        if folk.rows.size and (folk.rows.max() >= n or np.any(folk.rows == self.player.row)):
+            raise ValueError(f"townsfolk rows {folk.rows.tolist()} must be new rows of the bodies (N = {n})")
+        self.townsfolk = folk
+        facing = np.zeros(n)
+        facing[: self.facing.shape[0]] = self.facing
+        facing[folk.rows] = folk.facing
+        self.facing = facing
+        self.prev_facing = facing.copy()
+        self.prev_position = self.bodies.position.copy()
+        self._translations = np.zeros((n, 3))
 
     # ---- simulation ------------------------------------------------------------------------
     @property
@@ -151,10 +171,16 @@ class GameSession:
         tr[i] = player.begin_step(inp, self.camera.heading_yaw, bodies, dt,
                                   zone_speed=None if zone is None else zone.speed, face_camera=face_camera)
         self.facing[i] = player.facing
-        # 4. move every character
+        folk = self.townsfolk
+        if folk is not None:
+            folk.begin_step(bodies, tr, dt)
+            self.facing[folk.rows] = folk.facing
+        # 4. move every character: the player and the townsfolk in one batch
         self.controller.move(bodies, tr, dt)
         # 5. landing, ceilings
         player.end_step(bodies)
+        if folk is not None:
+            folk.end_step(bodies)
         # 6. animator parameters, the animator
         self.params = player.animator_params(bodies, dt)
         if self.animation is not None:

@@ -351,6 +351,7 @@ class CharacterController:
         self.center_y = skin + s.radius + half_seg
         self.rapier = self._rapier(s, self._autostep(s))
         self.rapier_no_step = self._rapier(s, None)
+        self.rapier_no_snap = self._rapier(s, self._autostep(s), snap=False)
         mask = None if s.layers is None else world.mask(*s.layers)
         self.filter = world.query_filter(mask)
         self._cos_slope = math.cos(s.slope_limit) - 1e-6
@@ -365,9 +366,10 @@ class CharacterController:
         self.probes = 0    # step probes made (for tests and the bench)
         self.redone = 0    # moves redone without autostep
         self.rays = 0      # ground rays cast
+        self.unsunk = 0    # moves redone because the snap sank the capsule into the ground
 
     @staticmethod
-    def _rapier(s: ControllerSettings, autostep):
+    def _rapier(s: ControllerSettings, autostep, snap: bool = True):
         return rp.KinematicCharacterController(
             up=(0.0, 1.0, 0.0),
             offset=rp.CharacterLength.absolute(s.skin_width),
@@ -375,7 +377,7 @@ class CharacterController:
             autostep=autostep,
             max_slope_climb_angle=s.slope_limit,
             min_slope_slide_angle=s.slide_angle,
-            snap_to_ground=rp.CharacterLength.absolute(s.snap_distance) if s.snap_distance > 0 else None,
+            snap_to_ground=rp.CharacterLength.absolute(s.snap_distance) if snap and s.snap_distance > 0 else None,
         )
 
     @staticmethod
@@ -526,6 +528,21 @@ class CharacterController:
             elif on_ground:
                 self.rays += 1
                 hit = cast_ray(Ray((px, py + cy, pz), _DOWN), reach, True, filt)
+                if hit is not None and cy - hit[1].toi > SINK and ay < 0.0:
+                    # rapier's snap to ground now and then pulls the capsule into the floor
+                    # (10-15 cm on flat ground, docs/physics.md): redo the move without it
+                    self.unsunk += 1
+                    evs.clear()
+                    mv = self.rapier_no_snap.move_shape(dt, None, None, qp, shape, pose, (dx, dy, dz), filt, cb)
+                    ax, ay, az = mv.translation.to_tuple()
+                    flags, walk = _flags(evs, cos_slope)
+                    on_ground = mv.grounded or walk
+                    px, py, pz = x + ax, y + ay, z + az
+                    hit = cast_ray(Ray((px, py + cy, pz), _DOWN), reach, True, filt)
+                    if hit is not None and cy - hit[1].toi > SINK:
+                        lift = cy - hit[1].toi
+                        py += lift
+                        ay += lift
                 if hit is not None:
                     gn = hit[1].normal.to_tuple()
                     under = gn[1] >= cos_slope
@@ -590,6 +607,8 @@ GROUND_REACH = 0.06
 # a grounded character's downward translation smaller than this (m) is its gravity step and
 # is not passed to rapier
 STICK_DROP = 0.01
+# feet this far (m) below the ground under the capsule's axis: sunk into it
+SINK = 0.01
 # a walkable contact normal this close (sum of |differences|) to the face the character
 # stood on is that face (rapier's contact normals wobble by ~0.003)
 SAME_FACE = 0.02
