@@ -22,7 +22,9 @@ One step, in order:
 6. the animator's parameters are read from the move (``Player.animator_params``) and, with
    an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
    the animator, which advances the pose;
-7. the camera follows the player (first person: the eye between the animated eyes);
+7. the camera follows the player (first person: the eye between the animated eyes); aim IK
+   (:mod:`anima_app.game.aim`) turns the raised arms so the revolvers point at what the
+   camera centre looks at (``aim``: the HUD's reticle state);
 8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
 
 Characters are rows of :class:`~anima_app.physics.character.CharacterBodies` and of the
@@ -38,9 +40,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import AnimaError
 from ..input import InputState
 from ..physics.character import CharacterBodies, CharacterController, ControllerSettings
 from ..physics.world import PhysicsWorld
+from .aim import AIM_FADE_S, AimState, ArmAim, barrel_errors, camera_target
 from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
 from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wrap_angle
 
@@ -116,12 +120,21 @@ class GameSession:
         self.prev_facing = self.facing.copy()
         self._translations = np.zeros((len(self.bodies), 3))
         self.townsfolk: Townsfolk | None = None
+        self.aim = AimState()
+        self.aim_weights = np.zeros(2)          # left, right: the raise fading in and out
+        self.arm_aim: ArmAim | None = None
+        self.player_joints_ms: np.ndarray | None = None   # the player's pose after aim IK
         self.animation = animation
         if animation is not None:
             animation.apply(0, self.params)
             animation.update(self.dt)
             self.head_ws = self._eye_ws()
+            try:
+                self.arm_aim = ArmAim.for_model(animation.model)
+            except AnimaError:
+                self.arm_aim = None             # a character without revolvers does not aim
         self.camera.update(self.bodies.position[row], yaw, self.dt)
+        self._aim(self.dt)
 
     def _request_quit(self) -> None:
         self.quit_requested = True
@@ -187,12 +200,38 @@ class GameSession:
             self.animation.apply(0, self.params)
             self.animation.update(dt)
             self.head_ws = self._eye_ws()
-        # 7. camera
+        # 7. camera; aim IK turns the raised arms onto what the camera centre looks at
         self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
+        self._aim(dt)
         # 8. Esc
         if inp.went_down(ESCAPE_KEY):
             self.on_escape()
         self.steps += 1
+
+    def _aim(self, dt: float) -> None:
+        """The aim state of this step and, with an animated player, aim IK on its pose."""
+        player = self.player
+        held = np.array([player.aim_left, player.aim_right], dtype=np.float64)
+        w = self.aim_weights
+        w += np.clip(held - w, -dt / AIM_FADE_S, dt / AIM_FADE_S)
+        cam = self.camera.current
+        target, hit, dist = camera_target(self.world, cam.eye, cam.forward)
+        muzzles = barrels = err = None
+        if self.animation is not None:
+            js = np.array(self.animation.joints_ms(0), dtype=np.float64)
+            if self.arm_aim is not None:
+                i = player.row
+                m = facing_matrix(self.bodies.position[i], float(self.facing[i]))
+                target_ms = m[:3, :3].T @ (target - m[:3, 3])
+                # the smoothstep of the aim layers' fade
+                self.arm_aim.apply(js, target_ms, w * w * (3.0 - 2.0 * w))
+                mz, fw = self.arm_aim.barrels(js)
+                muzzles = mz @ m[:3, :3].T + m[:3, 3]
+                barrels = fw @ m[:3, :3].T
+                err = barrel_errors(muzzles, barrels, target)
+            self.player_joints_ms = js
+        self.aim = AimState(player.aim_left, player.aim_right, target, hit, dist, (0.0, 0.0),
+                            (float(w[0]), float(w[1])), muzzles, barrels, err)
 
     def run(self, inputs, steps: int, on_step: Callable[[GameSession], None] | None = None) -> None:
         """Run ``steps`` steps taking input from ``inputs.state(step)`` (an InputScript or
@@ -237,7 +276,8 @@ class GameSession:
             return []
         world = self.character_matrices(alpha)
         hide = self.animation.head_joints if self.camera.mode == FIRST_PERSON else ()
-        return [CharacterView(world[self.player.row], self.animation.joints_ms(0), hide, self.animation.model)]
+        js = self.player_joints_ms if self.player_joints_ms is not None else self.animation.joints_ms(0)
+        return [CharacterView(world[self.player.row], js, hide, self.animation.model)]
 
     def snapshot(self) -> dict:
         """The simulation state as plain values (for determinism checks and debugging)."""
