@@ -8,6 +8,7 @@ import pytest
 from anima_app.app.game_app import AppOptions, HeadlessGame
 from anima_app.input import InputScript
 from anima_app.ui.menu import ControlsScreen, Menu
+from tests.ui_pixels import panel_fraction
 
 SIZE = (480, 270)
 
@@ -35,15 +36,6 @@ def scene_def():
 def game(gl, scene_def, inputs, tmp_path=None, **kw):
     opts = AppOptions(screenshot_dir=tmp_path or AppOptions().screenshot_dir, **kw)
     return HeadlessGame(SIZE, inputs, opts, samples=0, ctx=gl, scene_def=scene_def)
-
-
-def panel_fraction(rgb) -> float:
-    """Share of the centre's pixels that are the menu's dark panel or its orange items."""
-    h, w, _ = rgb.shape
-    c = rgb[h // 3: 2 * h // 3, w // 3: 2 * w // 3].astype(int)
-    dark = (c.max(-1) < 60)
-    orange = (c[..., 0] > 200) & (c[..., 1] > 130) & (c[..., 1] < 180) & (c[..., 2] < 90)
-    return float(np.mean(dark | orange))
 
 
 def test_keyboard_navigation_controls_start_escape_resume_quit(gl, scene_def, tmp_path):

@@ -298,8 +298,24 @@ class GameApp:
             return None
         self.screenshot_requested = False
         path = self.save_screenshot()
-        print(f"screenshot: {path}", flush=True)
+        print(f"screenshot: {path} [{self.describe()}]", flush=True)
         return path
+
+    def describe(self) -> str:
+        """One line of what the app shows (printed with each F12 screenshot)."""
+        parts = [self.mode]
+        s = self.session
+        if self.mode == "scene" and s is not None:
+            p = s.player_position
+            parts.append(s.camera_mode.name.lower().replace("_", "-"))
+            parts.append("player {:.3f},{:.3f},{:.3f}".format(*(float(v) for v in p)))
+            if s.player.aiming:
+                parts.append("aim " + ("L" if s.player.aim_left else "") + ("R" if s.player.aim_right else ""))
+            if self.inspector_open:
+                parts.append("inspector")
+            if self.hud_on:
+                parts.append("hud")
+        return ", ".join(parts)
 
     def save_screenshot(self, path: str | Path | None = None) -> Path:
         if path is None:
