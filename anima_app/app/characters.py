@@ -31,31 +31,35 @@ def _optional(module: str):
         raise
 
 
-def build_animation(scene_def, world, npcs: int = 0):
-    """The CharacterAnimation of the player (and ``npcs`` townsfolk), or None if the
-    animation module is absent."""
-    mod = _optional("anima_app.game.animation")
-    if mod is None:
-        return None
-    factory = getattr(mod, "player_animation", None) or mod.CharacterAnimation.for_player
-    return factory(scene_def, world)
+PLAYER_MODEL = "characters/cowboy.glb"
+PLAYER_ANIMATOR = "animators/player.json"
+
+
+def build_animation(world):
+    """The player's CharacterAnimation: the cowboy played by player.json, with the foot IK
+    of settings/cowboy.footik.json (row 0)."""
+    from ..game.animation import CharacterAnimation
+
+    anim = CharacterAnimation(world)
+    anim.add(PLAYER_MODEL, PLAYER_ANIMATOR)
+    return anim
 
 
 def build_session(scene_def, *, npcs: int = 0, on_escape=None, world=None, animate: bool = True):
-    """A GameSession of the scene: the player with its animation and ``npcs`` townsfolk."""
+    """A GameSession of the scene: the animated player and ``npcs`` townsfolk
+    (``anima_app.game.npc``, where present). ``animate`` False: no animation (a capsule)."""
     from ..game.session import GameSession
     from ..physics.world import PhysicsWorld
 
     world = world if world is not None else PhysicsWorld.from_scene(scene_def)
-    anim = build_animation(scene_def, world, npcs) if animate else None
-    kw = {}
+    anim = build_animation(world) if animate else None
+    session = GameSession(scene_def, world=world, on_escape=on_escape, animation=anim)
     if npcs:
-        import inspect
-
-        if "npcs" not in inspect.signature(GameSession).parameters:
-            raise AnimaError(f"--npcs {npcs}: this build has no townsfolk (the NPC module is not there yet)")
-        kw["npcs"] = npcs
-    return GameSession(scene_def, world=world, on_escape=on_escape, animation=anim, **kw)
+        npc = _optional("anima_app.game.npc")
+        if npc is None or not animate:
+            raise AnimaError(f"--npcs {npcs}: this build has no townsfolk (anima_app.game.npc is not there yet)")
+        npc.add_townsfolk(session, npcs)
+    return session
 
 
 def capsule_mesh(radius: float = 0.25, height: float = 1.75, color=PLAYER_COLOR):
@@ -71,36 +75,41 @@ def capsule_mesh(radius: float = 0.25, height: float = 1.75, color=PLAYER_COLOR)
 
 
 class CharacterDrawer:
-    """Drawables of the session's characters for one frame."""
+    """Drawables of the session's characters for one frame: the skinned characters
+    (``anima_app.render.skinned``), or a capsule per character for a session without
+    animation."""
 
     def __init__(self, renderer):
         self.renderer = renderer
         self._skinned = None
-        mod = _optional("anima_app.render.skinned")
-        self._skinned_mod = mod
         self._capsule = None
 
     def drawables(self, session, alpha: float) -> list:
         views = session.character_views(alpha)
-        if views and self._skinned_mod is not None:
+        if views:
             if self._skinned is None:
-                self._skinned = self._skinned_mod.SkinnedCharacters(self.renderer)
-            return self._skinned.drawables(views)
+                from ..render.skinned import CharacterRenderer
+
+                self._skinned = CharacterRenderer(self.renderer)
+            return self._skinned.frame(views)
         from ..game.camera import FIRST_PERSON
         from ..render.renderer import MeshInstance
 
         if self._capsule is None:
             self._capsule = self.renderer.upload_mesh(capsule_mesh(), "capsule")
-        mats = session.character_matrices(alpha)
         out = []
-        for i, m in enumerate(mats):
+        for i, m in enumerate(session.character_matrices(alpha)):
             if i == session.player.row and session.camera_mode == FIRST_PERSON:
                 continue   # the camera is inside the player's head
             out.append(MeshInstance(self._capsule, m))
         return out
 
+    @property
+    def skinning_seconds(self) -> float:
+        return float(getattr(self._skinned, "last_update_s", 0.0)) if self._skinned is not None else 0.0
+
     def release(self) -> None:
         if self._capsule is not None:
             self._capsule.release()
-        if self._skinned is not None and hasattr(self._skinned, "release"):
+        if self._skinned is not None:
             self._skinned.release()

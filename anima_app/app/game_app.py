@@ -37,7 +37,7 @@ from ..input import InputState
 from ..render.offscreen import save_png
 from ..render.scene_render import clip_planes
 from ..ui.draw import UiRenderer
-from ..ui.hud import FrameStats, draw_hud, draw_reticle, foot_ik_settings_of, hud_lines, player_info
+from ..ui.hud import FrameStats, draw_hud, draw_reticle, hud_lines, player_info
 from ..ui.menu import ControlsScreen, Menu
 
 HUD_KEY, DEBUG_KEY, INSPECTOR_KEY = "F2", "F3", "TAB"
@@ -202,9 +202,8 @@ class GameApp:
 
     def _set_debug(self, on: bool) -> None:
         anim = getattr(self.session, "animation", None)
-        fn = getattr(anim, "set_debug", None)
-        if callable(fn):
-            fn(on)
+        if anim is not None:
+            anim.debug = bool(on)
 
     def _ensure_inspector(self) -> None:
         if self.imgui is not None:
@@ -215,15 +214,12 @@ class GameApp:
         self.imgui = ImguiLayer(self.ctx, self.renderer.shaders)
         chars = []
         anim = getattr(self.session, "animation", None)
-        names = getattr(anim, "names", None) or ["player"]
-        from ..ui.hud import _animator_of
-
-        g = _animator_of(anim)
-        curves = tuple(getattr(getattr(g, "bank", None), "curve_names", ()) or ())
-        n = int(getattr(g, "n", 1) or 1) if g is not None else 1
-        for i in range(n):
-            chars.append(InspectedCharacter(names[i] if i < len(names) else f"character {i}",
-                                            foot_ik_settings_of(anim, i), g, i, curves))
+        for row in range(len(anim) if anim is not None else 0):
+            g, k = anim.animator(row)
+            model = anim.model_of(row)
+            name = "player" if row == self.session.player.row else f"townsfolk {row}"
+            chars.append(InspectedCharacter(f"{name} ({getattr(model, 'name', '')})", anim.settings(row), g, k,
+                                            tuple(g.bank.curve_names)))
         layers = tuple(getattr(self.scene.scene, "layers", ()) or ())
         self.inspector = Inspector(chars, self.toggles, layers)
 
@@ -251,13 +247,12 @@ class GameApp:
 
     def _debug_lines(self):
         anim = getattr(self.session, "animation", None)
-        fn = getattr(anim, "debug_lines", None)
-        if not callable(fn):
+        if anim is None:
             return None
-        out = fn()
-        if out is None:
+        if not anim.debug:   # F3 turned on before the game started
+            anim.debug = True
             return None
-        segs, cols = out
+        segs, cols = anim.debug_lines()
         return (segs, cols) if len(segs) else None
 
     def render(self, alpha: float) -> None:

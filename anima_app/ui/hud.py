@@ -89,41 +89,13 @@ def player_info(session) -> dict:
         "ik_method": None,
     }
     anim = getattr(session, "animation", None)
-    g = _animator_of(anim)
-    if g is not None:
-        row = _player_row(anim)
+    if anim is not None and len(anim):
+        g, row = anim.animator(i)
         for li, layer in enumerate(g.defn.layers):
             src = g.fade_source_name(row, li)
             info["layers"].append((layer.name, g.state_name(row, li), float(g.layer_weights[row, li]), src))
-    st = foot_ik_settings_of(anim, 0)
-    if st is not None:
-        info["ik_method"] = st.method
+        info["ik_method"] = anim.method(i)
     return info
-
-
-def _animator_of(anim):
-    for name in ("animator", "group", "animators"):
-        g = getattr(anim, name, None)
-        if g is not None and hasattr(g, "state_name"):
-            return g
-    return None
-
-
-def _player_row(anim) -> int:
-    return int(getattr(anim, "player_row", 0))
-
-
-def foot_ik_settings_of(anim, i: int):
-    """The foot-IK settings of character ``i`` of a CharacterAnimation (or None)."""
-    if anim is None:
-        return None
-    fn = getattr(anim, "foot_ik_settings", None)
-    if callable(fn):
-        return fn(i)
-    seq = getattr(anim, "settings", None)
-    if isinstance(seq, list | tuple) and len(seq) > i:
-        return seq[i]
-    return None
 
 
 def hud_lines(stats: FrameStats, info: dict) -> list[tuple[str, str]]:
