@@ -16,16 +16,20 @@ One step, in order:
 2. the camera's look: the mouse's yaw and pitch, F1 cycles the view;
 3. the player's intent: move keys relative to the look heading, speed zone under the feet,
    sprint, jump, gravity -> a desired translation (``Player.begin_step``);
-4. the character controller moves every character (one batch: player and, later, NPCs);
+4. the townsfolk's brains (``townsfolk``, :mod:`anima_app.game.npc`) add their translations,
+   and the character controller moves every character in one batch;
 5. landing and ceilings stop the vertical speed (``Player.end_step``);
 6. the animator's parameters are read from the move (``Player.animator_params``) and, with
    an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
-   the animator, which advances the pose;
-7. the camera follows the player (first person: the eye between the animated eyes);
+   the animator, which advances the poses of every character and fits their feet to the
+   ground (given the characters' world matrices and the controller's vertical steps);
+7. the camera follows the player (first person: the eye between the animated eyes); aim IK
+   (:mod:`anima_app.game.aim`) turns the raised arms so the revolvers point at what the
+   camera centre looks at (``aim``: the HUD's reticle state);
 8. Esc calls ``on_escape`` (the menu, once there is one; by default it asks to quit).
 
 Characters are rows of :class:`~anima_app.physics.character.CharacterBodies` and of the
-per-character arrays here (``facing``), so non-player characters are added as more rows.
+per-character arrays here (``facing``); the townsfolk are more rows (``add_townsfolk``).
 """
 
 from __future__ import annotations
@@ -37,14 +41,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import AnimaError
 from ..input import InputState
 from ..physics.character import CharacterBodies, CharacterController, ControllerSettings
 from ..physics.world import PhysicsWorld
+from .aim import AIM_FADE_S, AimState, ArmAim, barrel_errors, camera_target
 from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
 from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wrap_angle
 
 if TYPE_CHECKING:
     from .animation import CharacterAnimation
+    from .npc import Townsfolk
 
 SIM_DT = 1.0 / 60.0
 ESCAPE_KEY = "ESCAPE"
@@ -113,15 +120,42 @@ class GameSession:
         self.prev_position = self.bodies.position.copy()
         self.prev_facing = self.facing.copy()
         self._translations = np.zeros((len(self.bodies), 3))
+        self.townsfolk: Townsfolk | None = None
+        self.aim = AimState()
+        self.aim_weights = np.zeros(2)          # left, right: the raise fading in and out
+        self.arm_aim: ArmAim | None = None
+        self.player_joints_ms: np.ndarray | None = None   # the player's pose after aim IK
         self.animation = animation
         if animation is not None:
             animation.apply(0, self.params)
-            animation.update(self.dt)
+            animation.update(self.dt, world=self.character_matrices(1.0), step_dy=self.bodies.step_dy)
             self.head_ws = self._eye_ws()
+            try:
+                self.arm_aim = ArmAim.for_model(animation.model)
+            except AnimaError:
+                self.arm_aim = None             # a character without revolvers does not aim
         self.camera.update(self.bodies.position[row], yaw, self.dt)
+        self._aim(self.dt)
 
     def _request_quit(self) -> None:
         self.quit_requested = True
+
+    def attach_townsfolk(self, folk: Townsfolk) -> None:
+        """Let ``folk`` (rows already added to ``bodies``) walk with the player: their
+        translations join the player's in the one batched move of each step."""
+        if self.townsfolk is not None:
+            raise ValueError("the session already has its townsfolk")
+        n = len(self.bodies)
+        if folk.rows.size and (folk.rows.max() >= n or np.any(folk.rows == self.player.row)):
+            raise ValueError(f"townsfolk rows {folk.rows.tolist()} must be new rows of the bodies (N = {n})")
+        self.townsfolk = folk
+        facing = np.zeros(n)
+        facing[: self.facing.shape[0]] = self.facing
+        facing[folk.rows] = folk.facing
+        self.facing = facing
+        self.prev_facing = facing.copy()
+        self.prev_position = self.bodies.position.copy()
+        self._translations = np.zeros((n, 3))
 
     # ---- simulation ------------------------------------------------------------------------
     @property
@@ -151,22 +185,54 @@ class GameSession:
         tr[i] = player.begin_step(inp, self.camera.heading_yaw, bodies, dt,
                                   zone_speed=None if zone is None else zone.speed, face_camera=face_camera)
         self.facing[i] = player.facing
-        # 4. move every character
+        folk = self.townsfolk
+        if folk is not None:
+            folk.begin_step(bodies, tr, dt)
+            self.facing[folk.rows] = folk.facing
+        # 4. move every character: the player and the townsfolk in one batch
         self.controller.move(bodies, tr, dt)
         # 5. landing, ceilings
         player.end_step(bodies)
+        if folk is not None:
+            folk.end_step(bodies)
         # 6. animator parameters, the animator
         self.params = player.animator_params(bodies, dt)
         if self.animation is not None:
             self.animation.apply(0, self.params)
-            self.animation.update(dt)
+            self.animation.update(dt, world=self.character_matrices(1.0), step_dy=bodies.step_dy)
             self.head_ws = self._eye_ws()
-        # 7. camera
+        # 7. camera; aim IK turns the raised arms onto what the camera centre looks at
         self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
+        self._aim(dt)
         # 8. Esc
         if inp.went_down(ESCAPE_KEY):
             self.on_escape()
         self.steps += 1
+
+    def _aim(self, dt: float) -> None:
+        """The aim state of this step and, with an animated player, aim IK on its pose."""
+        player = self.player
+        held = np.array([player.aim_left, player.aim_right], dtype=np.float64)
+        w = self.aim_weights
+        w += np.clip(held - w, -dt / AIM_FADE_S, dt / AIM_FADE_S)
+        cam = self.camera.current
+        target, hit, dist = camera_target(self.world, cam.eye, cam.forward)
+        muzzles = barrels = err = None
+        if self.animation is not None:
+            js = np.array(self.animation.joints_ms(0), dtype=np.float64)
+            if self.arm_aim is not None:
+                i = player.row
+                m = facing_matrix(self.bodies.position[i], float(self.facing[i]))
+                target_ms = m[:3, :3].T @ (target - m[:3, 3])
+                # the smoothstep of the aim layers' fade
+                self.arm_aim.apply(js, target_ms, w * w * (3.0 - 2.0 * w))
+                mz, fw = self.arm_aim.barrels(js)
+                muzzles = mz @ m[:3, :3].T + m[:3, 3]
+                barrels = fw @ m[:3, :3].T
+                err = barrel_errors(muzzles, barrels, target)
+            self.player_joints_ms = js
+        self.aim = AimState(player.aim_left, player.aim_right, target, hit, dist, (0.0, 0.0),
+                            (float(w[0]), float(w[1])), muzzles, barrels, err)
 
     def run(self, inputs, steps: int, on_step: Callable[[GameSession], None] | None = None) -> None:
         """Run ``steps`` steps taking input from ``inputs.state(step)`` (an InputScript or
@@ -210,8 +276,15 @@ class GameSession:
         if self.animation is None:
             return []
         world = self.character_matrices(alpha)
-        hide = self.animation.head_joints if self.camera.mode == FIRST_PERSON else ()
-        return [CharacterView(world[self.player.row], self.animation.joints_ms(0), hide, self.animation.model)]
+        anim = self.animation
+        views = []
+        for row in range(min(len(anim), len(world))):
+            hide = anim.head_joints_of(row) if row == self.player.row and self.camera.mode == FIRST_PERSON else ()
+            js = anim.joints_ms(row)
+            if row == self.player.row and self.player_joints_ms is not None:
+                js = self.player_joints_ms          # the player's pose after aim IK
+            views.append(CharacterView(world[row], js, hide, anim.model_of(row)))
+        return views
 
     def snapshot(self) -> dict:
         """The simulation state as plain values (for determinism checks and debugging)."""
