@@ -12,17 +12,20 @@ The copies stand in a grid on a ground plane, each at a different phase of the c
   palette texture (``CharacterRenderer.frame``: one texture write for all);
 * **render**: draw the frame (one instanced skinned draw per model variant and material).
 
-Frame time is measured the way a game loop sees it: per frame, wall clock from the start
-of the update to the end of the draw calls, without a ``glFinish`` (a finish every frame
-costs llvmpipe about 40%: its rasteriser threads would idle while the next frame is
-prepared). The work cannot run ahead: the next frame's palette write waits for the
-previous frame's draws, and a readback after the timed frames makes sure everything was
-drawn; ``--finish`` times frames with a ``glFinish`` each instead. Reported: median and
-p95 of the frame, and the medians of its update and render parts.
+Two ways of timing, each over ``--frames`` frames after ``--warmup``:
+
+* per frame with a ``glFinish`` after it (all of its work counted): the **median and
+  p95** frame time and the medians of its **update** and **render** parts (render
+  includes the finish), plus the process CPU time (llvmpipe's threads included);
+* **pipelined**: frames issued back to back as a game loop does (no finish; llvmpipe
+  queues the rasterisation), one readback at the end: total time / frames. A finish
+  every frame costs llvmpipe about 40% (its threads idle while the next frame is built).
 
 ``--mode cpu`` replaces GPU skinning by batched numpy skinning (one matrix product for
 all vertices of all instances) uploaded once per frame into a vertex buffer drawn by the
 static shader: the alternative measured against GPU skinning (docs/performance.md).
+``--mode rigid`` is the baseline without skinning: the N posed meshes skinned once at
+the start and drawn as one static mesh every frame (Panda3D's "skinning turned off").
 """
 
 from __future__ import annotations
@@ -63,18 +66,20 @@ def resolve_character(name: str) -> Path:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--character", default=DEFAULT_CHARACTER, help="glTF/GLB file (default: the shared CesiumMan.gltf)")
+    parser.add_argument("--character", default=DEFAULT_CHARACTER,
+                        help="glTF/GLB file (default: the shared CesiumMan.gltf)")
     parser.add_argument("--clip", default=None, help="clip to play (default: the first)")
     parser.add_argument("--n", default="1,10,50,200", help="comma-separated crowd sizes")
     parser.add_argument("--size", default="1280x720", help="WxH")
     parser.add_argument("--shadows", action="store_true", help="draw sun shadows (off by default)")
-    parser.add_argument("--frames", type=int, default=60, help="timed frames per size (default 60)")
+    parser.add_argument("--frames", type=int, default=30, help="timed frames per size and way (default 30)")
     parser.add_argument("--warmup", type=int, default=10, help="untimed frames first (default 10)")
     parser.add_argument("--samples", default="0", help="MSAA samples (default 0: none)")
     parser.add_argument("--skinning", default="lbs", choices=("lbs", "dqs"), help="GPU skinning method")
-    parser.add_argument("--mode", default="gpu", choices=("gpu", "cpu"),
-                        help="gpu: skinning in the vertex shader (default); cpu: numpy skinning + upload")
-    parser.add_argument("--finish", action="store_true", help="glFinish after every frame")
+    parser.add_argument("--mode", default="gpu", choices=("gpu", "cpu", "rigid"),
+                        help="gpu: skinning in the vertex shader (default); cpu: numpy skinning + upload; "
+                             "rigid: no animation, the posed meshes drawn as static ones (the baseline)")
+    parser.add_argument("--png", default=None, help="save the last frame of the largest crowd here")
 
 
 def parse_counts(text: str) -> list[int]:
@@ -99,7 +104,8 @@ def grid_placements(n: int, spacing: float) -> np.ndarray:
 
 
 def crowd_camera(n: int, spacing: float, height: float, aspect: float):
-    """A camera in front of and above the grid, framing all of it."""
+    """A camera in front of and above the grid, framing all of it, looking down steeply
+    enough that the ground fills the frame behind the crowd (the sky is not measured)."""
     from ..render.camera import CameraView
 
     cols = max(1, math.ceil(math.sqrt(n)))
@@ -109,7 +115,7 @@ def crowd_camera(n: int, spacing: float, height: float, aspect: float):
     fov = 40.0
     ty = math.tan(math.radians(fov) / 2.0)
     dist = max(1.1 * half_w / (ty * aspect), 1.1 * max(half_d, height) / ty) + half_d
-    elev = math.radians(25.0)
+    elev = math.radians(20.0 + fov / 2.0 + 5.0)
     target = np.array([0.0, 0.4 * height, 0.0])
     eye = target + dist * np.array([0.0, math.sin(elev), math.cos(elev)])
     return CameraView.look(eye, target, fov_y_deg=fov, aspect=aspect, near=0.1, far=dist * 4 + 50.0)
@@ -240,7 +246,7 @@ def run(args: argparse.Namespace) -> dict:
     env = Environment()
     figures: dict = {"character": str(path), "clip": clip.name if clip else None, "size": f"{size[0]}x{size[1]}",
                      "shadows": bool(args.shadows), "mode": args.mode, "skinning": args.skinning,
-                     "frames": args.frames, "finish": bool(args.finish)}
+                     "frames": args.frames}
     rows = []
     with HeadlessRenderer(size, samples) as hr:
         figures["renderer"] = hr.ctx.info.get("GL_RENDERER", "?")
@@ -254,10 +260,17 @@ def run(args: argparse.Namespace) -> dict:
             worlds = grid_placements(n, spacing) @ place
             phases = (np.arange(n) * 0.618034) % 1.0 * duration
             camera = crowd_camera(n, spacing, height, hr.target.aspect)
-            cpu = CpuSkinnedCrowd(hr.renderer, gpu_model, n) if args.mode == "cpu" else None
+            cpu = CpuSkinnedCrowd(hr.renderer, gpu_model, n) if args.mode != "gpu" else None
+            if args.mode == "rigid":   # skinned once, never again: only the draw is measured
+                times0 = phases % duration
+                j0 = local_to_model(skel, sample_clip(clip, skel, times0).local_matrices()) if clip is not None \
+                    else np.broadcast_to(rest, (n,) + rest.shape)
+                cpu.update(worlds, j0)
             clock = [0.0]
 
             def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock):
+                if args.mode == "rigid":
+                    return [cpu]
                 clock[0] += 1.0 / 60.0
                 times = (clock[0] + phases) % duration
                 if clip is not None:
@@ -270,42 +283,50 @@ def run(args: argparse.Namespace) -> dict:
                     return [cpu]
                 return chars.frame([_View(worlds[i], joints[i], model) for i in range(n)])
 
-            def render(drawables):
+            def render(drawables, camera=camera):
                 fv = FrameView(camera=camera, environment=env, static=ground, ground_height=0.0,
                                shadows=bool(args.shadows), characters=drawables)
                 hr.draw(fv)
                 hr.target.resolve()
-                if args.finish:
-                    hr.ctx.finish()
 
             for _ in range(args.warmup):
                 render(update())
             hr.ctx.finish()
+            # (a) per frame, finished: median / p95 and the update / render split
             up = np.empty(args.frames)
             rd = np.empty(args.frames)
             cpu_t = np.empty(args.frames)
-            t_start = time.perf_counter()
             for i in range(args.frames):
                 c0 = time.process_time()
                 t0 = time.perf_counter()
                 d = update()
                 t1 = time.perf_counter()
                 render(d)
+                hr.ctx.finish()
                 t2 = time.perf_counter()
                 up[i], rd[i], cpu_t[i] = t1 - t0, t2 - t1, time.process_time() - c0
-            hr.target.read_rgb()   # everything drawn
+            # (b) throughput as a game loop sees it: no finish per frame, one readback at the end
+            t_start = time.perf_counter()
+            for _ in range(args.frames):
+                render(update())
+            last = hr.target.read_rgb()
             total = time.perf_counter() - t_start
             frame = summary_ms(up + rd)
             fig = {"frame_median_ms": frame["median_ms"], "frame_p95_ms": frame["p95_ms"],
                    "update_median_ms": summary_ms(up)["median_ms"], "render_median_ms": summary_ms(rd)["median_ms"],
-                   "mean_incl_readback_ms": 1e3 * total / args.frames,
+                   "pipelined_mean_ms": 1e3 * total / args.frames,
                    "cpu_median_ms": summary_ms(cpu_t)["median_ms"]}
             figures[str(n)] = fig
             rows.append([n, fig["frame_median_ms"], fig["frame_p95_ms"], fig["update_median_ms"],
-                         fig["render_median_ms"], fig["mean_incl_readback_ms"], fig["cpu_median_ms"]])
+                         fig["render_median_ms"], fig["pipelined_mean_ms"], fig["cpu_median_ms"]])
         chars.release()
+    if args.png:
+        from ..render.offscreen import save_png
+
+        save_png(last, args.png)
     print(f"crowd of {path.name} ({figures['vertices']} vertices, {figures['triangles']} triangles each), "
           f"clip {figures['clip']!r}, {figures['size']}, shadows {'on' if args.shadows else 'off'}, "
           f"{args.mode} skinning ({args.skinning}), {figures['samples']}x MSAA, {figures['renderer']}")
-    print(format_table(["N", "frame med ms", "frame p95", "update med", "render med", "mean incl. readback", "cpu med"], rows))
+    print(format_table(["N", "frame med ms", "frame p95", "update med", "render med", "pipelined mean",
+                        "process CPU med"], rows))
     return figures

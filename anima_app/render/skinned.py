@@ -212,7 +212,11 @@ class SkinnedModel:
                 by_key.setdefault(key, []).append(t[k])
         groups, parts, first = [], [], 0
         for key in sorted(by_key, key=lambda k: (k[0], k[1], k[2])):
-            idx = np.concatenate(by_key[key]).reshape(-1)
+            tri = np.concatenate(by_key[key])
+            # triangles in the order of their lowest vertex: llvmpipe's vertex cache is
+            # small, so index locality saves vertex-shader runs (random order: +40%)
+            tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
+            idx = tri.reshape(-1)
             groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2]))
             parts.append(idx)
             first += int(idx.size)
