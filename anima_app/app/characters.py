@@ -84,8 +84,11 @@ class CharacterDrawer:
         views = session.character_views(alpha)
         if views and self._skinned_mod is not None:
             if self._skinned is None:
-                self._skinned = self._skinned_mod.SkinnedCharacters(self.renderer)
-            return self._skinned.drawables(views)
+                mod = self._skinned_mod
+                cls = getattr(mod, "SkinnedCharacters", None) or mod.CharacterRenderer
+                self._skinned = cls(self.renderer)
+            draw = getattr(self._skinned, "drawables", None) or self._skinned.frame
+            return draw(views)
         from ..game.camera import FIRST_PERSON
         from ..render.renderer import MeshInstance
 

@@ -38,6 +38,9 @@ IK state restarts). ``set_settings(row, s)`` swaps in another settings object. R
 added with ``add`` (before or between updates; adding a row to a group restarts that group's
 playback, so add the characters at setup).
 
+For the app: ``player_animation(scene, world)`` / ``CharacterAnimation.for_player``,
+``names``, ``group`` (the player's AnimatorGroup), ``foot_ik_settings(row)``, ``set_debug``.
+
 Debug view (F3): ``debug = True`` makes every FootIK record its geometry; ``debug_lines()``
 returns ``(lines (M, 2, 3), colors (M, 4))`` float32 world-space segments for the renderer's
 ``FrameView.lines`` / ``line_colors`` (:mod:`anima_app.anim.foot_ik_debug`).
@@ -429,6 +432,33 @@ class CharacterAnimation:
         """World matrices (K, 4, 4) of rows (K,) for the next update."""
         self._world[np.atleast_1d(rows)] = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
 
+    # ---- what the app's HUD and inspector read ------------------------------------------------
+    player_row = 0
+
+    @property
+    def names(self) -> list[str]:
+        """A display name per row: its model's name (the player's is "player")."""
+        return ["player" if r == 0 else f"{self.model_of(r).name} {r}" for r in range(len(self))]
+
+    @property
+    def group(self) -> AnimatorGroup:
+        """The player's (row 0's) AnimatorGroup."""
+        return self.animator(0)[0]
+
+    def foot_ik_settings(self, row: int) -> FootIKSettings:
+        return self.settings(row)
+
+    def set_debug(self, on: bool) -> None:
+        self.debug = on
+
+    @classmethod
+    def for_player(cls, scene_def, world, model: str = "characters/cowboy.glb",
+                   animator: str = "animators/player.json", settings=None) -> CharacterAnimation:
+        """The player's animation (row 0): the cowboy, player.json, its foot-IK settings."""
+        anim = cls(world)
+        anim.add(model, animator, settings)
+        return anim
+
     # ---- debug view ---------------------------------------------------------------------------
     @property
     def debug(self) -> bool:
@@ -453,3 +483,8 @@ class CharacterAnimation:
         if not segs:
             return np.zeros((0, 2, 3), np.float32), np.zeros((0, 4), np.float32)
         return np.concatenate(segs), np.concatenate(cols)
+
+
+def player_animation(scene_def, world) -> CharacterAnimation:
+    """The player's CharacterAnimation (what the app builds its session with)."""
+    return CharacterAnimation.for_player(scene_def, world)
