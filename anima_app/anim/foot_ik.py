@@ -55,6 +55,7 @@ UP = np.array([0.0, 1.0, 0.0])
 FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
+FK_HIPS_FREE = 0.01  # m per frame of the animated hips' own vertical move the damper lets through
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -271,6 +272,7 @@ class FootIK:
         self.hips_y = np.zeros(n)  # thesis: smoothed hips height (world); full: the hips offset
         self.hips_v = np.zeros(n)
         self.prev_root_xz = np.zeros((n, 2))
+        self.prev_fk_h = np.zeros(n)  # the animated hips' height above the root, last frame
         self.locked = np.zeros(F, dtype=bool)
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
@@ -774,7 +776,14 @@ class FootIK:
         else:
             self._ahead = None
         h_target = base - drop
-        prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy, 0.0))
+        # the pelvis damper takes the controller's pop, and the part of the animation's own
+        # hips move beyond 1 cm in the frame (a blend that jumps when the speed drops), into
+        # the offset, which then eases back
+        fk_h = fr.hips_ws_y - fr.root
+        d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h)
+        self.prev_fk_h[:] = fk_h
+        excess = np.sign(d_fk) * np.maximum(np.abs(d_fk) - FK_HIPS_FREE, 0.0)
+        prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0))
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
         hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt

@@ -19,7 +19,9 @@ of the mesh's footprint, :mod:`anima_app.anim.grounding`), per method:
   its IK weight curve is <= 0.05): mean, p95 of |gap|, and the deepest penetration;
 - planted-foot slide: per stance run, the largest horizontal travel of the sole's centre
   (median, p95, max over the runs);
-- the largest frame-to-frame change of the hips' world height;
+- the hips' jump: the largest change, from one 1/60 s frame to the next, of how far the
+  hips' world height moves in a frame (a pop of d shows as d; climbing stairs steadily, at
+  whatever speed, as about 0), and the largest move in one frame (``hips_step_max_cm``);
 - the distance between the knees in Idle (the smallest over the Idle frames), flat and uneven;
 - foot-IK time per character per frame (median of the solve with one character, and with
   ``--batch`` characters replaying the recorded stairs frames), and casts per foot per frame.
@@ -111,6 +113,9 @@ class RouteDriver:
         self.k = math.radians(CameraSettings().mouse_deg_per_px)
         self.pause_left = self.wp[0][1] if len(self.wp) > 1 else stand
         self.done = False
+        self.blocked = False  # gave up: no progress toward the waypoint for 3 s
+        self._best = math.inf
+        self._since = 0
 
     def state(self, step: int) -> InputState:
         s = self.session
@@ -123,10 +128,19 @@ class RouteDriver:
         target, pause = self.wp[self.j]
         pos = s.player_position
         d = target[[0, 2]] - pos[[0, 2]]
-        if float(np.hypot(*d)) < self.reach:
+        dist = float(np.hypot(*d))
+        if dist < self.reach:
             self.j += 1
             self.pause_left = pause
+            self._best, self._since = math.inf, 0
             return InputState(step=step)
+        if dist < self._best - 0.05:
+            self._best, self._since = dist, 0
+        else:
+            self._since += 1
+            if self._since * s.dt > 3.0:
+                self.done = self.blocked = True
+                return InputState(step=step)
         want = math.atan2(d[0], d[1])
         turn = max(-self.max_turn, min(self.max_turn, wrap_angle(want - s.camera.yaw)))
         return InputState(step=step, keys=frozenset({"W"}), mouse_delta=(-turn / self.k, 0.0))
@@ -203,7 +217,7 @@ class _Recorder:
 
 
 def _figures(rows: list[dict]) -> dict:
-    gaps, slides, jumps = [], [], []
+    gaps, slides, jumps, steps_ = [], [], [], []
     by_scn: dict[str, list[dict]] = {}
     for r in rows:
         by_scn.setdefault(r["scenario"], []).append(r)
@@ -217,13 +231,18 @@ def _figures(rows: list[dict]) -> dict:
         gp = np.array([r["gap"] for r in rs])
         g = gp[st]
         gaps.append(g)
-        per_scn[name] = float(np.nanmean(g)) * 100 if len(g) else math.nan
+        per_scn[name] = {"gap_mean_cm": float(np.nanmean(g)) * 100 if len(g) else math.nan,
+                         "gap_mean_abs_cm": float(np.nanmean(np.abs(g))) * 100 if len(g) else math.nan,
+                         "deepest_cm": float(np.nanmin(g)) * 100 if len(g) else math.nan}
         cen = np.array([r["centre"] for r in rs])
         for k in range(2):
             slides.append(stance_slides(cen[:, k], st[:, k]))
         hips = np.array([r["hips"] for r in rs])
-        if len(hips) > 1:
-            jumps.append(np.max(np.abs(np.diff(hips))))
+        if len(hips) > 2:
+            dh = np.diff(hips)
+            jumps.append(np.max(np.abs(np.diff(dh))))  # the per-frame motion changing at once
+            steps_.append(np.max(np.abs(dh)))
+            per_scn[name]["hips_jump_cm"] = float(jumps[-1]) * 100
         idle = np.array([r["idle"] for r in rs])
         if name.startswith("idle") and np.any(idle):
             kd = np.array([r["knee_d"] for r in rs])[idle]
@@ -235,16 +254,18 @@ def _figures(rows: list[dict]) -> dict:
     casts = np.array([r["casts"] for r in rows])
     return {
         "gap_mean_cm": sgap["mean"] * 100, "gap_p95_cm": sgap["p95_abs"] * 100,
+        "gap_mean_abs_cm": float(np.nanmean(np.abs(g))) * 100 if len(g) else math.nan,
         "penetration_cm": max(0.0, -sgap["min"]) * 100, "float_max_cm": sgap["max"] * 100,
         "stance_frames": sgap["n"],
         "slide_median_cm": float(np.median(sl) * 100) if len(sl) else math.nan,
         "slide_p95_cm": float(np.percentile(sl, 95) * 100) if len(sl) else math.nan,
         "slide_max_cm": float(np.max(sl) * 100) if len(sl) else math.nan, "stances": int(len(sl)),
         "hips_jump_cm": float(np.max(jumps) * 100) if jumps else math.nan,
+        "hips_step_max_cm": float(np.max(steps_) * 100) if steps_ else math.nan,
         "knee_idle": knee,
         "us_per_char": float(np.median(us)), "us_p95": float(np.percentile(us, 95)),
         "casts_per_foot": float(np.mean(casts) / 2.0),
-        "gap_mean_cm_by_scenario": per_scn,
+        "by_scenario": per_scn,
     }
 
 
@@ -378,6 +399,7 @@ def run_bench(scene_path: str, model: str, animator: str, names=None, max_second
             if driver.done:
                 break
         log(f"  {sc.name}: {step + 1} steps, ends at {np.round(session.player_position, 2).tolist()}"
+            + (" (blocked: no progress for 3 s)" if driver.blocked else "")
             + ("" if driver.done else " (time cap: the route was not finished)"))
     wall = time.perf_counter() - t_start
     figures = {"methods": {m: _figures(rec.rows[m]) for m in anim.methods}, "scenarios": [s.name for s in chosen],
@@ -403,8 +425,8 @@ def _check(fig: dict) -> dict:
         out["time_batch"] = bool(b) and b["us_per_char"] <= TARGETS["us_per_char"]
     M = fig["methods"]
     if all(m in M for m in ("none", "raycast", "thesis")):
-        def better(a, b):
-            return (abs(M[a]["gap_mean_cm"]) < abs(M[b]["gap_mean_cm"])) and M[a]["gap_p95_cm"] < M[b]["gap_p95_cm"]
+        def better(a, b):  # mean |gap| and p95 |gap| (a signed mean lets floating and sinking cancel)
+            return M[a]["gap_mean_abs_cm"] < M[b]["gap_mean_abs_cm"] and M[a]["gap_p95_cm"] < M[b]["gap_p95_cm"]
         out["thesis_beats_raycast"] = better("thesis", "raycast")
         out["raycast_beats_none"] = better("raycast", "none")
     return out
@@ -415,12 +437,13 @@ def run(args: argparse.Namespace) -> dict:
     print("anima bench footik: driving the player (one row per method) ...")
     fig = run_bench(args.scene, args.model, args.animator, names, args.max_seconds, args.batch, args.plot or None)
     M = fig["methods"]
-    headers = ["method", "gap mean cm", "p95 |gap| cm", "deepest cm", "slide med/p95/max cm", "hips jump cm",
-               "knee idle flat/uneven cm", "us/char (1)", "casts/foot"]
+    headers = ["method", "gap mean cm", "mean |gap| cm", "p95 |gap| cm", "deepest cm", "slide med/p95/max cm",
+               "hips jump cm", "knee idle flat/uneven cm", "us/char (1)", "casts/foot"]
     rows = []
     for m, f in M.items():
         k = f["knee_idle"]
-        rows.append([m, f"{f['gap_mean_cm']:.2f}", f"{f['gap_p95_cm']:.2f}", f"{-f['penetration_cm']:.2f}",
+        rows.append([m, f"{f['gap_mean_cm']:.2f}", f"{f['gap_mean_abs_cm']:.2f}", f"{f['gap_p95_cm']:.2f}",
+                     f"{-f['penetration_cm']:.2f}",
                      f"{f['slide_median_cm']:.2f}/{f['slide_p95_cm']:.2f}/{f['slide_max_cm']:.2f}",
                      f"{f['hips_jump_cm']:.2f}",
                      f"{k.get('idle_flat', {}).get('min_cm', math.nan):.1f}/"
@@ -432,9 +455,14 @@ def run(args: argparse.Namespace) -> dict:
         b = fig["batch"]
         print(f"batched foot IK (full), {b['n']} characters: {b['us_per_char']:.1f} us per character per frame, "
               f"{b['casts_per_foot']:.2f} casts per foot")
-    sc_names = list(next(iter(M.values()))["gap_mean_cm_by_scenario"])
-    print(format_table(["scenario"] + list(M), [[s] + [f"{M[m]['gap_mean_cm_by_scenario'].get(s, math.nan):.2f}"
-                                                       for m in M] for s in sc_names]))
+    sc_names = list(next(iter(M.values()))["by_scenario"])
+
+    def cell(m, s):
+        d = M[m]["by_scenario"].get(s, {})
+        return (f"{d.get('gap_mean_abs_cm', math.nan):.2f} / {d.get('deepest_cm', math.nan):.1f} / "
+                f"{d.get('hips_jump_cm', math.nan):.1f}")
+    print("per scenario: mean |gap| / deepest / hips jump, cm")
+    print(format_table(["scenario"] + list(M), [[s] + [cell(m, s) for m in M] for s in sc_names]))
     fig["checks"] = _check(fig)
     checks = ", ".join(f"{k} {'ok' if v else 'MISSED'}" for k, v in fig["checks"].items())
     print("targets (full) and orderings:", checks)
