@@ -110,8 +110,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default=DEFAULT_SCENE, help=f"scene file (default {DEFAULT_SCENE})")
     add_camera_options(parser)
     add_output_options(parser)
+    from .shot_character import add_character_options
     from .shot_script import add_script_options
 
+    add_character_options(parser)
     add_script_options(parser)
 
 
@@ -179,6 +181,12 @@ def render_view_to_png(hr: HeadlessRenderer, view: FrameView, out: str | Path) -
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "character", None) and getattr(args, "script", None):
+        raise AnimaError("anima shot: --character and --script cannot be used together")
+    if getattr(args, "character", None):
+        from .shot_character import run_character
+
+        return run_character(args)
     if getattr(args, "script", None):
         from .shot_script import run_script
 

@@ -13,8 +13,8 @@ presses leave it, or starting in ``--camera`` (F1 presses then cycle on from it)
 ``N``, ``A,B,C`` or ``START:STOP:STEP`` (STOP included). Several frames write one PNG each
 (``OUT_0030.png``), or with ``--strip`` one image with the frames side by side.
 
-The characters (the player and the townsfolk) are drawn from the session's
-``character_views()`` by the skinned-character renderer.
+The characters (the player and ``--npcs`` townsfolk) are drawn from the session's
+``character_views()`` by the skinned-character renderer (``render/skinned.py``).
 """
 
 from __future__ import annotations
@@ -104,36 +104,28 @@ def strip_image(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
     return out
 
 
-def character_drawables(hr, views) -> list:
-    """The renderer's drawables of the session's character views (the skinned renderer)."""
-    if not views:
-        return []
-    from ..render import skinned
-
-    return skinned.drawables_for(hr.renderer, views)
-
-
-def render_session_frame(hr, scene_render, session, alpha: float = 1.0) -> np.ndarray:
-    """One frame of ``session`` from its camera, (H, W, 3) uint8."""
+def render_session_frame(hr, scene_render, session, chars=None, alpha: float = 1.0) -> np.ndarray:
+    """One frame of ``session`` from its camera, (H, W, 3) uint8; ``chars`` (a
+    :class:`~anima_app.render.skinned.CharacterRenderer`) draws its characters."""
     pose = session.camera_pose(alpha)
     near, far = clip_planes(pose.eye, scene_render.bounds)
     cam = pose.view(hr.target.aspect, near=near, far=far)
-    chars = character_drawables(hr, session.character_views(alpha))
-    return hr.render(scene_render.frame_view(cam, characters=chars))
+    views = session.character_views(alpha)
+    drawn = chars.frame(views) if chars is not None and views else []
+    return hr.render(scene_render.frame_view(cam, characters=drawn))
 
 
-def make_session(scene, camera: int | None, npcs: int = 0):
-    """The game session a scripted shot runs (the player, ``npcs`` townsfolk)."""
+def make_session(scene, camera: int | None, npcs: int = 0, animate: bool = True):
+    """The game session a scripted shot runs: the animated player and ``npcs`` townsfolk."""
+    from ..game.animation import player_animation
     from ..game.camera import CameraMode
     from ..game.session import GameSession
+    from ..physics.world import PhysicsWorld
 
     mode = None if camera is None else CameraMode(camera)
-    session = GameSession(scene, camera_mode=mode)
-    if npcs:
-        from ..game.npc import add_townsfolk
-
-        add_townsfolk(session, npcs)
-    return session
+    world = PhysicsWorld.from_scene(scene)
+    anim = player_animation(scene, world) if animate else None
+    return GameSession(scene, world=world, camera_mode=mode, animation=anim, npcs=npcs)
 
 
 def run_script(args: argparse.Namespace) -> int:
@@ -161,12 +153,14 @@ def run_script(args: argparse.Namespace) -> int:
     images: list[np.ndarray] = []
     with HeadlessRenderer(size, samples) as hr:
         from ..render.scene_render import SceneRender
+        from ..render.skinned import CharacterRenderer
 
         scene_render = SceneRender.upload(hr.renderer, scene)
+        chars = CharacterRenderer(hr.renderer)
         for f in frames:
             while session.steps < f:
                 session.step(inputs.state(session.steps))
-            images.append(render_session_frame(hr, scene_render, session))
+            images.append(render_session_frame(hr, scene_render, session, chars))
     w, h = size
     if args.strip and len(images) > 1:
         written = [save_png(strip_image(images), out)]
