@@ -4,6 +4,7 @@
     anima shot --script walk.json --frames 30,60,90 --out walk.png         # walk_0030.png ...
     anima shot --script walk.json --frames 30,60,90 --strip --out strip.png
     anima shot --script walk.json --frames 0:240:60 --camera foot --out foot.png
+    anima shot --script stairs.json --spawn -20,0,-15,90 --npcs 8 --frames 60 --out stairs.png
 
 The session (:class:`~anima_app.game.session.GameSession`) runs from the input script
 (docs/input-script.md) one fixed 60 Hz step at a time, exactly as the window would; after
@@ -44,6 +45,8 @@ def add_script_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--strip", action="store_true", help="several frames: one image, side by side")
     g.add_argument("--npcs", metavar="N", default="0",
                    help="townsfolk walking the scene's routes (default 0)")
+    g.add_argument("--spawn", metavar="X,Y,Z,YAW", default=None,
+                   help="where the player starts: feet and yaw in degrees (default: the scene's spawn)")
 
 
 def parse_frames(text: str | None, default: int) -> list[int]:
@@ -67,6 +70,18 @@ def parse_frames(text: str | None, default: int) -> list[int]:
     if max(frames) > MAX_FRAMES:
         raise AnimaError(f"--frames: at most {MAX_FRAMES} steps, got {max(frames)}")
     return sorted(set(frames))
+
+
+def parse_spawn(text) -> tuple | None:
+    if text is None:
+        return None
+    try:
+        v = [float(p) for p in str(text).split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 4 or not all(np.isfinite(v)):
+        raise AnimaError(f"--spawn: expected X,Y,Z,YAW (feet in metres, yaw in degrees), got {text!r}")
+    return (np.array(v[:3]), v[3])
 
 
 def parse_npcs(text) -> int:
@@ -115,7 +130,7 @@ def render_session_frame(hr, scene_render, session, chars=None, alpha: float = 1
     return hr.render(scene_render.frame_view(cam, characters=drawn))
 
 
-def make_session(scene, camera: int | None, npcs: int = 0, animate: bool = True):
+def make_session(scene, camera: int | None, npcs: int = 0, animate: bool = True, spawn=None):
     """The game session a scripted shot runs: the animated player and ``npcs`` townsfolk."""
     from ..game.animation import player_animation
     from ..game.camera import CameraMode
@@ -125,7 +140,7 @@ def make_session(scene, camera: int | None, npcs: int = 0, animate: bool = True)
     mode = None if camera is None else CameraMode(camera)
     world = PhysicsWorld.from_scene(scene)
     anim = player_animation(scene, world) if animate else None
-    return GameSession(scene, world=world, camera_mode=mode, animation=anim, npcs=npcs)
+    return GameSession(scene, world=world, camera_mode=mode, animation=anim, npcs=npcs, spawn=spawn)
 
 
 def run_script(args: argparse.Namespace) -> int:
@@ -149,7 +164,7 @@ def run_script(args: argparse.Namespace) -> int:
     camera = None if args.camera is None else CAMERAS[args.camera]
     out = Path(args.out)
     scene = load_scene(scene_file)
-    session = make_session(scene, camera, npcs)
+    session = make_session(scene, camera, npcs, spawn=parse_spawn(getattr(args, "spawn", None)))
     images: list[np.ndarray] = []
     with HeadlessRenderer(size, samples) as hr:
         from ..render.scene_render import SceneRender
