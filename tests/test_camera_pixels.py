@@ -108,7 +108,7 @@ def test_f1_views_each_show_what_they_should(scene, world, gfx):
     assert [m for m in shots] == [THIRD_PERSON, FIRST_PERSON, FOOT_VIEW]
     assert len(shots[THIRD_PERSON]) == 2, "F1 a third time returns to third person"
     # third person: the whole character, head to boots, in the middle
-    for img, mask, pose, _ in shots[THIRD_PERSON]:
+    for _img, mask, _pose, _ in shots[THIRD_PERSON]:
         ys, xs = np.nonzero(mask)
         assert mask.mean() > 0.01 and abs(xs.mean() - SIZE[0] / 2) < 0.1 * SIZE[0]
         assert ys.max() - ys.min() > 0.3 * SIZE[1], "tall in the frame: head to boots"
