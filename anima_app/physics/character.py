@@ -205,15 +205,15 @@ class ControllerSettings:
 
 # columns of CharacterBodies.state
 _POS, _VEL, _NRM = slice(0, 3), slice(3, 6), slice(6, 9)
-_VSPEED, _GROUNDED, _SLIDING, _FLAGS, _STEP = 9, 10, 11, 12, 13
-STATE_WIDTH = 14
+_VSPEED, _GROUNDED, _SLIDING, _FLAGS, _STEP, _SETTLED = 9, 10, 11, 12, 13, 14
+STATE_WIDTH = 15
 _ROW_BYTES = STATE_WIDTH * 8
 
 
 class CharacterBodies:
     """Per-character controller state, one row per character (struct of arrays).
 
-    All of it lives in one float64 matrix ``state`` (N, 14), so a batch of moves reads and
+    All of it lives in one float64 matrix ``state`` (N, 15), so a batch of moves reads and
     writes it in one go; the named fields are views of its columns:
 
     - ``position`` (N, 3) feet, world (view, writable);
@@ -222,7 +222,10 @@ class CharacterBodies:
     - ``vertical_speed`` (N,) the game's vertical speed, gravity and jumps (view, writable);
     - ``step_dy`` (N,) the last move's vertical step, m (view);
     - ``grounded``, ``sliding`` (N,) bool and ``flags`` (N,) uint8 (SIDES / ABOVE / BELOW):
-      computed from their columns on access (copies).
+      computed from their columns on access (copies);
+    - column 14: 1 when the last move asked to stay put (no planar translation, at most the
+      gravity step) and made none, on walkable ground: the next such move is skipped (the
+      same rapier call in the same static world would give the same answer).
 
     Rows are added with :meth:`add`, which replaces ``state``: hold indices, not views,
     across an ``add``.
@@ -239,7 +242,7 @@ class CharacterBodies:
         return self.state.shape[0]
 
     def raw(self) -> memoryview:
-        """The state's bytes (writable; rows of 14 little-endian float64), for the move loop."""
+        """The state's bytes (writable; rows of 15 little-endian float64), for the move loop."""
         st = self.state
         if self._raw is None or self._raw_of is not st:
             if not (st.flags.c_contiguous and st.flags.writeable and st.dtype == np.dtype("<f8")):
@@ -367,6 +370,7 @@ class CharacterController:
         self.redone = 0    # moves redone without autostep
         self.rays = 0      # ground rays cast
         self.unsunk = 0    # moves redone because the snap sank the capsule into the ground
+        self.resting = 0   # moves skipped: standing still on the ground (no rapier call)
 
     @staticmethod
     def _rapier(s: ControllerSettings, autostep, snap: bool = True):
@@ -463,8 +467,14 @@ class CharacterController:
         (qp, cast_ray, Ray, shape, filt, move_shape, evs, cb, cy, reach, cos_slope, tan_slope,
          unpack_from, pack_into) = self._hot
         for k, off in enumerate(offsets):
-            x, y, z, _, _, _, n0x, n0y, n0z, vspeed, was, _, _, _ = unpack_from(buf, off)
+            x, y, z, _, _, _, n0x, n0y, n0z, vspeed, was, _, flags0, _, settled = unpack_from(buf, off)
             dx, dy, dz = trl[k]
+            if settled and dx == 0.0 and dz == 0.0 and -STICK_DROP < dy <= 0.0:
+                # the last move asked to stay put and did not move, on walkable ground: rapier,
+                # given the same pose and translation in a static world, would repeat it
+                self.resting += 1
+                pack_into(buf, off, x, y, z, 0.0, 0.0, 0.0, n0x, n0y, n0z, vspeed, 1.0, 0.0, flags0, 0.0, 1.0)
+                continue
             if was and -STICK_DROP < dy < 0.0:
                 # a grounded character's gravity step: dropped (snapping keeps it on the
                 # ground); with it rapier's move stalls now and then (docs/physics.md)
@@ -562,7 +572,9 @@ class CharacterController:
                     step = ay - follow if (g0 == n0x and g1 == n0y and g2 == n0z) else ay - _follow(
                         g0, g1, g2, ax, az, tan_slope)
             pack_into(buf, off, px, py, pz, ax * inv_dt, ay * inv_dt, az * inv_dt, *gn, vspeed,
-                      1.0 if walkable else 0.0, 1.0 if on_ground and not walkable else 0.0, float(flags), step)
+                      1.0 if walkable else 0.0, 1.0 if on_ground and not walkable else 0.0, float(flags), step,
+                      1.0 if (walkable and ax == 0.0 and ay == 0.0 and az == 0.0 and dx == 0.0 and dz == 0.0
+                              and dy <= 0.0) else 0.0)
 
 
 def _follow(nx: float, ny: float, nz: float, ax: float, az: float, tan_slope: float) -> float:
