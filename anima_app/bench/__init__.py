@@ -20,6 +20,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "animator": ("anima_app.bench.animator", "animator update: microseconds per character (player.json)"),
     "controller": ("anima_app.bench.controller", "character controller moves on the test scene (us per move)"),
     "footik": ("anima_app.bench.footik", "foot-IK grounding per method on the test scene's routes, and its cost"),
+    "crowd": ("anima_app.bench.crowd", "N animated glTF characters (instanced GPU skinning), frame time"),
 }
 
 

@@ -343,8 +343,9 @@ class GameSession:
         views = []
         for row in range(min(len(anim), len(world))):
             hide = anim.head_joints_of(row) if row == self.player.row and self.camera.mode == FIRST_PERSON else ()
-            js = self.player_joints_ms if row == self.player.row and self.player_joints_ms is not None \
-                else anim.joints_ms(row)
+            js = anim.joints_ms(row)
+            if row == self.player.row and self.player_joints_ms is not None:
+                js = self.player_joints_ms          # the player's pose after aim IK
             views.append(CharacterView(world[row], js, hide, anim.model_of(row)))
         return views
 
