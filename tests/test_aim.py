@@ -13,6 +13,7 @@ from anima_app.anim.controller import AnimatorDef
 from anima_app.assets.gltf import load_gltf
 from anima_app.errors import AssetError
 from anima_app.game.aim import ArmAim, barrel_errors, camera_target, revolvers_of
+from anima_app.game.animation import CharacterAnimation
 from anima_app.game.camera import CameraMode
 from anima_app.game.session import GameSession
 from anima_app.physics.world import PhysicsWorld
@@ -39,35 +40,11 @@ def cowboy():
     return m, ClipBank.build(m.clips, m.skeleton), AnimatorDef.load(scene_path("animators/player.json"))
 
 
-class Animated:
-    """The player's animation for these tests: the real animator (player.json on the
-    cowboy), in the shape the session drives (apply, update, joints_ms, eye_ms)."""
-
-    def __init__(self, cowboy):
-        self.model, bank, defn = cowboy
-        self.group = AnimatorGroup(defn, bank, 1)
-        sk = self.model.skeleton
-        self.head_joints = (sk.index("Head"),)
-        self._eyes = [sk.index("LeftEye"), sk.index("RightEye")]
-
-    def apply(self, row, params):
-        g = self.group
-        g.set_float("speed", params.speed)
-        g.set_float("velocity_x", params.velocity_x)
-        g.set_float("velocity_z", params.velocity_z)
-        g.set_float("vertical_speed", params.vertical_speed)
-        g.set_bool("grounded", params.grounded)
-        g.set_bool("aim_left", params.aim_left)
-        g.set_bool("aim_right", params.aim_right)
-
-    def update(self, dt):
-        self.group.update(dt)
-
-    def joints_ms(self, row):
-        return self.group.model_matrices[row]
-
-    def eye_ms(self, row):
-        return self.group.model_matrices[row][self._eyes, :3, 3].mean(axis=0)
+def animated(world):
+    """The player's animation: the cowboy played by player.json, with its foot IK."""
+    anim = CharacterAnimation(world)
+    anim.add("characters/cowboy.glb", "animators/player.json")
+    return anim
 
 
 def ray_target(world, session):
@@ -142,7 +119,7 @@ def test_barrel_points_within_3_degrees_of_the_camera_target(scene, world, cowbo
     """Right button held, then both: the camera looks around (yaw, pitch, at the stairs, the
     sand, the sky) and the character strafes; once the arm is up (the raise has faded in),
     each raised barrel lies within 3 degrees of the line to what the camera centre looks at."""
-    s = GameSession(scene, world=world, spawn=((-12.0, 0.0, -9.0), 180.0), animation=Animated(cowboy),
+    s = GameSession(scene, world=world, spawn=((-12.0, 0.0, -9.0), 180.0), animation=animated(world),
                     camera_mode=mode)
     script = (Script().button("right", 10, 400).button("left", 200, 400)
               .turn(60, 25).pitch(90, 12).turn(120, -60).pitch(150, -25).hold("D", 160, 230)
@@ -167,13 +144,24 @@ def test_barrel_points_within_3_degrees_of_the_camera_target(scene, world, cowbo
 
 
 def test_without_aim_the_arm_is_as_animated(scene, world, cowboy):
-    s = GameSession(scene, world=world, spawn=((0.0, 0.0, 3.0), 0.0), animation=Animated(cowboy))
+    s = GameSession(scene, world=world, spawn=((0.0, 0.0, 3.0), 0.0), animation=animated(world))
     s.run(Script().hold("W", 0, 30).build(), 40)
     assert not s.aim.active and s.aim.weights == (0.0, 0.0)
-    assert np.array_equal(s.player_joints_ms, s.animation.joints_ms(0))
-    # the raise fades in over the aim layers' 0.15 s, not at once
-    s.run(Script().button("right", 40, 100).build(), 6)
-    assert 0.0 < s.aim.weights[1] < 1.0
+    assert s.aim.error_deg.min() > 10.0, "the arms hang as animated, not aimed"
+    # the raise fades in with the aim layer (0.15 s), not at once; the aim follows the weight
+    s.run(Script().button("right", 40, 100).build(), 4)
+    assert 0.0 < s.aim.weights[1] < 1.0 and s.aim.weights[0] == 0.0
+    s.run(Script().button("right", 40, 100).build(), 20)
+    assert s.aim.weights[1] == 1.0 and s.aim.error_deg[1] < 0.1 and s.aim.on_target
+
+
+def test_reticle_is_the_camera_target_on_screen(scene, world, cowboy):
+    s = GameSession(scene, world=world, spawn=((0.0, 0.0, 3.0), 0.0), animation=animated(world))
+    s.run(Script().button("right", 0, 60).pitch(5, -10).build(), 30)
+    x, y = s.reticle_px((1280, 720))
+    assert x == pytest.approx(640.0, abs=0.5) and y == pytest.approx(360.0, abs=0.5)
+    # looking down ahead: the ray meets the red platform's side, 6.4 m out
+    assert s.aim.hit and s.aim.target_ws[2] == pytest.approx(6.0, abs=1e-3) and 0.0 < s.aim.target_ws[1] < 0.45
 
 
 def test_camera_target_hits_the_scene_or_the_far_distance(world):

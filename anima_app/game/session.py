@@ -21,8 +21,9 @@ One step, in order:
 5. landing and ceilings stop the vertical speed (``Player.end_step``);
 6. the animator's parameters are read from the move (``Player.animator_params``) and, with
    an ``animation`` (a :class:`~anima_app.game.animation.CharacterAnimation`), handed to
-   the animator, which advances the poses of every character and fits their feet to the
-   ground (given the characters' world matrices and the controller's vertical steps);
+   the animator, which advances the poses of every character (the townsfolk too) and fits
+   their feet to the ground (given the characters' world matrices and the controller's
+   vertical steps);
 7. the camera follows the player (first person: the eye between the animated eyes); aim IK
    (:mod:`anima_app.game.aim`) turns the raised arms so the revolvers point at what the
    camera centre looks at (``aim``: the HUD's reticle state);
@@ -55,6 +56,8 @@ if TYPE_CHECKING:
 
 SIM_DT = 1.0 / 60.0
 ESCAPE_KEY = "ESCAPE"
+TOWNSFOLK_ANIMATOR = "animators/townsfolk.json"
+AIM_LAYERS = ("LeftArmAim", "RightArmAim")
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,7 +96,7 @@ class GameSession:
     def __init__(self, scene, settings: GameSettings | None = None, world: PhysicsWorld | None = None,
                  dt: float = SIM_DT, on_escape: Callable[[], None] | None = None,
                  spawn: tuple | None = None, animation: CharacterAnimation | None = None,
-                 camera_mode: CameraMode | None = None):
+                 camera_mode: CameraMode | None = None, npcs: int = 0):
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be > 0, got {dt}")
         self.scene = scene
@@ -123,9 +126,15 @@ class GameSession:
         self.townsfolk: Townsfolk | None = None
         self.aim = AimState()
         self.aim_weights = np.zeros(2)          # left, right: the raise fading in and out
+        self._aim_ramp = np.zeros(2)
         self.arm_aim: ArmAim | None = None
+        self._aim_layers: list[int] | None = None
         self.player_joints_ms: np.ndarray | None = None   # the player's pose after aim IK
         self.animation = animation
+        if npcs:
+            from .npc import add_townsfolk
+
+            add_townsfolk(self, int(npcs))      # rows 1..npcs (and their animation rows)
         if animation is not None:
             animation.apply(0, self.params)
             animation.update(self.dt, world=self.character_matrices(1.0), step_dy=self.bodies.step_dy)
@@ -156,6 +165,16 @@ class GameSession:
         self.prev_facing = facing.copy()
         self.prev_position = self.bodies.position.copy()
         self._translations = np.zeros((n, 3))
+        anim = getattr(self, "animation", None)
+        if anim is not None and len(anim) <= int(folk.rows.min()):
+            # their animation rows: the townsfolk controller on each one's character
+            for row, spec in zip(folk.rows.tolist(), folk.specs):
+                if len(anim) != row:
+                    raise ValueError(f"the animation has {len(anim)} rows; townsperson row {row} cannot follow")
+                anim.add(f"characters/{spec.model}.glb", TOWNSFOLK_ANIMATOR)
+            self._townsfolk_params(folk)
+            if self.steps:
+                anim.update(self.dt, world=self.character_matrices(1.0), step_dy=self.bodies.step_dy)
 
     # ---- simulation ------------------------------------------------------------------------
     @property
@@ -195,6 +214,8 @@ class GameSession:
         player.end_step(bodies)
         if folk is not None:
             folk.end_step(bodies)
+            if self.animation is not None:
+                self._townsfolk_params(folk)
         # 6. animator parameters, the animator
         self.params = player.animator_params(bodies, dt)
         if self.animation is not None:
@@ -209,23 +230,51 @@ class GameSession:
             self.on_escape()
         self.steps += 1
 
+    def _townsfolk_params(self, folk: Townsfolk) -> None:
+        """The townsfolk animator's parameters of every townsperson (speed, pause, grounded)."""
+        speed, pause = folk.params(self.bodies)
+        grounded = self.bodies.grounded[folk.rows]
+        apply = self.animation.apply
+        for k, row in enumerate(folk.rows.tolist()):
+            apply(row, {"speed": float(speed[k]), "pause": bool(pause[k]), "grounded": bool(grounded[k])})
+
+    def _aim_layer_weights(self) -> np.ndarray | None:
+        """The player's aim layers' weights (left, right) from its animator, if it has them."""
+        get = getattr(self.animation, "animator", None)
+        if get is None:
+            return None
+        group, k = get(self.player.row)
+        if self._aim_layers is None:
+            names = [la.name for la in group.defn.layers]
+            self._aim_layers = [names.index(n) for n in AIM_LAYERS if n in names]
+        if len(self._aim_layers) != 2:
+            return None
+        return group.layer_weights[k, self._aim_layers]
+
     def _aim(self, dt: float) -> None:
         """The aim state of this step and, with an animated player, aim IK on its pose."""
         player = self.player
         held = np.array([player.aim_left, player.aim_right], dtype=np.float64)
         w = self.aim_weights
-        w += np.clip(held - w, -dt / AIM_FADE_S, dt / AIM_FADE_S)
+        layers = None if self.animation is None else self._aim_layer_weights()
+        if layers is not None:
+            w[:] = layers                      # the raise as the animator fades it in and out
+        else:                                  # no animator: the same 0.15 s smoothstep fade
+            r = self._aim_ramp
+            r += np.clip(held - r, -dt / AIM_FADE_S, dt / AIM_FADE_S)
+            w[:] = r * r * (3.0 - 2.0 * r)
         cam = self.camera.current
         target, hit, dist = camera_target(self.world, cam.eye, cam.forward)
         muzzles = barrels = err = None
         if self.animation is not None:
-            js = np.array(self.animation.joints_ms(0), dtype=np.float64)
+            js = self.animation.joints_ms(player.row)
+            if not (isinstance(js, np.ndarray) and js.flags.writeable and js.dtype == np.float64):
+                js = np.array(js, dtype=np.float64)   # aim IK writes into the pose
             if self.arm_aim is not None:
                 i = player.row
                 m = facing_matrix(self.bodies.position[i], float(self.facing[i]))
                 target_ms = m[:3, :3].T @ (target - m[:3, 3])
-                # the smoothstep of the aim layers' fade
-                self.arm_aim.apply(js, target_ms, w * w * (3.0 - 2.0 * w))
+                self.arm_aim.apply(js, target_ms, w)
                 mz, fw = self.arm_aim.barrels(js)
                 muzzles = mz @ m[:3, :3].T + m[:3, 3]
                 barrels = fw @ m[:3, :3].T
@@ -233,6 +282,20 @@ class GameSession:
             self.player_joints_ms = js
         self.aim = AimState(player.aim_left, player.aim_right, target, hit, dist, (0.0, 0.0),
                             (float(w[0]), float(w[1])), muzzles, barrels, err)
+
+    def reticle_px(self, size: tuple[int, int], alpha: float = 1.0) -> tuple[float, float] | None:
+        """Where the HUD draws the reticle in a ``size`` (W, H) frame: the aim target seen
+        from the camera, in pixels from the top left (None behind the camera)."""
+        t = self.aim.target_ws
+        if t is None:
+            return None
+        w, h = int(size[0]), int(size[1])
+        view = self.camera_pose(alpha).view(w / max(h, 1))
+        p = view.view_proj @ np.append(np.asarray(t, dtype=np.float64), 1.0)
+        if p[3] <= 1e-9:
+            return None
+        x, y = p[0] / p[3], p[1] / p[3]
+        return (0.5 * (x + 1.0) * w, 0.5 * (1.0 - y) * h)
 
     def run(self, inputs, steps: int, on_step: Callable[[GameSession], None] | None = None) -> None:
         """Run ``steps`` steps taking input from ``inputs.state(step)`` (an InputScript or
