@@ -36,7 +36,7 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["error"] is None, f"{res['error']}\n{res['stderr']}"
-    steps = {s["name"]: s for s in res["steps"]}
+    steps = {s["name"]: s for s in res["steps"] if not s["name"].startswith(("fullscreen", "windowed"))}
     keep = os.environ.get("ANIMA_E2E_KEEP")
     if keep:   # a strip of the screenshots for a person to look at
         Path(keep).mkdir(parents=True, exist_ok=True)
@@ -71,6 +71,9 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     h, w, _ = img["inspector"].shape
     right = (slice(None), slice(int(w * 0.7), None))
     assert mean_abs_diff(img["inspector"][right], img["inspector_closed"][right]) > 15
+    # F11: fullscreen takes the virtual screen's size (1024x768), F11 again the window's
+    assert tuple(res["fullscreen_sizes"][-1]) == (1024, 768), res["fullscreen_sizes"]
+    assert tuple(res["windowed_sizes"][-1]) == (640, 360), res["windowed_sizes"]
     # Esc returns to the menu; Quit ends the app
     assert state["escape_menu"] == "menu" and panel_fraction(img["escape_menu"]) > 0.6
     assert res["returncode"] == 0, res["stderr"]

@@ -33,6 +33,13 @@ def xdo(*args, timeout=20.0) -> str:
     return r.stdout.strip()
 
 
+def _png_size(path: str) -> tuple[int, int]:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return im.size
+
+
 def main(out_dir: str) -> int:
     out = Path(out_dir)
     shots_dir = out / "screenshots"
@@ -121,6 +128,22 @@ def main(out_dir: str) -> int:
         shot("aim_released")
         key("Tab", "inspector")
         key("Tab", "inspector_closed")
+        xdo("key", "F11")             # fullscreen: the window takes the screen's size
+        result["fullscreen_sizes"] = sizes = []
+        for k in range(8):
+            st = shot(f"fullscreen {k}")
+            sizes.append(_png_size(st["path"]))
+            if sizes[-1] != tuple(int(v) for v in SIZE.split("x")):
+                break
+            time.sleep(0.25)
+        xdo("key", "F11")             # and back
+        result["windowed_sizes"] = sizes = []
+        for k in range(8):
+            st = shot(f"windowed {k}")
+            sizes.append(_png_size(st["path"]))
+            if sizes[-1] == tuple(int(v) for v in SIZE.split("x")):
+                break
+            time.sleep(0.25)
         key("Escape", "escape_menu")
         key("Down")
         key("Down")

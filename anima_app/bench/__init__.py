@@ -19,6 +19,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "gltf-load": ("anima_app.bench.gltf_load", "glTF load time per file, and CPU skinning of one pose"),
     "animator": ("anima_app.bench.animator", "animator update: microseconds per character (player.json)"),
     "controller": ("anima_app.bench.controller", "character controller moves on the test scene (us per move)"),
+    "frame": ("anima_app.bench.frame", "the whole game loop headless: frame, update and render times"),
     "footik": ("anima_app.bench.footik", "foot-IK grounding per method on the test scene's routes, and its cost"),
 }
 

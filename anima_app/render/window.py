@@ -93,6 +93,7 @@ class Window:
         glfw.set_scroll_callback(self._win, self._on_scroll)
         glfw.set_window_focus_callback(self._win, self._on_focus)
         self.mouse_captured = False
+        self._windowed: tuple[int, int, int, int] | None = None   # position and size before fullscreen
         if capture_mouse:
             self.capture_mouse(True)
 
@@ -142,12 +143,13 @@ class Window:
 
     @property
     def fullscreen(self) -> bool:
-        return glfw.get_window_monitor(self._win) is not None
+        return self._windowed is not None
 
     def toggle_fullscreen(self) -> None:
         """F11: the primary monitor's current video mode, and back to the window as it was."""
-        if self.fullscreen:
+        if self._windowed is not None:
             x, y, w, h = self._windowed
+            self._windowed = None
             glfw.set_window_monitor(self._win, None, x, y, w, h, 0)
             return
         monitor = glfw.get_primary_monitor()

@@ -1,0 +1,138 @@
+"""``anima bench frame``: the whole game loop headless, per frame: update and render.
+
+    anima bench frame --npcs 0,8,32 --sizes 1280x720,640x360 --frames 120 --json
+
+For each number of townsfolk and each size it runs the game app (``anima_app.app``:
+the session with the animated player and the townsfolk, the skinned characters, the
+overlay) on an offscreen EGL target, started in the scene, from a scripted walk (W held
+while the mouse turns the camera slowly, so the player walks a wide circle over the test
+scene with the camera following). Each frame is one 60 Hz simulation step and one render,
+then ``ctx.finish()`` so the rasteriser's work is counted (llvmpipe: CPU), as a window's
+buffer swap would wait for it. It reports per case the median and p95 of:
+
+* ``frame``: the whole frame, wall clock;
+* ``update``: the simulation step (player, controller, animator, foot IK, townsfolk);
+* ``render``: drawing (shadows, scene, skinned characters, overlay) up to ``finish``;
+
+and the median process CPU time of a frame. The targets (issue 8) are checked on the
+medians: 640x360 with 8 townsfolk <= 16.7 ms, 1280x720 <= 33 ms. Cases that cannot run
+(no townsfolk module yet) are reported with the reason instead of figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from ..commands.shot import DEFAULT_SCENE, parse_samples, parse_size, resolve_scene
+from ..errors import AnimaError
+from .timing import format_table, summary_ms
+
+TARGETS_MS = {(640, 360, 8): 16.7, (1280, 720, None): 33.0}
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--npcs", default="0,8,32", help="comma-separated numbers of townsfolk (default 0,8,32)")
+    parser.add_argument("--sizes", "--size", dest="sizes", default="1280x720,640x360",
+                        help="comma-separated WxH list (default 1280x720,640x360)")
+    parser.add_argument("--frames", type=int, default=120, help="timed frames per case (default 120)")
+    parser.add_argument("--warmup", type=int, default=20, help="untimed frames first (default 20)")
+    parser.add_argument("--samples", default="4", help="MSAA samples (default 4, as the window)")
+    parser.add_argument("--hud", action="store_true", help="draw the HUD too")
+    parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
+
+
+def walk_script(frames: int):
+    """W held from the first step, the camera turning 2 px of mouse a step (a wide circle)."""
+    from ..input import InputScript
+
+    events = [{"frame": 0, "key": "W", "action": "down"}]
+    events += [{"frame": f, "mouse_move": [2.0, 0.0]} for f in range(1, frames)]
+    return InputScript.from_dict({"format": "anima-input", "version": 1, "events": events})
+
+
+def _parse_list(text: str, what: str, parse) -> list:
+    out = [parse(p.strip()) for p in str(text).split(",") if p.strip()]
+    if not out:
+        raise AnimaError(f"{what}: give at least one value")
+    return out
+
+
+def _npcs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise AnimaError(f"--npcs: expected whole numbers, got {text!r}") from None
+    if not 0 <= n <= 256:
+        raise AnimaError(f"--npcs: 0..256 townsfolk, got {n}")
+    return n
+
+
+def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples: int, hud: bool) -> dict:
+    from ..app.characters import build_session
+    from ..app.game_app import AppOptions, HeadlessGame
+
+    script = walk_script(warmup + frames + 1)
+    opts = AppOptions(start=True, hud=hud)
+    factory = lambda on_escape: build_session(scene_def, npcs=npcs, on_escape=on_escape)  # noqa: E731
+    with HeadlessGame(size, script, opts, samples=samples, ctx=ctx, scene_def=scene_def,
+                      session_factory=factory) as g:
+        app = g.app
+        wall, upd, cpu = np.empty(frames), np.empty(frames), np.empty(frames)
+        for i in range(warmup + frames):
+            c0, t0 = time.process_time(), time.perf_counter()
+            g.frame()
+            ctx.finish()
+            t1 = time.perf_counter()
+            if i >= warmup:
+                k = i - warmup
+                wall[k] = t1 - t0
+                upd[k] = app.last_update_s
+                cpu[k] = time.process_time() - c0
+        session = app.session
+        walked = float(np.linalg.norm(session.player_position - session.scene.spawn.position))
+        characters = len(session.bodies)
+    render = wall - upd
+    return {
+        "size": f"{size[0]}x{size[1]}", "npcs": npcs, "characters": characters,
+        "frame": summary_ms(wall), "update": summary_ms(upd), "render": summary_ms(render),
+        "cpu_median_ms": float(np.median(cpu) * 1e3), "player_moved_m": walked,
+    }
+
+
+def run(args: argparse.Namespace) -> dict:
+    sizes = _parse_list(args.sizes, "--sizes", lambda s: parse_size(s, "--sizes"))
+    npcs_list = _parse_list(args.npcs, "--npcs", _npcs)
+    if args.frames < 1 or args.warmup < 0:
+        raise AnimaError("--frames must be >= 1 and --warmup >= 0")
+    samples = parse_samples(args.samples)
+    from ..render.context import create_headless_context
+    from ..scene import load_scene
+
+    scene_def = load_scene(resolve_scene(args.scene))
+    ctx = create_headless_context()
+    cases, rows = [], []
+    try:
+        for npcs in npcs_list:
+            for size in sizes:
+                try:
+                    c = run_case(ctx, scene_def, size, npcs, args.frames, args.warmup, samples, args.hud)
+                except AnimaError as exc:
+                    cases.append({"size": f"{size[0]}x{size[1]}", "npcs": npcs, "error": str(exc)})
+                    rows.append([f"{size[0]}x{size[1]}", npcs, "-", "-", "-", "-", "-", str(exc)[:60]])
+                    continue
+                target = TARGETS_MS.get((size[0], size[1], npcs)) or TARGETS_MS.get((size[0], size[1], None))
+                c["target_ms"] = target
+                c["meets_target"] = None if target is None else bool(c["frame"]["median_ms"] <= target)
+                cases.append(c)
+                rows.append([c["size"], npcs, c["frame"]["median_ms"], c["frame"]["p95_ms"],
+                             c["update"]["median_ms"], c["render"]["median_ms"], c["cpu_median_ms"],
+                             "" if target is None else f"<= {target:g}: {'yes' if c['meets_target'] else 'NO'}"])
+    finally:
+        ctx.release()
+    print(f"game frame, headless EGL, {args.frames} frames after {args.warmup} warm-up, MSAA {samples}"
+          f"{', HUD' if args.hud else ''} (ms; update = simulation step, render = draw + finish)")
+    print(format_table(["size", "npcs", "median", "p95", "update", "render", "cpu", "target"], rows))
+    return {"frames": args.frames, "warmup": args.warmup, "samples": samples, "cases": cases}
