@@ -37,6 +37,7 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["error"] is None, f"{res['error']}\n{res['stderr']}"
     steps = {s["name"]: s for s in res["steps"] if not s["name"].startswith(("fullscreen", "windowed"))}
+    # (repeated names, e.g. "walk" while W is held: the last one counts)
     keep = os.environ.get("ANIMA_E2E_KEEP")
     if keep:   # a strip of the screenshots for a person to look at
         Path(keep).mkdir(parents=True, exist_ok=True)
@@ -55,7 +56,7 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     assert panel_fraction(img["start"]) < 0.35
     # W walks forward: the player moved, and the picture with it
     moved = np.linalg.norm((_player(state["walk"]) - _player(state["start"]))[[0, 2]])
-    assert moved > 0.4, f"W moved the player only {moved:.2f} m ({state['start']} -> {state['walk']})"
+    assert moved > 0.5, f"W moved the player only {moved:.2f} m ({state['start']} -> {state['walk']})"
     assert mean_abs_diff(img["walk"], img["start"]) > 1.0
     # F1 cycles the views, each a different picture
     assert "first-person" in state["first_person"] and "foot-view" in state["foot_view"]

@@ -33,6 +33,17 @@ def xdo(*args, timeout=20.0) -> str:
     return r.stdout.strip()
 
 
+def _player(state: str):
+    for part in state.split(", "):
+        if part.startswith("player "):
+            return [float(v) for v in part[len("player "):].split(",")]
+    return None
+
+
+def _dist(a, b) -> float:
+    return ((a[0] - b[0]) ** 2 + (a[2] - b[2]) ** 2) ** 0.5 if a and b else 0.0
+
+
 def _png_size(path: str) -> tuple[int, int]:
     from PIL import Image
 
@@ -113,9 +124,13 @@ def main(out_dir: str) -> int:
         key("Escape", "back_to_menu")
         key("Up")
         key("Return", "start")
-        xdo("keydown", "w")
-        time.sleep(1.5)
-        shot("walk")
+        start = _player(result["steps"][-1]["state"])
+        xdo("keydown", "w")          # hold W until the player has walked 0.6 m (slow frames
+        for _ in range(20):          # simulate less than the wall time: the loop caps a frame)
+            time.sleep(0.3)
+            st = shot("walk")
+            if start is not None and _dist(_player(st["state"]), start) >= 0.6:
+                break
         xdo("keyup", "w")
         shot("stopped")
         key("F1", "first_person")
