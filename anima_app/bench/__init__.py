@@ -21,6 +21,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "controller": ("anima_app.bench.controller", "character controller moves on the test scene (us per move)"),
     "frame": ("anima_app.bench.frame", "the whole game loop headless: frame, update and render times"),
     "footik": ("anima_app.bench.footik", "foot-IK grounding per method on the test scene's routes, and its cost"),
+    "crowd": ("anima_app.bench.crowd", "N animated glTF characters (instanced GPU skinning), frame time"),
 }
 
 
