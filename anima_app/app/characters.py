@@ -48,17 +48,24 @@ def build_animation(world):
 def build_session(scene_def, *, npcs: int = 0, on_escape=None, world=None, animate: bool = True):
     """A GameSession of the scene: the animated player and ``npcs`` townsfolk
     (``anima_app.game.npc``, where present). ``animate`` False: no animation (a capsule)."""
+    import inspect
+
     from ..game.session import GameSession
     from ..physics.world import PhysicsWorld
 
     world = world if world is not None else PhysicsWorld.from_scene(scene_def)
     anim = build_animation(world) if animate else None
-    session = GameSession(scene_def, world=world, on_escape=on_escape, animation=anim)
+    kw = {}
     if npcs:
-        npc = _optional("anima_app.game.npc")
-        if npc is None or not animate:
-            raise AnimaError(f"--npcs {npcs}: this build has no townsfolk (anima_app.game.npc is not there yet)")
-        npc.add_townsfolk(session, npcs)
+        if _optional("anima_app.game.npc") is None:
+            raise AnimaError(f"--npcs {npcs}: this build has no townsfolk (anima_app.game.npc is not there)")
+        if "npcs" in inspect.signature(GameSession).parameters:
+            kw["npcs"] = int(npcs)     # the session adds their bodies, brains and animation rows
+    session = GameSession(scene_def, world=world, on_escape=on_escape, animation=anim, **kw)
+    if npcs and not kw:
+        from ..game.npc import add_townsfolk
+
+        add_townsfolk(session, int(npcs))
     return session
 
 

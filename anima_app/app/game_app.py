@@ -265,7 +265,7 @@ class GameApp:
         if self.mode == "scene":
             if self.hud_on:
                 draw_hud(batch, hud_lines(self.stats, player_info(self.session)))
-            if self.session.player.aiming and self.session.camera_mode != 2:
+            if self._aiming() and self.session.camera_mode != 2:   # no reticle in the foot view
                 draw_reticle(batch, self._reticle_px())
         elif self.mode == "menu":
             self.menu.draw(batch)
@@ -281,11 +281,18 @@ class GameApp:
         self.last_render_s = time.perf_counter() - t0
         self.stats.frame(self.last_update_s, self.last_render_s)
 
+    def _aiming(self) -> bool:
+        aim = getattr(self.session, "aim", None)
+        return bool(aim.active) if aim is not None else bool(self.session.player.aiming)
+
     def _reticle_px(self):
-        fn = getattr(self.session, "reticle_px", None)
-        if callable(fn):
-            return fn(self.target.size)
-        return None
+        """Where the session's aim state puts the reticle (NDC -> pixels), else the centre."""
+        aim = getattr(self.session, "aim", None)
+        ndc = getattr(aim, "reticle_ndc", None)
+        if ndc is None:
+            return None
+        w, h = self.target.size
+        return (float(ndc[0]) + 1.0) * 0.5 * w, (1.0 - float(ndc[1])) * 0.5 * h
 
     def after_frame(self) -> Path | None:
         """Save the screenshot asked for (call after render, before swapping buffers)."""
