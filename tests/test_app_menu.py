@@ -142,3 +142,21 @@ def test_hud_toggle_and_inspector_release_the_cursor(gl, scene_def):
         assert not g.app.focused and not g.platform.mouse_captured, "focus loss keeps the cursor captured"
         g.run(2)
         assert g.app.focused and g.platform.mouse_captured
+
+
+def test_minimised_window_draws_nothing_and_takes_no_screenshot(gl, scene_def, tmp_path):
+    inp = script(key(1, "F12"), key(4, "F12"))
+    with game(gl, scene_def, inp, tmp_path, start=True) as g:
+        g.run(1)
+        g.hr.target.resize((0, 0))   # what a minimised window's framebuffer is
+        g.run(2)
+        assert not list(tmp_path.glob("*.png")) and g.app.screenshot_requested
+        g.hr.target.resize(SIZE)
+        g.run(1)
+        assert len(list(tmp_path.glob("*.png"))) == 1
+        g.hr.target.resize((200, 500))   # resized: the next frame and screenshot follow
+        g.run(2)
+        from anima_app.render.offscreen import load_png
+
+        shots = sorted(tmp_path.glob("*.png"), key=lambda p: p.stat().st_mtime)
+        assert load_png(shots[-1]).shape == (500, 200, 3)
