@@ -160,3 +160,14 @@ def test_minimised_window_draws_nothing_and_takes_no_screenshot(gl, scene_def, t
 
         shots = sorted(tmp_path.glob("*.png"), key=lambda p: p.stat().st_mtime)
         assert load_png(shots[-1]).shape == (500, 200, 3)
+
+
+def test_a_screenshot_that_cannot_be_written_is_reported_and_the_game_goes_on(gl, scene_def, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    inp = script(key(1, "F12"), key(3, "ENTER"))
+    with game(gl, scene_def, inp, blocker / "shots") as g:
+        g.run(5)
+        assert g.app.mode == "scene"
+    err = capsys.readouterr().err
+    assert "screenshot not saved" in err and str(blocker) in err

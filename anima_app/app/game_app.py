@@ -28,11 +28,13 @@ ignored until focus returns.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
+from ..errors import AnimaError
 from ..input import InputState
 from ..render.offscreen import save_png
 from ..render.scene_render import clip_planes
@@ -299,7 +301,11 @@ class GameApp:
         if not self.screenshot_requested or self.target.empty:
             return None
         self.screenshot_requested = False
-        path = self.save_screenshot()
+        try:
+            path = self.save_screenshot()
+        except AnimaError as exc:   # a bad --screenshot-dir must not end the game
+            print(f"anima: screenshot not saved: {exc}", file=sys.stderr, flush=True)
+            return None
         print(f"screenshot: {path} [{self.describe()}]", flush=True)
         return path
 

@@ -139,8 +139,8 @@ def _run_game(args: argparse.Namespace, scene_def, size, samples) -> int:
     from ..render.renderer import Renderer
     from ..render.window import Window
 
-    if args.npcs is not None and args.npcs < 0:
-        raise AnimaError(f"--npcs must be >= 0, got {args.npcs}")
+    if args.npcs is not None and not 0 <= args.npcs <= 256:
+        raise AnimaError(f"--npcs: 0..256 townsfolk, got {args.npcs}")
     scripted = args.frames > 0
     opts = AppOptions(screenshot_dir=Path(args.screenshot_dir), start=args.start, hud=args.hud, npcs=args.npcs)
     with Window(size, "7S-Anima", samples=samples, vsync=not scripted, capture_mouse=False) as window:
