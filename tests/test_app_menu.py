@@ -59,11 +59,13 @@ def test_keyboard_navigation_controls_start_escape_resume_quit(gl, scene_def, tm
         g.run(4)
         assert app.mode == "menu" and app.session is None
         g.run(6)
+        assert app.mode == "menu" and app.loading, "Start shows Loading for a frame first"
+        g.run(1)
         assert app.mode == "scene" and app.session is not None and g.platform.mouse_captured
         assert panel_fraction(g.rgb()) < 0.3, "the menu is still drawn over the scene"
         session = app.session
         start = session.player_position.copy()
-        g.run(47)
+        g.run(46)
         assert app.mode == "scene"
         walked = float(np.linalg.norm(session.player_position - start))
         assert walked > 0.5, f"W walked only {walked:.2f} m"
@@ -91,7 +93,7 @@ def test_mouse_picks_menu_items_and_back(gl, scene_def):
         assert g.app.mode == "controls"
         g.run(4)
         assert g.app.mode == "menu"
-        g.run(4)
+        g.run(5)
         assert g.app.mode == "scene"
 
 

@@ -123,7 +123,11 @@ def main(out_dir: str) -> int:
         key("Return", "controls")
         key("Escape", "back_to_menu")
         key("Up")
-        key("Return", "start")
+        st = key("Return", "start")
+        for _ in range(20):           # the first Start shows "Loading..." while the scene is built
+            if st["state"].startswith("scene"):
+                break
+            st = shot("start")
         start = _player(result["steps"][-1]["state"])
         xdo("keydown", "w")          # hold W until the player has walked 0.6 m (slow frames
         for _ in range(20):          # simulate less than the wall time: the loop caps a frame)

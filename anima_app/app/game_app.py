@@ -115,6 +115,7 @@ class GameApp:
         self._update_acc = 0.0
         self._pointer = None
         self.focused = True
+        self.loading = False
         if self.options.start:
             self.start()
         self._sync_cursor()
@@ -130,6 +131,7 @@ class GameApp:
 
     def start(self) -> None:
         """Start (or resume) the game."""
+        self.loading = False
         if self.session is None:
             self.session = self._factory(self.open_menu)
         self.mode = "scene"
@@ -163,10 +165,15 @@ class GameApp:
         if inp.went_down(SCREENSHOT_KEY):
             self.screenshot_requested = True
         size = self.target.size
-        if self.mode == "menu":
+        if self.loading:   # Start was picked: the menu showed "Loading" for a frame, build now
+            self.start()
+        elif self.mode == "menu":
             action = self.menu.update(inp, size, pointer)
             if action == "start":
-                self.start()
+                if self.session is None:
+                    self.loading = True   # building the session takes seconds: say so first
+                else:
+                    self.start()
             elif action == "controls":
                 self.mode = "controls"
             elif action == "quit":
@@ -270,7 +277,7 @@ class GameApp:
             if self._aiming() and self.session.camera_mode != 2:   # no reticle in the foot view
                 draw_reticle(batch, self._reticle_px())
         elif self.mode == "menu":
-            self.menu.draw(batch)
+            self.menu.draw(batch, loading=self.loading)
         else:
             self.controls.draw(batch)
         self.ui.draw(batch, target)

@@ -121,7 +121,8 @@ class Menu:
             return ITEMS[self.selected][1]
         return None
 
-    def draw(self, batch: UiBatch) -> None:
+    def draw(self, batch: UiBatch, loading: bool = False) -> None:
+        """The menu; ``loading``: Start was picked and the scene is being built."""
         L = self.layout(batch.size)
         s = L["scale"]
         batch.rect(0, 0, batch.width, batch.height, DIM)
@@ -131,7 +132,10 @@ class Menu:
         cx = batch.width / 2
         batch.text(TITLE, cx, L["title_y"], size=64 * s, bold=True, color=TEXT, align="center")
         batch.text(SUBTITLE, cx, L["subtitle_y"], size=22 * s, color=MUTED, align="center")
-        for i, (label, r) in enumerate(zip(self.labels(), L["items"])):
+        labels = self.labels()
+        if loading:
+            labels[0] = "Loading..."
+        for i, (label, r) in enumerate(zip(labels, L["items"])):
             sel = i == self.selected
             batch.rect(r.x, r.y, r.w, r.h, ACCENT if sel else ITEM_BG)
             th = batch.line_height(30 * s, bold=True)
