@@ -87,6 +87,14 @@ class FontAtlas:
         self.bold = bold
         h, w = image.shape
         self.white_uv = (0.5 / w, 0.5 / h, 1.5 / w, 1.5 / h)
+        # per-glyph tables for vectorised layout: index 0 is the fallback glyph
+        self._index = {c: i for i, c in enumerate(glyphs)}
+        self._fallback = self._index[FALLBACK_CHAR]
+        g = list(glyphs.values())
+        self._adv = np.array([x.advance for x in g], dtype=np.float64)
+        self._off = np.array([x.offset for x in g], dtype=np.float64).reshape(-1, 2)
+        self._size = np.array([x.size for x in g], dtype=np.float64).reshape(-1, 2)
+        self._uv = np.array([x.uv for x in g], dtype=np.float64).reshape(-1, 4)
 
     @classmethod
     def build(cls, size_px: int, bold: bool = False, chars: str = CHARS) -> FontAtlas:
@@ -125,31 +133,28 @@ class FontAtlas:
                                                         (gy + gh) / height))
         return cls(np.asarray(img, dtype=np.uint8).copy(), glyphs, size_px, ascent + descent, ascent, bold)
 
-    def _glyph(self, ch: str) -> Glyph:
-        g = self.glyphs.get(ch)
-        return g if g is not None else self.glyphs[FALLBACK_CHAR]
+    def _codes(self, text: str) -> np.ndarray:
+        idx, fb = self._index, self._fallback
+        return np.fromiter((idx.get(c, fb) for c in text), dtype=np.intp, count=len(text))
 
     def measure(self, text: str) -> float:
         """Width of one line of ``text`` in pixels."""
-        return float(sum(self._glyph(c).advance for c in text))
+        return float(self._adv[self._codes(text)].sum()) if text else 0.0
 
     def layout(self, text: str, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
         """Pixel rects (n, 4: x0, y0, x1, y1, y down) and UVs (n, 4) of ``text``'s glyphs,
-        with the line's top-left at (x, y), snapped to whole pixels."""
-        rects, uvs = [], []
-        pen = float(round(x))
-        top = float(round(y))
-        for c in text:
-            g = self._glyph(c)
-            if g.size[0] and g.size[1]:
-                x0 = round(pen) + g.offset[0]
-                y0 = top + g.offset[1]
-                rects.append((x0, y0, x0 + g.size[0], y0 + g.size[1]))
-                uvs.append(g.uv)
-            pen += g.advance
-        if not rects:
+        with the line's top-left at (x, y), snapped to whole pixels (blank glyphs left out)."""
+        k = self._codes(text)
+        if not len(k):
             return np.zeros((0, 4)), np.zeros((0, 4))
-        return np.asarray(rects, dtype=np.float64), np.asarray(uvs, dtype=np.float64)
+        adv = self._adv[k]
+        pen = float(round(x)) + np.concatenate(([0.0], np.cumsum(adv)[:-1]))
+        size = self._size[k]
+        keep = (size[:, 0] > 0) & (size[:, 1] > 0)
+        x0 = np.round(pen[keep]) + self._off[k[keep], 0]
+        y0 = float(round(y)) + self._off[k[keep], 1]
+        rects = np.stack([x0, y0, x0 + size[keep, 0], y0 + size[keep, 1]], axis=1)
+        return rects, self._uv[k[keep]]
 
 
 class FontCache:
