@@ -33,6 +33,24 @@ def xdo(*args, timeout=20.0) -> str:
     return r.stdout.strip()
 
 
+def _player(state: str):
+    for part in state.split(", "):
+        if part.startswith("player "):
+            return [float(v) for v in part[len("player "):].split(",")]
+    return None
+
+
+def _dist(a, b) -> float:
+    return ((a[0] - b[0]) ** 2 + (a[2] - b[2]) ** 2) ** 0.5 if a and b else 0.0
+
+
+def _png_size(path: str) -> tuple[int, int]:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return im.size
+
+
 def main(out_dir: str) -> int:
     out = Path(out_dir)
     shots_dir = out / "screenshots"
@@ -105,10 +123,18 @@ def main(out_dir: str) -> int:
         key("Return", "controls")
         key("Escape", "back_to_menu")
         key("Up")
-        key("Return", "start")
-        xdo("keydown", "w")
-        time.sleep(1.5)
-        shot("walk")
+        st = key("Return", "start")
+        for _ in range(20):           # the first Start shows "Loading..." while the scene is built
+            if st["state"].startswith("scene"):
+                break
+            st = shot("start")
+        start = _player(result["steps"][-1]["state"])
+        xdo("keydown", "w")          # hold W until the player has walked 0.6 m (slow frames
+        for _ in range(20):          # simulate less than the wall time: the loop caps a frame)
+            time.sleep(0.3)
+            st = shot("walk")
+            if start is not None and _dist(_player(st["state"]), start) >= 0.6:
+                break
         xdo("keyup", "w")
         shot("stopped")
         key("F1", "first_person")
@@ -121,6 +147,22 @@ def main(out_dir: str) -> int:
         shot("aim_released")
         key("Tab", "inspector")
         key("Tab", "inspector_closed")
+        xdo("key", "F11")             # fullscreen: the window takes the screen's size
+        result["fullscreen_sizes"] = sizes = []
+        for k in range(8):
+            st = shot(f"fullscreen {k}")
+            sizes.append(_png_size(st["path"]))
+            if sizes[-1] != tuple(int(v) for v in SIZE.split("x")):
+                break
+            time.sleep(0.25)
+        xdo("key", "F11")             # and back
+        result["windowed_sizes"] = sizes = []
+        for k in range(8):
+            st = shot(f"windowed {k}")
+            sizes.append(_png_size(st["path"]))
+            if sizes[-1] == tuple(int(v) for v in SIZE.split("x")):
+                break
+            time.sleep(0.25)
         key("Escape", "escape_menu")
         key("Down")
         key("Down")
