@@ -21,14 +21,14 @@ ROOT = Path(__file__).resolve().parent.parent
 SETTINGS = ROOT / "scenes" / "settings" / "cowboy.footik.json"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cowboy():
     model = load_gltf(ROOT / "scenes" / "characters" / "cowboy.glb")
     rig = LegRig.from_skeleton(model.skeleton)
     return model, rig, SoleModel.from_mesh(model, rig)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def world() -> PhysicsWorld:
     return PhysicsWorld.from_scene(load_scene(ROOT / "scenes" / "test_scene.json"))
 

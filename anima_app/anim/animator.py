@@ -38,10 +38,12 @@ from ..errors import AnimatorError, JobError
 from .bank import ClipBank
 from .blendspace import Blend1D, Blend2DDirectional
 from .controller import ANY_STATE, AnimatorDef, check_thresholds
+from .lean import LeanFrame
 from .local_to_model import LocalToModelJob
 from .pose import Pose
 
 VECTOR_SM_FROM = 32  # characters: from here the state machine runs vectorised (see docs/performance.md)
+LEAN_UNTIL = 8  # characters: below this the frame runs in anim.lean (Python control, fused sampling)
 SPEED_EPS = 1e-4  # m/s added to both speeds of a speed-matched rate (rate 1 when standing)
 _OP_CODE = {"greater": 0, "less": 1, "true": 2, "set": 2, "false": 3}
 
@@ -94,10 +96,12 @@ class AnimatorGroup:
     """N characters playing one controller on one clip bank. See the module docstring."""
 
     def __init__(self, defn: AnimatorDef, bank: ClipBank, n: int, l2m_method: str = "auto",
-                 blas_threads: int | None = 1):
+                 blas_threads: int | None = 1, lean: bool = True):
         """``blas_threads``: the animator sets numpy's OpenBLAS to this many threads (see
         ``anima_app.blas``: threaded mid-size matrix products are many times slower on a busy
-        machine); None leaves BLAS alone."""
+        machine); None leaves BLAS alone. ``lean``: below ``LEAN_UNTIL`` characters, run the
+        frame of ``anim.lean`` (the same results with far fewer numpy calls); False always
+        runs the general, vectorised frame."""
         if blas_threads is not None:
             blas.limit_threads(blas_threads)
         if n < 1:
@@ -111,7 +115,8 @@ class AnimatorGroup:
         self._bind_states()
         self._bind_transitions()
         self._bind_masks()
-        self._alloc(N, l2m_method)
+        self._lean = None
+        self._alloc(N, l2m_method, lean)
         self.reset()
 
     # ------------------------------------------------------------------ binding
@@ -353,7 +358,7 @@ class AnimatorGroup:
         self._sm_layers_arr = np.array(self._sm_layers, dtype=np.intp)
 
     # ------------------------------------------------------------------ allocation
-    def _alloc(self, N: int, l2m_method: str):
+    def _alloc(self, N: int, l2m_method: str, lean: bool = True):
         bank = self.bank
         L, S1, W = self.L, self.S1, self.W
         J = self.skeleton.num_joints
@@ -375,6 +380,7 @@ class AnimatorGroup:
             loop[s.index] = 1.0 if s.loop else 0.0
         self._leaf_clip = leaf_clip
         self._loop_state = loop
+        self._loop_list = loop.tolist()
         km1 = (bank.n_rows[leaf_clip] - 1).astype(np.float64)
         off = bank.row_offset[leaf_clip].astype(np.float64)
         info = np.stack((km1, off), axis=-1)  # (S1, W, 2)
@@ -444,7 +450,8 @@ class AnimatorGroup:
         self._speed_states = [s for s in self.states_info if s.blend is None and s.speed_col is not None]
         # outputs: the local->model job's input buffers are the local pose (component-major)
         self._rigid = bool(len(bank.scale_joints) == 0 and np.all(bank.fixed[:, 7:10] == 1.0))
-        job = LocalToModelJob(self.skeleton, N, l2m_method, rigid=self._rigid)
+        job = LocalToModelJob(self.skeleton, N, l2m_method, rigid=self._rigid,
+                              varying_rotations=bank.rot_joints, varying_translations=bank.trans_joints)
         self._l2m = job
         self.model_matrices = job.model_matrices
         fx = bank.fixed_soa
@@ -473,6 +480,7 @@ class AnimatorGroup:
         self._n2 = np.empty((N, R))
         self._arange_m = np.arange(N * L * 2 * W, dtype=np.intp)
         self._pw_exp = np.arange(4.0)
+        self._lean = LeanFrame(self) if lean and N < LEAN_UNTIL and not self._additive_layers else None
 
     # ------------------------------------------------------------------ parameters
     def parameter_column(self, name: str) -> int:
@@ -587,6 +595,8 @@ class AnimatorGroup:
         self.ramp[idx] = self._target[idx]
         self._states_changed(idx)
         self._compute_layer_weights()
+        if self._lean is not None:
+            self._lean.invalidate()
 
     def _states_changed(self, idx) -> None:
         """Refresh the per-slot tables of characters ``idx`` after their states changed."""
@@ -602,6 +612,11 @@ class AnimatorGroup:
         dt = float(dt)
         if not dt >= 0.0 or dt == float("inf"):
             raise JobError(f"update: dt must be finite and >= 0, got {dt}")
+        lean = self._lean
+        if lean is not None:
+            if lean.update(dt):
+                return
+            lean.invalidate()
         self._evaluate_trees()  # 1
         self._advance(dt)  # 2
         fired = self._state_machine()  # 3
@@ -667,11 +682,15 @@ class AnimatorGroup:
             self._n_fading = int(np.count_nonzero(self.fade < 1.0))
         target = self._layer_targets(self._target)
         if not np.array_equal(target, self.ramp):
-            d = target - self.ramp
-            step = np.where(self._lw_ease > 0.0, dt / np.where(self._lw_ease > 0.0, self._lw_ease, 1.0), np.inf)
-            np.clip(d, -step, step, out=d)
-            self.ramp += d
-            self._compute_layer_weights()
+            self._ramp_layers(dt)
+
+    def _ramp_layers(self, dt: float) -> None:
+        """Move the layer-weight ramps toward ``_target`` (eased layers at 1/ease per second)."""
+        d = self._target - self.ramp
+        step = np.where(self._lw_ease > 0.0, dt / np.where(self._lw_ease > 0.0, self._lw_ease, 1.0), np.inf)
+        np.clip(d, -step, step, out=d)
+        self.ramp += d
+        self._compute_layer_weights()
 
     def _compute_layer_weights(self) -> None:
         """Eased layers: smoothstep of the ramp's progress toward the layer's full weight."""
@@ -742,30 +761,38 @@ class AnimatorGroup:
         return fired
 
     def _state_machine_python(self) -> list:
+        if not self._sm_layers:
+            return []
+        base = (np.arange(self.n) * self.S1)[:, None, None]
+        return self._sm_python_lists(
+            (self.states - base).tolist(),
+            self.tau.tolist(),
+            self.fade.tolist() if self._n_fading else None,
+            self.interruptible.tolist(),
+            self.params.tolist(),
+        )
+
+    def _sm_python_lists(self, states, taus, fades, inter, params) -> list:
+        """The state machine on plain lists: ``states`` (N, L, 2) state indices (not flat),
+        ``taus`` (N, L, 2), ``fades`` (N, L) or None when nothing fades, ``inter`` (N, L),
+        ``params`` (N, P + 1). Returns the fired (character, layer, transition)s."""
         fired = []
         cands = self._cands
-        S1 = self.S1
         active = self._sm_layers
         if not active:
             return fired
-        states = self.states[:, :, 0].tolist()
-        taus = self.tau[:, :, 0].tolist()
-        fades = self.fade.tolist() if self._n_fading else None
-        inter = self.interruptible.tolist() if self._n_fading else None
-        params = self.params.tolist()
-        loop = self._loop_state
+        loop = self._loop_list
         for n in range(self.n):
             srow = states[n]
             prow = params[n]
-            base = n * S1
             for li in active:
-                s = srow[li] - base
+                s = srow[li][0]
                 lst = cands[s]
                 if not lst:
                     continue
                 if fades is not None and fades[n][li] < 1.0 and not inter[n][li]:
                     continue
-                tau = taus[n][li]
+                tau = taus[n][li][0]
                 for t in lst:
                     if t.target == s and not (t.self_loop or t.allow_self):
                         continue

@@ -47,6 +47,23 @@ class Blend1D:
         self._dhi = np.concatenate((np.diff(t), [1.0]))
         self._tmp: dict[int, np.ndarray] = {}
 
+    def scalar_weights(self):
+        """A plain-Python ``f(v) -> list of P weights`` for one character (the same arithmetic
+        as ``weights``; a few characters' worth is faster in floats than in numpy calls)."""
+        P = self.P
+        if P == 1:
+            return lambda v: [1.0]
+        rows = list(zip(self._lo.tolist(), self._dlo.tolist(), self._hi.tolist(), self._dhi.tolist()))
+
+        def f(v: float) -> list[float]:
+            out = []
+            for lo, dlo, hi, dhi in rows:
+                w = min((v - lo) / dlo, (hi - v) / dhi)
+                out.append(0.0 if w < 0.0 else 1.0 if w > 1.0 else w)
+            return out
+
+        return f
+
     def weights(self, v: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """v (N,) -> weights (N, P)."""
         v = np.asarray(v, dtype=np.float64).reshape(-1, 1)
@@ -197,6 +214,65 @@ class Blend2DDirectional:
             return out
 
         return ev
+
+    def scalar_evaluator(self):
+        """A plain-Python ``f(x, y) -> (list of P weights, |p|)`` for one character: the same
+        terms as ``evaluator`` (each pair term keeps only its non-zero features)."""
+        from math import atan2, hypot
+
+        Q = self._Q
+        c = self.center
+        others = self.others.tolist()
+        P = self.P
+        D = self._D.tolist()
+        dx = list(zip(D[0][:Q], D[1][:Q]))
+        cx = list(zip(D[0][Q:], D[1][Q:]))
+        m = self._m.tolist()
+        m4 = (self._m / 4.0).tolist()
+        K = self._K.copy()
+        K[2 * Q + 1] -= EPS
+        # pair k = (a, b) sits in column k' * Q + a: its non-zero features
+        terms = []
+        for col in range(len(self._pairs)):
+            nz = [(int(f), float(K[f, col])) for f in np.nonzero(K[:, col])[0]]
+            terms.append(nz)
+        by_a = [[terms[kk * Q + a] for kk in range(Q - 1)] for a in range(Q)] if self._pairs else None
+        one_eps = 1.0 - EPS
+
+        def f(x: float, y: float):
+            feat = [0.0] * (2 * Q + 2)
+            feat[2 * Q + 1] = 1.0
+            r = hypot(x, y)
+            feat[2 * Q] = r
+            g = []
+            for i in range(Q):
+                (d0, d1), (c0, c1) = dx[i], cx[i]
+                th = atan2(x * c0 + y * c1, x * d0 + y * d1)
+                feat[i] = th
+                feat[Q + i] = abs(th)
+                g.append(r / (th * th * m4[i] + m[i]))
+            center = one_eps - max(g) if g else one_eps
+            if center < 0.0:
+                center = 0.0
+            out = [0.0] * P
+            out[c] = center
+            for i in range(Q):
+                h = g[i]
+                if by_a is not None:
+                    for nz in by_a[i]:
+                        v = 0.0
+                        for fi, kv in nz:
+                            v += feat[fi] * kv
+                        if v < h:
+                            h = v
+                h = one_eps if h > one_eps else h
+                out[others[i]] = 0.0 if h < 0.0 else h
+            tot = 0.0
+            for w in out:
+                tot += w
+            return [w / tot for w in out], r
+
+        return f
 
     def weights(self, p: np.ndarray, out: np.ndarray | None = None, r_out: np.ndarray | None = None) -> np.ndarray:
         """p (N, 2) -> weights (N, P). ``r_out`` (N,), if given, receives |p|."""

@@ -25,9 +25,15 @@ Schedules, all exact to rounding (the same products, possibly associated differe
   (joints kept in breadth-first order, characters innermost, so a level is a contiguous
   block): least arithmetic, for many characters.
 
-``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``) "rigid"
-below ``AUTO_LEVELS_FROM`` characters and "rigid-levels" from there; otherwise "doubling"
-and "levels" likewise (measured crossover, see docs/performance.md).
+- ``"rigid-chain"`` (rigid, and the caller says which local rotations and translations vary:
+  ``varying_rotations``, ``varying_translations``, the latter on roots only): doubling over
+  the moving joints and their ancestors only, then every static subtree and every model
+  translation in one constant matrix product (``anim.l2m_chain``). Fewest calls of all.
+
+``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``)
+"rigid-chain" below ``AUTO_CHAIN_UNTIL`` characters when the varying joints are given,
+else "rigid" below ``AUTO_LEVELS_FROM`` characters, and "rigid-levels" from there; otherwise
+"doubling" and "levels" likewise (measured crossovers, see docs/performance.md).
 
 Local rotations must be unit quaternions: rotation blocks are built as one matrix product of
 the quaternion outer product q q^T with a constant map, using x^2 + y^2 + z^2 + w^2 = 1.
@@ -37,9 +43,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .l2m_chain import RigidChain, chain_eligible
 from .skeleton import Skeleton
 
 AUTO_LEVELS_FROM = 24
+AUTO_CHAIN_UNTIL = 8  # rigid-chain below this many characters (its constant map grows with n)
 
 
 def _quat_outer_to_matrix() -> np.ndarray:
@@ -100,12 +108,21 @@ def _doubling_steps(pflat: np.ndarray, depth: int) -> list[np.ndarray]:
 class LocalToModelJob:
     """Preallocated local->model for ``n`` characters of one skeleton (see module doc)."""
 
-    def __init__(self, skeleton: Skeleton, n: int, method: str = "auto", rigid: bool = False):
+    def __init__(self, skeleton: Skeleton, n: int, method: str = "auto", rigid: bool = False,
+                 varying_rotations=None, varying_translations=None):
+        """``varying_rotations`` / ``varying_translations`` (joint indices, both or neither):
+        the only joints whose local values change between runs ("rigid-chain" needs them)."""
+        known = varying_rotations is not None and varying_translations is not None
         if method == "auto":
             few = n < AUTO_LEVELS_FROM
-            method = ("rigid" if few else "rigid-levels") if rigid else ("doubling" if few else "levels")
-        if method not in ("doubling", "levels", "rigid", "rigid-levels"):
+            if rigid and known and n < AUTO_CHAIN_UNTIL and chain_eligible(skeleton, varying_translations):
+                method = "rigid-chain"
+            else:
+                method = ("rigid" if few else "rigid-levels") if rigid else ("doubling" if few else "levels")
+        if method not in ("doubling", "levels", "rigid", "rigid-levels", "rigid-chain"):
             raise ValueError(f"unknown local->model method {method!r}")
+        if method == "rigid-chain" and not known:
+            raise ValueError("the rigid-chain method needs varying_rotations and varying_translations")
         self.method = method
         self.skeleton = skeleton
         self.n = n
@@ -132,6 +149,10 @@ class LocalToModelJob:
         self.model_matrices = np.zeros((n, J, 4, 4))
         self.model_matrices[..., 3, 3] = 1.0
         self._out34 = self.model_matrices[..., :3, :].transpose(2, 3, 0, 1)  # (3, 4, n, J) view
+        if method == "rigid-chain":
+            self._chain = RigidChain(skeleton, n, varying_rotations, varying_translations, self.in_q, self.in_t,
+                                     self.model_matrices, HAMILTON, QQ_TO_R9, _doubling_steps)
+            return
         if method == "rigid-levels":
             self._init_rigid_levels(skeleton, n)
             return
@@ -270,6 +291,11 @@ class LocalToModelJob:
                 raise ValueError("the rigid local->model job takes no scales")
             self.in_s[...] = s.transpose(2, 0, 1)
 
+    def refresh_static(self) -> None:
+        """For "rigid-chain": re-read the non-varying joints' local values (taken at the first run)."""
+        if self.method == "rigid-chain":
+            self._chain.refresh_static()
+
     # -- the job -----------------------------------------------------------------------
     def run(self) -> np.ndarray:
         """Model matrices of the current inputs; returns ``model_matrices`` (n, J, 4, 4)."""
@@ -277,6 +303,8 @@ class LocalToModelJob:
             return self._run_rigid()
         if self.method == "rigid-levels":
             return self._run_rigid_levels()
+        if self.method == "rigid-chain":
+            return self._chain.run()
         np.multiply(self._qq_a, self._qq_b, out=self._qq)
         np.matmul(QQ_TO_34, self._qq16, out=self._local12)
         self._local_r3 *= self.in_s[None]
