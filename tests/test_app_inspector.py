@@ -37,7 +37,7 @@ def rect(insp, pointer: str):
 
 def test_inspector_widgets_change_the_player_foot_ik_and_save(gl, scene_def, tmp_path):
     live = LiveInput()
-    with HeadlessGame(SIZE, live, AppOptions(start=True), samples=0, ctx=gl, scene_def=scene_def) as g:
+    with HeadlessGame(SIZE, live, AppOptions(start=True, npcs=2), samples=0, ctx=gl, scene_def=scene_def) as g:
         anim = g.app.session.animation
         settings = anim.settings(0).copy()
         object.__setattr__(settings, "file", str(tmp_path / "cowboy.footik.json"))
@@ -53,6 +53,8 @@ def test_inspector_widgets_change_the_player_foot_ik_and_save(gl, scene_def, tmp
         app = g.app
         assert app.inspector_open and not g.platform.mouse_captured
         insp = app.inspector
+        assert [c.name.split(" (")[0] for c in insp.characters] == ["player", "townsfolk 1", "townsfolk 2"]
+        assert len({id(c.settings) for c in insp.characters}) == 3   # each row has its own settings
         # a click at 80 % of the footIKSpeed slider sets it near 0.8, and the solver uses it
         x0, y0, x1, y1 = rect(insp, "/footIKSpeed")
         click(g, live, x0 + 0.8 * (x1 - x0), (y0 + y1) / 2)

@@ -34,6 +34,7 @@ def scene_def():
 
 
 def game(gl, scene_def, inputs, tmp_path=None, **kw):
+    kw.setdefault("npcs", 0)   # the screens do not need the townsfolk; tests/test_window_e2e.py has them
     opts = AppOptions(screenshot_dir=tmp_path or AppOptions().screenshot_dir, **kw)
     return HeadlessGame(SIZE, inputs, opts, samples=0, ctx=gl, scene_def=scene_def)
 

@@ -76,7 +76,7 @@ class AppOptions:
     start: bool = False         # start in the scene (tests), not on the menu
     hud: bool = False
     debug: bool = False
-    npcs: int | None = None      # None: the session's default
+    npcs: int = 8                # townsfolk (anima_app.game.npc's cast, in order)
     menu_view: str = "overview"
 
 
@@ -93,8 +93,7 @@ class GameApp:
         self.platform = platform or HeadlessPlatform()
         self.options = options or AppOptions()
         self._factory = session_factory or (
-            lambda on_escape: build_session(scene_render.scene, on_escape=on_escape,
-                                            **({} if self.options.npcs is None else {"npcs": self.options.npcs})))
+            lambda on_escape: build_session(scene_render.scene, on_escape=on_escape, npcs=self.options.npcs))
         self.ui = UiRenderer(ctx, renderer.shaders)
         self.drawer = CharacterDrawer(renderer)
         self.menu = Menu()

@@ -39,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--screenshot-dir", default="screenshots", metavar="DIR",
                         help="where F12 saves screenshots (default ./screenshots)")
     parser.add_argument("--hud", action="store_true", help="show the HUD from the start (F2 toggles it)")
-    parser.add_argument("--npcs", type=int, default=None, metavar="N", help="number of townsfolk")
+    parser.add_argument("--npcs", type=int, default=8, metavar="N", help="townsfolk walking the scene (default 8)")
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
     parser.add_argument("--samples", default="4", metavar="N", help="MSAA samples (default 4)")
     parser.add_argument("--frames", type=int, default=0,
@@ -139,7 +139,7 @@ def _run_game(args: argparse.Namespace, scene_def, size, samples) -> int:
     from ..render.renderer import Renderer
     from ..render.window import Window
 
-    if args.npcs is not None and not 0 <= args.npcs <= 256:
+    if not 0 <= args.npcs <= 256:
         raise AnimaError(f"--npcs: 0..256 townsfolk, got {args.npcs}")
     scripted = args.frames > 0
     opts = AppOptions(screenshot_dir=Path(args.screenshot_dir), start=args.start, hud=args.hud, npcs=args.npcs)
