@@ -36,7 +36,7 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["error"] is None, f"{res['error']}\n{res['stderr']}"
-    steps = {s["name"]: s for s in res["steps"] if not s["name"].startswith(("fullscreen", "windowed"))}
+    steps = {s["name"]: s for s in res["steps"] if not s["name"].startswith(("fullscreen", "windowed", "turning"))}
     # (repeated names, e.g. "walk" while W is held: the last one counts)
     keep = os.environ.get("ANIMA_E2E_KEEP")
     if keep:   # a strip of the screenshots for a person to look at
@@ -63,6 +63,8 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     assert "third-person" in state["third_person"]
     assert mean_abs_diff(img["first_person"], img["stopped"]) > 4
     assert mean_abs_diff(img["foot_view"], img["first_person"]) > 4
+    # mouse motion turns the camera (toward the platforms and their townsfolk)
+    assert mean_abs_diff(img["townsfolk"], img["third_person"]) > 4
     # the right mouse button aims: the state says so and the reticle is drawn at the centre
     assert "aim R" in state["aim"] and "aim" not in state["aim_released"]
     assert white_near_centre(img["aim"]) > 20 > white_near_centre(img["aim_released"]) - 20

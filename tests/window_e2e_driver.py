@@ -24,6 +24,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 TITLE = "7S-Anima"
 SIZE = os.environ.get("ANIMA_E2E_SIZE", "640x360")
+NPCS = os.environ.get("ANIMA_E2E_NPCS", "3")   # the three platform walkers: llvmpipe frames stay short
 
 
 def xdo(*args, timeout=20.0) -> str:
@@ -55,7 +56,8 @@ def main(out_dir: str) -> int:
     out = Path(out_dir)
     shots_dir = out / "screenshots"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "anima_app", "--size", SIZE, "--samples", "0", "--screenshot-dir", str(shots_dir)],
+        [sys.executable, "-m", "anima_app", "--size", SIZE, "--samples", "0", "--npcs", NPCS,
+         "--screenshot-dir", str(shots_dir)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, bufsize=1)
     lines: queue.Queue[str] = queue.Queue()
 
@@ -140,6 +142,11 @@ def main(out_dir: str) -> int:
         key("F1", "first_person")
         key("F1", "foot_view")
         key("F1", "third_person")
+        for k in range(6):            # turn the camera about 180 degrees (0.15 deg/px): the platforms
+            xdo("mousemove_relative", "--", "200", "0")
+            if k % 2:
+                shot(f"turning {k}")  # GLFW re-centres the hidden cursor between frames
+        shot("townsfolk")
         xdo("mousedown", "3")
         time.sleep(0.8)
         shot("aim")
