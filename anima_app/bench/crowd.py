@@ -7,8 +7,8 @@ The copies stand in a grid on a ground plane, each at a different phase of the c
 (``--clip``, default the first), lit by one directional light; shadows are off unless
 ``--shadows``. Each frame advances the clock by 1/60 s and does what the game does:
 
-* **update**: sample the clip for all N characters at once (``sample_clip`` +
-  ``local_to_model``, batched over characters) and write their joint palettes into the
+* **update**: sample the clip for all N characters at once (the animator's ``ClipBank``
+  + ``local_to_model``, batched over characters) and write their joint palettes into the
   palette texture (``CharacterRenderer.frame``: one texture write for all);
 * **render**: draw the frame (one instanced skinned draw per model variant and material).
 
@@ -207,6 +207,7 @@ class CpuSkinnedCrowd:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from ..anim.bank import ClipBank
     from ..anim.clip import sample_clip
     from ..anim.pose import local_to_model
     from ..commands.shot import parse_samples, parse_size
@@ -235,6 +236,7 @@ def run(args: argparse.Namespace) -> dict:
     from ..anim.skinning import pose_model
 
     rest = pose_model(model, clip, 0.0)
+    bank = ClipBank.build([clip], skel) if clip is not None else None
     face = yaw_matrix(facing_yaw(model))
     lo, hi = posed_bounds(model, rest, face)
     place, scale = placement(lo, hi)
@@ -267,15 +269,15 @@ def run(args: argparse.Namespace) -> dict:
                     else np.broadcast_to(rest, (n,) + rest.shape)
                 cpu.update(worlds, j0)
             clock = [0.0]
+            clip_ids = np.zeros(n, dtype=np.intp)
 
-            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock):
+            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock, clip_ids=clip_ids):
                 if args.mode == "rigid":
                     return [cpu]
                 clock[0] += 1.0 / 60.0
-                times = (clock[0] + phases) % duration
                 if clip is not None:
-                    local = sample_clip(clip, skel, times).local_matrices()
-                    joints = local_to_model(skel, local)
+                    pose, _ = bank.sample_pose(clip_ids, bank.phase_of(0, (clock[0] + phases) % duration))
+                    joints = local_to_model(skel, pose.local_matrices())
                 else:
                     joints = np.broadcast_to(rest, (n,) + rest.shape)
                 if cpu is not None:
