@@ -37,9 +37,10 @@ colours, sRGB base-colour textures sampled as linear, per-face normals from deri
 for models without normals. :meth:`CharacterRenderer.capture` returns the GPU-skinned
 vertices of one character through transform feedback (the GPU-vs-CPU test uses it).
 
-Why GPU skinning is the default on llvmpipe: see docs/performance.md ("Skinned
-characters"): skinning in the vertex shader costs less than CPU skinning with numpy plus
-the per-frame upload of the skinned vertices, for the crowd sizes measured.
+Why GPU skinning is the default on llvmpipe (figures in docs/performance.md, "Skinned
+characters"): for 50 CesiumMen it costs about the same CPU as batched numpy skinning with
+a per-frame upload of the skinned vertices, but keeps that work off the main thread and
+uploads only the palettes (kilobytes instead of megabytes).
 """
 
 from __future__ import annotations
