@@ -188,6 +188,11 @@ class CpuSkinnedCrowd:
         self.out[:, :, 3:6] = nrm.reshape(self.V, n, 3).transpose(1, 0, 2)
         self.vbo.write(self.out)
 
+    def release(self) -> None:
+        for v in (*self._vaos.values(), self.shadow_vao, self.vbo, self.ibo):
+            v.release()
+        self._vaos.clear()
+
     def draw_shadow(self, shadows, light_vp) -> None:
         from ..render.shadow import _mat
 
@@ -318,6 +323,8 @@ def run(args: argparse.Namespace) -> dict:
                    "update_median_ms": summary_ms(up)["median_ms"], "render_median_ms": summary_ms(rd)["median_ms"],
                    "pipelined_mean_ms": 1e3 * total / args.frames,
                    "cpu_median_ms": summary_ms(cpu_t)["median_ms"]}
+            if cpu is not None:
+                cpu.release()
             figures[str(n)] = fig
             rows.append([n, fig["frame_median_ms"], fig["frame_p95_ms"], fig["update_median_ms"],
                          fig["render_median_ms"], fig["pipelined_mean_ms"], fig["cpu_median_ms"]])
