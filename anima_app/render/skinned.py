@@ -383,6 +383,8 @@ class CharacterRenderer:
         """The model's GPU resources (uploaded on first use, then cached)."""
         gpu = self._models.get(id(model))
         if gpu is None or gpu.model is not model:
+            if gpu is not None:   # (a cached model keeps its Model alive, so ids are not reused)
+                gpu.release()
             gpu = SkinnedModel(self, model)
             self._models[id(model)] = gpu
         return gpu
