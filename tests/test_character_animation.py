@@ -47,7 +47,9 @@ def test_stairs_every_step_stance_sole_on_the_step(scene, method):
         ground = ground_under(world(), pts)
         gaps = sole_gap(pts, ground)
         for k, name in enumerate(("IKLeftFootWeight", "IKRightFootWeight")):
-            if s.bodies.grounded[0] and g.curve(name)[0] <= 0.05 and step > 10:
+            ik = anim.foot_ik(0)
+            stepping = ik is not None and ik[0].stepping[ik[1], k]  # the IK lifts it to step
+            if s.bodies.grounded[0] and g.curve(name)[0] <= 0.05 and step > 10 and not stepping:
                 low = np.argmin(pts[k, :, 1] - ground[k])
                 h = ground[k, low]
                 by_step.setdefault(int(round(h / 0.17)), []).append(float(gaps[k]))

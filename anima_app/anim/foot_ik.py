@@ -55,7 +55,7 @@ UP = np.array([0.0, 1.0, 0.0])
 FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
-FK_HIPS_FREE = 0.01  # m per frame of the animated hips' own vertical move the damper lets through
+FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -196,7 +196,9 @@ class FootIK:
 
     After ``solve``: ``goal_ws`` (N, 2, 3) ankle goals, ``goal_rot_ws`` (N, 2, 3, 3) foot goal
     rotations, ``rot_weight`` (N, 2), ``hips_offset`` (N,) (metres up, applied to the body),
-    ``reached`` (N, 2), ``locked`` (N, 2), ``casts`` (casts made) and ``cast_seconds``.
+    ``reached`` (N, 2), ``locked`` (F,), ``stepping`` (N, 2) (full: a foot the animation
+    carried away while planted, stepping back to its live goal), ``casts`` (casts made) and
+    ``cast_seconds``.
     """
 
     def __init__(self, rig: LegRig, world, settings, n: int | None = None, method: str | None = None):
@@ -285,6 +287,7 @@ class FootIK:
         self.rot_weight = np.zeros((n, 2))
         self.hips_offset = np.zeros(n)
         self.reached = np.ones((n, 2), dtype=bool)
+        self.stepping = np.zeros((n, 2), dtype=bool)  # full: a foot stepping from where it let go
         self.casts = 0
         self.cast_seconds = 0.0
 
@@ -716,10 +719,19 @@ class FootIK:
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
         if np.any(unlocking):
-            b = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
-            b = b * b * (3.0 - 2.0 * b)
-            goals = np.where(unlocking[:, None], self.lock_pos + (live - self.lock_pos) * b[:, None], goals)
+            tb = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+            b = tb * tb * (3.0 - 2.0 * tb)
+            moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
+            # a foot the animation has carried away while planted (a blend into a new clip)
+            # steps to its live goal, lifted in an arc, rather than sliding over the ground
+            far_xz = np.hypot(live[:, 0] - self.lock_pos[:, 0], live[:, 2] - self.lock_pos[:, 2])
+            arc = np.clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
+            moved[:, 1] += arc
+            goals = np.where(unlocking[:, None], moved, goals)
+            self.stepping[:] = (unlocking & (arc > 0.0)).reshape(-1, 2)
             rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
+        else:
+            self.stepping[:] = False
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
@@ -777,7 +789,7 @@ class FootIK:
             self._ahead = None
         h_target = base - drop
         # the pelvis damper takes the controller's pop, and the part of the animation's own
-        # hips move beyond 1 cm in the frame (a blend that jumps when the speed drops), into
+        # hips move beyond FK_HIPS_FREE in the frame (a blend that jumps when the speed drops), into
         # the offset, which then eases back
         fk_h = fr.hips_ws_y - fr.root
         d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h)

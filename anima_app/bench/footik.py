@@ -16,9 +16,12 @@ Measured against the true collision geometry (rays straight down at each sole sa
 of the mesh's footprint, :mod:`anima_app.anim.grounding`), per method:
 
 - stance-foot sole-to-ground gap (a foot is in stance while the character is grounded and
-  its IK weight curve is <= 0.05): mean, p95 of |gap|, and the deepest penetration;
-- planted-foot slide: per stance run, the largest horizontal travel of the sole's centre
-  (median, p95, max over the runs);
+  its IK weight curve is <= 0.05, and the IK is not stepping it from where it let go, see
+  ``FootIK.stepping``): mean, p95 of |gap|, and the deepest penetration;
+- planted-foot slide: per run of planted frames (stance, and the sole within 2 cm of the
+  ground: a foot the IK lifts to step is not sliding), the largest horizontal travel of the sole's centre
+  (median, p95, max over the runs; and over the runs in which the character did not turn
+  more than 20 degrees: the clips have no steps for turning on the spot);
 - the hips' jump: the largest change, from one 1/60 s frame to the next, of how far the
   hips' world height moves in a frame (a pop of d shows as d; climbing stairs steadily, at
   whatever speed, as about 0), and the largest move in one frame (``hips_step_max_cm``);
@@ -56,6 +59,7 @@ from ..scene import load_scene
 from .timing import format_table
 
 STANCE_CURVE = 0.05
+PLANTED_GAP = 0.02  # m: a stance foot is planted (for the slide) while its sole is this near the ground
 SETTLE = 10  # frames at the start of a scenario left out of the figures
 TARGETS = {"gap_mean_cm": 0.5, "gap_p95_cm": 1.5, "penetration_cm": 1.0, "slide_cm": 1.0, "hips_jump_cm": 1.5,
            "us_per_char": 40.0}
@@ -204,20 +208,22 @@ class _Recorder:
             hips = (W[:3, :3] @ mm[self.rig.hips, :3, 3] + W[:3, 3])[1]
             knees = (mm[self.rig.lower, :3, 3] @ W[:3, :3].T) + W[:3, 3]
             ik = anim.foot_ik(r)
+            stepping = ik[0].stepping[ik[1]] if ik is not None else np.zeros(2, dtype=bool)
             us = ik[0].last_seconds * 1e6 if ik is not None else 0.0
             casts = ik[0].casts if ik is not None else 0
             self.rows[m].append({
                 "scenario": scenario, "t": t, "grounded": grounded,
                 "stance": np.array([grounded and left[0] <= STANCE_CURVE and anim.ik_weight(r) >= 1.0,
-                                    grounded and right[0] <= STANCE_CURVE and anim.ik_weight(r) >= 1.0]),
+                                    grounded and right[0] <= STANCE_CURVE and anim.ik_weight(r) >= 1.0])
+                & ~stepping,
                 "gap": gap, "centre": centre, "hips": hips, "knee_d": float(np.linalg.norm(knees[0] - knees[1])),
-                "idle": state == "Idle", "us": us, "casts": casts,
+                "idle": state == "Idle", "us": us, "casts": casts, "yaw": float(session.facing[0]),
                 "sole_y": pts[0, low[0], 1], "ground_y": ground[0, low[0]],
             })
 
 
 def _figures(rows: list[dict]) -> dict:
-    gaps, slides, jumps, steps_ = [], [], [], []
+    gaps, slides, jumps, steps_, straight = [], [], [], [], []
     by_scn: dict[str, list[dict]] = {}
     for r in rows:
         by_scn.setdefault(r["scenario"], []).append(r)
@@ -235,8 +241,25 @@ def _figures(rows: list[dict]) -> dict:
                          "gap_mean_abs_cm": float(np.nanmean(np.abs(g))) * 100 if len(g) else math.nan,
                          "deepest_cm": float(np.nanmin(g)) * 100 if len(g) else math.nan}
         cen = np.array([r["centre"] for r in rs])
+        yaw = np.unwrap(np.array([r["yaw"] for r in rs]))
+        planted = st & (np.abs(gp) <= PLANTED_GAP)  # slides count only while the sole is on the ground
         for k in range(2):
-            slides.append(stance_slides(cen[:, k], st[:, k]))
+            slides.append(stance_slides(cen[:, k], planted[:, k]))
+            # the same stances, without those in which the character turned more than 20 degrees
+            # (turning on the spot: the clips have no steps for it, so a planted foot must give)
+            keep = []
+            i = 0
+            while i < len(planted):
+                if not planted[i, k]:
+                    i += 1
+                    continue
+                j = i
+                while j + 1 < len(planted) and planted[j + 1, k]:
+                    j += 1
+                if j > i:
+                    keep.append(np.ptp(yaw[i:j + 1]) <= np.radians(20.0))
+                i = j + 1
+            straight.append(slides[-1][np.array(keep, dtype=bool)] if keep else np.zeros(0))
         hips = np.array([r["hips"] for r in rs])
         if len(hips) > 2:
             dh = np.diff(hips)
@@ -250,6 +273,7 @@ def _figures(rows: list[dict]) -> dict:
     g = np.concatenate(gaps) if gaps else np.zeros(0)
     sgap = summarize(g)
     sl = np.concatenate(slides) if slides else np.zeros(0)
+    ss = np.concatenate(straight) if straight else np.zeros(0)
     us = np.array([r["us"] for r in rows])
     casts = np.array([r["casts"] for r in rows])
     return {
@@ -260,6 +284,8 @@ def _figures(rows: list[dict]) -> dict:
         "slide_median_cm": float(np.median(sl) * 100) if len(sl) else math.nan,
         "slide_p95_cm": float(np.percentile(sl, 95) * 100) if len(sl) else math.nan,
         "slide_max_cm": float(np.max(sl) * 100) if len(sl) else math.nan, "stances": int(len(sl)),
+        "slide_no_turn_p95_cm": float(np.percentile(ss, 95) * 100) if len(ss) else math.nan,
+        "slide_no_turn_max_cm": float(np.max(ss) * 100) if len(ss) else math.nan, "stances_no_turn": int(len(ss)),
         "hips_jump_cm": float(np.max(jumps) * 100) if jumps else math.nan,
         "hips_step_max_cm": float(np.max(steps_) * 100) if steps_ else math.nan,
         "knee_idle": knee,
@@ -438,13 +464,14 @@ def run(args: argparse.Namespace) -> dict:
     fig = run_bench(args.scene, args.model, args.animator, names, args.max_seconds, args.batch, args.plot or None)
     M = fig["methods"]
     headers = ["method", "gap mean cm", "mean |gap| cm", "p95 |gap| cm", "deepest cm", "slide med/p95/max cm",
-               "hips jump cm", "knee idle flat/uneven cm", "us/char (1)", "casts/foot"]
+               "no-turn slide p95/max cm", "hips jump cm", "knee idle flat/uneven cm", "us/char (1)", "casts/foot"]
     rows = []
     for m, f in M.items():
         k = f["knee_idle"]
         rows.append([m, f"{f['gap_mean_cm']:.2f}", f"{f['gap_mean_abs_cm']:.2f}", f"{f['gap_p95_cm']:.2f}",
                      f"{-f['penetration_cm']:.2f}",
                      f"{f['slide_median_cm']:.2f}/{f['slide_p95_cm']:.2f}/{f['slide_max_cm']:.2f}",
+                     f"{f['slide_no_turn_p95_cm']:.2f}/{f['slide_no_turn_max_cm']:.2f}",
                      f"{f['hips_jump_cm']:.2f}",
                      f"{k.get('idle_flat', {}).get('min_cm', math.nan):.1f}/"
                      f"{k.get('idle_uneven', {}).get('min_cm', math.nan):.1f}",
