@@ -28,16 +28,18 @@ ignored until focus returns.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
+from ..errors import AnimaError
 from ..input import InputState
 from ..render.offscreen import save_png
 from ..render.scene_render import clip_planes
 from ..ui.draw import UiRenderer
-from ..ui.hud import FrameStats, draw_hud, draw_reticle, foot_ik_settings_of, hud_lines, player_info
+from ..ui.hud import FrameStats, draw_hud, draw_reticle, hud_lines, player_info
 from ..ui.menu import ControlsScreen, Menu
 
 HUD_KEY, DEBUG_KEY, INSPECTOR_KEY = "F2", "F3", "TAB"
@@ -113,6 +115,7 @@ class GameApp:
         self._update_acc = 0.0
         self._pointer = None
         self.focused = True
+        self.loading = False
         if self.options.start:
             self.start()
         self._sync_cursor()
@@ -128,6 +131,7 @@ class GameApp:
 
     def start(self) -> None:
         """Start (or resume) the game."""
+        self.loading = False
         if self.session is None:
             self.session = self._factory(self.open_menu)
         self.mode = "scene"
@@ -161,10 +165,15 @@ class GameApp:
         if inp.went_down(SCREENSHOT_KEY):
             self.screenshot_requested = True
         size = self.target.size
-        if self.mode == "menu":
+        if self.loading:   # Start was picked: the menu showed "Loading" for a frame, build now
+            self.start()
+        elif self.mode == "menu":
             action = self.menu.update(inp, size, pointer)
             if action == "start":
-                self.start()
+                if self.session is None:
+                    self.loading = True   # building the session takes seconds: say so first
+                else:
+                    self.start()
             elif action == "controls":
                 self.mode = "controls"
             elif action == "quit":
@@ -202,9 +211,8 @@ class GameApp:
 
     def _set_debug(self, on: bool) -> None:
         anim = getattr(self.session, "animation", None)
-        fn = getattr(anim, "set_debug", None)
-        if callable(fn):
-            fn(on)
+        if anim is not None:
+            anim.debug = bool(on)
 
     def _ensure_inspector(self) -> None:
         if self.imgui is not None:
@@ -215,15 +223,12 @@ class GameApp:
         self.imgui = ImguiLayer(self.ctx, self.renderer.shaders)
         chars = []
         anim = getattr(self.session, "animation", None)
-        names = getattr(anim, "names", None) or ["player"]
-        from ..ui.hud import _animator_of
-
-        g = _animator_of(anim)
-        curves = tuple(getattr(getattr(g, "bank", None), "curve_names", ()) or ())
-        n = int(getattr(g, "n", 1) or 1) if g is not None else 1
-        for i in range(n):
-            chars.append(InspectedCharacter(names[i] if i < len(names) else f"character {i}",
-                                            foot_ik_settings_of(anim, i), g, i, curves))
+        for row in range(len(anim) if anim is not None else 0):
+            g, k = anim.animator(row)
+            model = anim.model_of(row)
+            name = "player" if row == self.session.player.row else f"townsfolk {row}"
+            chars.append(InspectedCharacter(f"{name} ({getattr(model, 'name', '')})", anim.settings(row), g, k,
+                                            tuple(g.bank.curve_names)))
         layers = tuple(getattr(self.scene.scene, "layers", ()) or ())
         self.inspector = Inspector(chars, self.toggles, layers)
 
@@ -251,13 +256,12 @@ class GameApp:
 
     def _debug_lines(self):
         anim = getattr(self.session, "animation", None)
-        fn = getattr(anim, "debug_lines", None)
-        if not callable(fn):
+        if anim is None:
             return None
-        out = fn()
-        if out is None:
+        if not anim.debug:   # F3 turned on before the game started
+            anim.debug = True
             return None
-        segs, cols = out
+        segs, cols = anim.debug_lines()
         return (segs, cols) if len(segs) else None
 
     def render(self, alpha: float) -> None:
@@ -270,10 +274,10 @@ class GameApp:
         if self.mode == "scene":
             if self.hud_on:
                 draw_hud(batch, hud_lines(self.stats, player_info(self.session)))
-            if self.session.player.aiming and self.session.camera_mode != 2:
+            if self._aiming() and self.session.camera_mode != 2:   # no reticle in the foot view
                 draw_reticle(batch, self._reticle_px())
         elif self.mode == "menu":
-            self.menu.draw(batch)
+            self.menu.draw(batch, loading=self.loading)
         else:
             self.controls.draw(batch)
         self.ui.draw(batch, target)
@@ -286,20 +290,47 @@ class GameApp:
         self.last_render_s = time.perf_counter() - t0
         self.stats.frame(self.last_update_s, self.last_render_s)
 
+    def _aiming(self) -> bool:
+        aim = getattr(self.session, "aim", None)
+        return bool(aim.active) if aim is not None else bool(self.session.player.aiming)
+
     def _reticle_px(self):
-        fn = getattr(self.session, "reticle_px", None)
-        if callable(fn):
-            return fn(self.target.size)
-        return None
+        """Where the session's aim state puts the reticle (NDC -> pixels), else the centre."""
+        aim = getattr(self.session, "aim", None)
+        ndc = getattr(aim, "reticle_ndc", None)
+        if ndc is None:
+            return None
+        w, h = self.target.size
+        return (float(ndc[0]) + 1.0) * 0.5 * w, (1.0 - float(ndc[1])) * 0.5 * h
 
     def after_frame(self) -> Path | None:
         """Save the screenshot asked for (call after render, before swapping buffers)."""
         if not self.screenshot_requested or self.target.empty:
             return None
         self.screenshot_requested = False
-        path = self.save_screenshot()
-        print(f"screenshot: {path}", flush=True)
+        try:
+            path = self.save_screenshot()
+        except AnimaError as exc:   # a bad --screenshot-dir must not end the game
+            print(f"anima: screenshot not saved: {exc}", file=sys.stderr, flush=True)
+            return None
+        print(f"screenshot: {path} [{self.describe()}]", flush=True)
         return path
+
+    def describe(self) -> str:
+        """One line of what the app shows (printed with each F12 screenshot)."""
+        parts = [self.mode]
+        s = self.session
+        if self.mode == "scene" and s is not None:
+            p = s.player_position
+            parts.append(s.camera_mode.name.lower().replace("_", "-"))
+            parts.append("player {:.3f},{:.3f},{:.3f}".format(*(float(v) for v in p)))
+            if s.player.aiming:
+                parts.append("aim " + ("L" if s.player.aim_left else "") + ("R" if s.player.aim_right else ""))
+            if self.inspector_open:
+                parts.append("inspector")
+            if self.hud_on:
+                parts.append("hud")
+        return ", ".join(parts)
 
     def save_screenshot(self, path: str | Path | None = None) -> Path:
         if path is None:

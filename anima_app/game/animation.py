@@ -71,7 +71,7 @@ from ..resources import scene_path
 
 # AnimatorParams field -> controller parameter name (used where the controller has it)
 PARAM_NAMES = ("speed", "velocity_x", "velocity_z", "direction_deg", "grounded", "vertical_speed", "aim_left",
-               "aim_right", "sprint", "turn_rate")
+               "aim_right", "sprint", "turn_rate", "pause")
 
 
 @dataclass(eq=False)
@@ -486,5 +486,6 @@ class CharacterAnimation:
 
 
 def player_animation(scene_def, world) -> CharacterAnimation:
-    """The player's CharacterAnimation (what the app builds its session with)."""
+    """The player's animation (row 0: the cowboy played by ``animators/player.json``, with
+    the foot IK of its settings file); a session made with ``npcs=`` adds the townsfolk rows."""
     return CharacterAnimation.for_player(scene_def, world)
