@@ -252,3 +252,32 @@ def test_pause_cross_fades_into_idle_and_back(scene, world):
     walking = np.array([a == b == "Locomotion" for a, b in zip(states, states[1:])]) & ~near
     assert walking.sum() > 100
     assert step_deg[near].max() <= step_deg[walking].max() + 0.5, (step_deg[near].max(), step_deg[walking].max())
+
+
+def test_in_the_session_each_townsperson_is_animated_in_the_one_update(scene, world):
+    """A session with the player's animation and eight townsfolk: the townsfolk get animation
+    rows of their own characters on the townsfolk controller, all updated by the session's one
+    CharacterAnimation.update; the ramps townsperson idles at its waypoint and walks on."""
+    from anima_app.game.animation import player_animation
+
+    anim = player_animation(scene, world)
+    s = GameSession(scene, world=world, animation=anim, npcs=8)
+    assert len(anim) == 9 and len(s.bodies) == 9
+    folk = s.townsfolk
+    for row, sp in zip(folk.rows.tolist(), folk.specs):
+        assert anim.model_of(row).name == sp.model
+    k = next(i for i, sp in enumerate(folk.specs) if sp.route == "ramps")
+    row = int(folk.rows[k])
+    updates0 = anim.updates
+    idle = Script().build()
+    states = []
+    for _ in range(60 * 9):
+        s.step(idle.state(s.steps))
+        g, j = anim.animator(row)
+        states.append(g.state_name(j))
+    assert anim.updates - updates0 == 60 * 9, "one animation update a step, for everyone"
+    seq = [states[0]] + [b for a, b in zip(states, states[1:]) if a != b]
+    assert "Idle" in seq and seq.index("Idle") < len(seq) - 1 and seq[seq.index("Idle") + 1] == "Locomotion"
+    # the views: one per character, each its own model and pose
+    views = s.character_views()
+    assert len(views) == 9 and all(np.all(np.isfinite(v.joints_ms)) for v in views)
