@@ -59,11 +59,13 @@ def test_keyboard_navigation_controls_start_escape_resume_quit(gl, scene_def, tm
         g.run(4)
         assert app.mode == "menu" and app.session is None
         g.run(6)
+        assert app.mode == "menu" and app.loading, "Start shows Loading for a frame first"
+        g.run(1)
         assert app.mode == "scene" and app.session is not None and g.platform.mouse_captured
         assert panel_fraction(g.rgb()) < 0.3, "the menu is still drawn over the scene"
         session = app.session
         start = session.player_position.copy()
-        g.run(47)
+        g.run(46)
         assert app.mode == "scene"
         walked = float(np.linalg.norm(session.player_position - start))
         assert walked > 0.5, f"W walked only {walked:.2f} m"
@@ -91,7 +93,7 @@ def test_mouse_picks_menu_items_and_back(gl, scene_def):
         assert g.app.mode == "controls"
         g.run(4)
         assert g.app.mode == "menu"
-        g.run(4)
+        g.run(5)
         assert g.app.mode == "scene"
 
 
@@ -142,3 +144,32 @@ def test_hud_toggle_and_inspector_release_the_cursor(gl, scene_def):
         assert not g.app.focused and not g.platform.mouse_captured, "focus loss keeps the cursor captured"
         g.run(2)
         assert g.app.focused and g.platform.mouse_captured
+
+
+def test_minimised_window_draws_nothing_and_takes_no_screenshot(gl, scene_def, tmp_path):
+    inp = script(key(1, "F12"), key(4, "F12"))
+    with game(gl, scene_def, inp, tmp_path, start=True) as g:
+        g.run(1)
+        g.hr.target.resize((0, 0))   # what a minimised window's framebuffer is
+        g.run(2)
+        assert not list(tmp_path.glob("*.png")) and g.app.screenshot_requested
+        g.hr.target.resize(SIZE)
+        g.run(1)
+        assert len(list(tmp_path.glob("*.png"))) == 1
+        g.hr.target.resize((200, 500))   # resized: the next frame and screenshot follow
+        g.run(2)
+        from anima_app.render.offscreen import load_png
+
+        shots = sorted(tmp_path.glob("*.png"), key=lambda p: p.stat().st_mtime)
+        assert load_png(shots[-1]).shape == (500, 200, 3)
+
+
+def test_a_screenshot_that_cannot_be_written_is_reported_and_the_game_goes_on(gl, scene_def, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    inp = script(key(1, "F12"), key(3, "ENTER"))
+    with game(gl, scene_def, inp, blocker / "shots") as g:
+        g.run(5)
+        assert g.app.mode == "scene"
+    err = capsys.readouterr().err
+    assert "screenshot not saved" in err and str(blocker) in err

@@ -28,11 +28,13 @@ ignored until focus returns.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
+from ..errors import AnimaError
 from ..input import InputState
 from ..render.offscreen import save_png
 from ..render.scene_render import clip_planes
@@ -113,6 +115,7 @@ class GameApp:
         self._update_acc = 0.0
         self._pointer = None
         self.focused = True
+        self.loading = False
         if self.options.start:
             self.start()
         self._sync_cursor()
@@ -128,6 +131,7 @@ class GameApp:
 
     def start(self) -> None:
         """Start (or resume) the game."""
+        self.loading = False
         if self.session is None:
             self.session = self._factory(self.open_menu)
         self.mode = "scene"
@@ -161,10 +165,15 @@ class GameApp:
         if inp.went_down(SCREENSHOT_KEY):
             self.screenshot_requested = True
         size = self.target.size
-        if self.mode == "menu":
+        if self.loading:   # Start was picked: the menu showed "Loading" for a frame, build now
+            self.start()
+        elif self.mode == "menu":
             action = self.menu.update(inp, size, pointer)
             if action == "start":
-                self.start()
+                if self.session is None:
+                    self.loading = True   # building the session takes seconds: say so first
+                else:
+                    self.start()
             elif action == "controls":
                 self.mode = "controls"
             elif action == "quit":
@@ -265,10 +274,10 @@ class GameApp:
         if self.mode == "scene":
             if self.hud_on:
                 draw_hud(batch, hud_lines(self.stats, player_info(self.session)))
-            if self.session.player.aiming and self.session.camera_mode != 2:
+            if self._aiming() and self.session.camera_mode != 2:   # no reticle in the foot view
                 draw_reticle(batch, self._reticle_px())
         elif self.mode == "menu":
-            self.menu.draw(batch)
+            self.menu.draw(batch, loading=self.loading)
         else:
             self.controls.draw(batch)
         self.ui.draw(batch, target)
@@ -281,18 +290,29 @@ class GameApp:
         self.last_render_s = time.perf_counter() - t0
         self.stats.frame(self.last_update_s, self.last_render_s)
 
+    def _aiming(self) -> bool:
+        aim = getattr(self.session, "aim", None)
+        return bool(aim.active) if aim is not None else bool(self.session.player.aiming)
+
     def _reticle_px(self):
-        fn = getattr(self.session, "reticle_px", None)
-        if callable(fn):
-            return fn(self.target.size)
-        return None
+        """Where the session's aim state puts the reticle (NDC -> pixels), else the centre."""
+        aim = getattr(self.session, "aim", None)
+        ndc = getattr(aim, "reticle_ndc", None)
+        if ndc is None:
+            return None
+        w, h = self.target.size
+        return (float(ndc[0]) + 1.0) * 0.5 * w, (1.0 - float(ndc[1])) * 0.5 * h
 
     def after_frame(self) -> Path | None:
         """Save the screenshot asked for (call after render, before swapping buffers)."""
         if not self.screenshot_requested or self.target.empty:
             return None
         self.screenshot_requested = False
-        path = self.save_screenshot()
+        try:
+            path = self.save_screenshot()
+        except AnimaError as exc:   # a bad --screenshot-dir must not end the game
+            print(f"anima: screenshot not saved: {exc}", file=sys.stderr, flush=True)
+            return None
         print(f"screenshot: {path} [{self.describe()}]", flush=True)
         return path
 
