@@ -765,34 +765,36 @@ class AnimatorGroup:
             return []
         base = (np.arange(self.n) * self.S1)[:, None, None]
         return self._sm_python_lists(
-            (self.states - base).tolist(),
-            self.tau.tolist(),
-            self.fade.tolist() if self._n_fading else None,
-            self.interruptible.tolist(),
+            (self.states - base).ravel().tolist(),
+            self.tau.ravel().tolist(),
+            self.fade.ravel().tolist() if self._n_fading else None,
+            self.interruptible.ravel().tolist(),
             self.params.tolist(),
         )
 
     def _sm_python_lists(self, states, taus, fades, inter, params) -> list:
-        """The state machine on plain lists: ``states`` (N, L, 2) state indices (not flat),
-        ``taus`` (N, L, 2), ``fades`` (N, L) or None when nothing fades, ``inter`` (N, L),
-        ``params`` (N, P + 1). Returns the fired (character, layer, transition)s."""
+        """The state machine on flat plain lists: ``states`` (N * L * 2) state indices (not
+        flat over characters), ``taus`` (N * L * 2), ``fades`` (N * L) or None when nothing
+        fades, ``inter`` (N * L), ``params`` (N rows of P + 1). Returns the fired
+        (character, layer, transition)s."""
         fired = []
         cands = self._cands
         active = self._sm_layers
         if not active:
             return fired
         loop = self._loop_list
+        L = self.L
         for n in range(self.n):
-            srow = states[n]
             prow = params[n]
             for li in active:
-                s = srow[li][0]
+                k = n * L + li
+                s = states[2 * k]
                 lst = cands[s]
                 if not lst:
                     continue
-                if fades is not None and fades[n][li] < 1.0 and not inter[n][li]:
+                if fades is not None and fades[k] < 1.0 and not inter[k]:
                     continue
-                tau = taus[n][li][0]
+                tau = taus[2 * k]
                 for t in lst:
                     if t.target == s and not (t.self_loop or t.allow_self):
                         continue

@@ -217,56 +217,52 @@ class Blend2DDirectional:
 
     def scalar_evaluator(self):
         """A plain-Python ``f(x, y) -> (list of P weights, |p|)`` for one character: the same
-        terms as ``evaluator`` (each pair term keeps only its non-zero features)."""
+        terms as ``evaluator``. Every pair term is ``a * theta_i + b * r + c`` (or with
+        ``|theta_i|``), so each is three multiply-adds on floats."""
         from math import atan2, hypot
 
         Q = self._Q
         c = self.center
         others = self.others.tolist()
         P = self.P
-        D = self._D.tolist()
-        dx = list(zip(D[0][:Q], D[1][:Q]))
-        cx = list(zip(D[0][Q:], D[1][Q:]))
+        D = self._D
         m = self._m.tolist()
         m4 = (self._m / 4.0).tolist()
         K = self._K.copy()
         K[2 * Q + 1] -= EPS
-        # pair k = (a, b) sits in column k' * Q + a: its non-zero features
-        terms = []
-        for col in range(len(self._pairs)):
-            nz = [(int(f), float(K[f, col])) for f in np.nonzero(K[:, col])[0]]
-            terms.append(nz)
-        by_a = [[terms[kk * Q + a] for kk in range(Q - 1)] for a in range(Q)] if self._pairs else None
         one_eps = 1.0 - EPS
+        children = []
+        for i in range(Q):
+            pairs = []
+            for kk in range(Q - 1 if self._pairs else 0):
+                col = K[:, kk * Q + i]
+                nz = [int(f) for f in np.nonzero(col[: 2 * Q])[0]]
+                assert len(nz) <= 1  # one angle feature per pair: theta_i or |theta_i|
+                use_abs = bool(nz and nz[0] >= Q)
+                pairs.append((use_abs, float(col[nz[0]]) if nz else 0.0, float(col[2 * Q]), float(col[2 * Q + 1])))
+            children.append((float(D[0, i]), float(D[1, i]), float(D[0, Q + i]), float(D[1, Q + i]),
+                              m4[i], m[i], tuple(pairs), others[i]))
+        children = tuple(children)
 
         def f(x: float, y: float):
-            feat = [0.0] * (2 * Q + 2)
-            feat[2 * Q + 1] = 1.0
             r = hypot(x, y)
-            feat[2 * Q] = r
-            g = []
-            for i in range(Q):
-                (d0, d1), (c0, c1) = dx[i], cx[i]
-                th = atan2(x * c0 + y * c1, x * d0 + y * d1)
-                feat[i] = th
-                feat[Q + i] = abs(th)
-                g.append(r / (th * th * m4[i] + m[i]))
-            center = one_eps - max(g) if g else one_eps
-            if center < 0.0:
-                center = 0.0
             out = [0.0] * P
-            out[c] = center
-            for i in range(Q):
-                h = g[i]
-                if by_a is not None:
-                    for nz in by_a[i]:
-                        v = 0.0
-                        for fi, kv in nz:
-                            v += feat[fi] * kv
-                        if v < h:
-                            h = v
-                h = one_eps if h > one_eps else h
-                out[others[i]] = 0.0 if h < 0.0 else h
+            gmax = -1.0
+            for d0, d1, c0, c1, mq, mi, pairs, slot in children:
+                th = atan2(x * c0 + y * c1, x * d0 + y * d1)
+                h = r / (th * th * mq + mi)
+                if h > gmax:
+                    gmax = h
+                ath = -th if th < 0.0 else th
+                for use_abs, a, b, k0 in pairs:
+                    v = (ath if use_abs else th) * a + r * b + k0
+                    if v < h:
+                        h = v
+                if h > one_eps:
+                    h = one_eps
+                out[slot] = h if h > 0.0 else 0.0
+            center = one_eps - gmax if children else one_eps
+            out[c] = center if center > 0.0 else 0.0
             tot = 0.0
             for w in out:
                 tot += w

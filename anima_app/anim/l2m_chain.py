@@ -32,6 +32,9 @@ import numpy as np
 from ..mathx import transform
 from .skeleton import Skeleton
 
+_PAIR_A = np.array([0, 1, 2, 3, 0, 0, 0, 1, 1, 2], dtype=np.intp)  # the 10 products q_a q_b, a <= b
+_PAIR_B = np.array([0, 1, 2, 3, 1, 2, 3, 2, 3, 3], dtype=np.intp)
+
 
 def chain_eligible(skeleton: Skeleton, varying_translations) -> bool:
     """The schedule needs varying translations on roots only (others would be bilinear)."""
@@ -58,42 +61,78 @@ class RigidChain:
             while k >= 0 and not chain[k]:
                 chain[k] = True
                 k = int(parents[k])
-        C = np.nonzero(chain)[0].astype(np.intp)
+        # chain order: the varying rotations first (so a caller can write them in place:
+        # ``direct_q``), then the other chain joints (constant local rotations)
+        rest = np.nonzero(chain)[0].astype(np.intp)
+        C = np.concatenate((vr, rest[~np.isin(rest, vr)])).astype(np.intp)
         Cn = C.size
-        C1 = Cn + 1  # + one identity sentinel per character (the parent of roots)
+        T = vt.size
+        # + per character one identity sentinel (the parent of roots) and one zero column per
+        # varying root translation (its R9 column is 0; the root's translation is put there)
+        C1 = Cn + 1 + T
         cpos = np.full(J, -1, dtype=np.intp)
         cpos[C] = np.arange(Cn)
         self.skeleton, self.n, self.J = skeleton, n, J
         self.chain, self.cpos, self.Cn, self.C1 = C, cpos, Cn, C1
+        self.varying_rotations = vr
         self.roots_t = vt
-        self._hamilton, self._qq_to_r9 = hamilton, qq_to_r9
         self.in_q, self.in_t, self.model_matrices = in_q, in_t, model_matrices
         # pointers over the flat (character, chain position) axis, roots -> own sentinel
         base = (np.arange(n, dtype=np.intp) * C1)[:, None]
         par_c = np.where(parents[C] >= 0, cpos[np.maximum(parents[C], 0)], Cn)
-        p = np.concatenate((base + par_c[None, :], base + Cn), axis=1).reshape(-1)
+        par_c = np.concatenate((par_c, Cn + np.arange(1 + T)))  # sentinel and zero columns: themselves
+        p = (base + par_c[None, :]).reshape(-1)
         depth = int(skeleton.depth[C].max(initial=0)) if Cn else 0
-        self._steps = doubling_steps(p, depth)
         X = n * C1
-        self._qc = np.zeros((4, n, C1))
-        self._qc[3, :, Cn] = 1.0
-        self._qc_in = self._qc[:, :, :Cn]  # the chain joints' local rotations, gathered each run
-        self._qflat = self._qc.reshape(4, X)
-        self._qa = np.zeros((4, X))
-        self._qb = np.zeros((4, X))
-        self._g = np.empty((4, X))
-        self._g_a = self._g[:, None, :]
-        self._qq = np.empty((4, 4, X))
-        self._qq16 = self._qq.reshape(16, X)
-        self._qqT = self._qq.reshape(16, n, C1).transpose(1, 0, 2)[:, None]  # (n, 1, 16, C1)
-        T = vt.size
+        self.X = X
+        R = vr.size
+        # the input buffer: the varying rotations first, per character component-major
+        # (n, 4, R), so that a caller writes them with one contiguous call (``direct_q``);
+        # then the constant chain rotations, sentinels and zero columns (4, n, C1 - R).
+        pos_in = np.empty((4, n, C1), dtype=np.intp)
+        pos_in[:, :, :R] = (np.arange(n)[None, :, None] * 4 * R + np.arange(4)[:, None, None] * R
+                            + np.arange(R)[None, None, :])
+        pos_in[:, :, R:] = 4 * n * R + np.arange(4 * n * (C1 - R)).reshape(4, n, C1 - R)
+        pos_in = pos_in.reshape(4, X)
+        pos_cm = np.arange(4 * X, dtype=np.intp).reshape(4, X)
+        self._qin = np.zeros(4 * X)
+        self._qin[pos_in[3].reshape(n, C1)[:, Cn]] = 1.0  # sentinels: identity
+        self.direct_q = self._qin[: 4 * n * R].reshape(n, 4, R)  # (n, 4, R) in varying_rotations' order
+        self._qin_const = pos_in.reshape(4, n, C1)[:, :, R:Cn]  # where the constant chain rotations go
+        # Each doubling step as flat gathers and one product (no broadcasting: numpy's fast
+        # paths): vec(q[:, p] q^T)[(a, b), x] = q[a, p(x)] * q[b, x] times a (16, 16) map that
+        # writes the Hamilton product four times over, so that the output already is the
+        # "q[b, x] for every a" operand of the next step.
+        steps = doubling_steps(p, depth)
+        self._h16 = np.ascontiguousarray(np.tile(hamilton, (4, 1)))
+        ib_in = np.ascontiguousarray(np.broadcast_to(pos_in[None, :, :], (4, 4, X)).reshape(-1))
+        self._steps = []
+        for k, ps in enumerate(steps):
+            pos = pos_in if k == 0 else pos_cm
+            self._steps.append(np.ascontiguousarray(np.broadcast_to(pos[:, None, ps], (4, 4, X)).reshape(-1)))
+        pos = pos_in if not steps else pos_cm
+        self._ib_in = ib_in
+        self._fin = np.ascontiguousarray(np.broadcast_to(pos[:, None, :], (4, 4, X)).reshape(-1))
+        self._direct_t = self.direct_q.transpose(1, 0, 2)  # (4, n, R) view, for gathering from in_q
+        self._q16a = np.zeros(16 * X)
+        self._q16b = np.zeros(16 * X)
+        self._ga = np.empty(16 * X)
+        self._gb = np.empty(16 * X)
+        self._r16 = qq_to_r9
+        self._R9 = np.empty((9, X))
         K = 3 * C1
         self.K, self.T = K, T
-        self._A = np.zeros((n, 3, K + T))
-        self._A_R = self._A[:, :, :K].reshape(n, 3, 3, C1)  # a view: per character R9 of the chain
-        assert np.shares_memory(self._A_R, self._A)
-        self._A_t = self._A[:, :, K:].transpose(1, 0, 2)  # (3, n, T) view: root translations
-        self._r33 = qq_to_r9.reshape(3, 3, 16)
+        # root translations go to R9[(i, 0), zero column]: flat indices (n, 3, T) and sources
+        zc = (np.arange(n)[:, None, None] * C1 + Cn + 1 + np.arange(T)[None, None, :])
+        self._t_dst = (np.arange(3)[None, :, None] * 3 * X + zc).reshape(-1)
+        self._t_src = in_t.transpose(1, 0, 2)[:, :, vt] if T else None
+        self._t_src_idx = (np.arange(3)[None, :, None] * (n * J) + np.arange(n)[:, None, None] * J
+                           + vt[None, None, :]).reshape(-1)
+        self._t_all = in_t.reshape(-1)
+        self._A = np.zeros((n, 3, K))
+        self._A_R = self._A.reshape(n, 3, 3, C1)
+        self._R9_nc = self._R9.reshape(3, 3, n, C1).transpose(2, 0, 1, 3)  # (n, 3, 3, C1) view
+        self._R9_flat3 = self._R9.reshape(3, K) if n == 1 else None
         self._out = np.empty((n, 3, 4 * J))
         self._out_view = self._out.reshape(n, 3, J, 4).transpose(0, 2, 1, 3)
         self._dst34 = model_matrices[:, :, :3, :]
@@ -116,9 +155,11 @@ class RigidChain:
         ):
             raise ValueError("rigid-chain: the non-varying local values differ between characters")
         t0, q0 = t_all[0], q_all[0]
+        R = self.varying_rotations.size
+        self._qin[self._qin_const] = self.in_q[:, :, self.chain[R:]]  # constant chain rotations
         local = transform.compose_trs(t0, q0, np.ones((J, 3)))  # (J, 4, 4), once
         C1, K, Cn = self.C1, self.K, self.Cn
-        big = np.zeros((K + self.T, 4 * J))
+        big = np.zeros((K, 4 * J))
         sent = Cn
         rt_index = {int(j): r for r, j in enumerate(self.roots_t)}
         cpos = self.cpos
@@ -139,8 +180,8 @@ class RigidChain:
                         big[:, col_t] = big[:, 4 * p + 3]
                         for k in range(3):
                             big[row(k, int(cpos[p])), col_t] += t0[j, k]
-                    elif j in rt_index:
-                        big[K + rt_index[j], col_t] = 1.0
+                    elif j in rt_index:  # R9[(i, 0), zero column] holds the root's translation
+                        big[row(0, Cn + 1 + rt_index[j]), col_t] = 1.0
                     else:
                         for k in range(3):
                             big[row(k, sent), col_t] = t0[j, k]
@@ -164,26 +205,36 @@ class RigidChain:
         self._big = big
 
     # -- the run -------------------------------------------------------------------------
-    def run(self) -> np.ndarray:
+    def run(self, direct: bool = False) -> np.ndarray:
+        """Model matrices from ``in_q`` / ``in_t``; ``direct``: the caller wrote this frame's
+        varying rotations into ``direct_q`` itself (and translations into ``in_t``)."""
         if self._big is None:
             self.refresh_static()
-        np.take(self.in_q, self.chain, axis=2, out=self._qc_in, mode="clip")
-        src, dst, other = self._qflat, self._qa, self._qb
-        g, qq, H = self._g, self._qq, self._hamilton
+            direct = False
+        if not direct:
+            np.take(self.in_q, self.varying_rotations, axis=2, out=self._direct_t, mode="clip")
+        src = self._qin
+        ga, X = self._ga, self.X
         mul, dot = np.multiply, np.dot
-        for p in self._steps:
-            src.take(p, axis=1, out=g, mode="clip")
-            mul(self._g_a, src[None], out=qq)
-            dot(H, self._qq16, out=dst)
-            src = dst
+        tiled = self._gb
+        src.take(self._ib_in, out=tiled, mode="clip")
+        dst, other = self._q16a, self._q16b
+        for ia in self._steps:
+            src.take(ia, out=ga, mode="clip")
+            mul(ga, tiled, out=ga)
+            dot(self._h16, ga.reshape(16, X), out=dst.reshape(16, X))
+            src = tiled = dst
             dst, other = other, dst
-        mul(src[:, None], src[None], out=qq)
-        np.matmul(self._r33, self._qqT, out=self._A_R)
+        src.take(self._fin, out=ga, mode="clip")
+        mul(ga, tiled, out=ga)
+        R9 = self._R9
+        dot(self._r16, ga.reshape(16, X), out=R9)
         if self.T:
-            np.take(self.in_t, self.roots_t, axis=2, out=self._A_t, mode="clip")
-        if self.n == 1:
-            dot(self._A[0], self._big, out=self._out[0])
+            R9.reshape(-1).put(self._t_dst, self._t_all.take(self._t_src_idx))
+        if self.n == 1:  # one row of the chain's R9 times the constant map: a single product
+            dot(self._R9_flat3, self._big, out=self._out[0])
         else:
+            self._A_R[...] = self._R9_nc
             np.matmul(self._A, self._big, out=self._out)
         self._dst34[...] = self._out_view
         return self.model_matrices

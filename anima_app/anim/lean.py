@@ -28,6 +28,8 @@ from math import floor, hypot
 
 import numpy as np
 
+BLOCK_DIAG_UNTIL = 12  # samples: up to here one (M, 4M) block-diagonal product samples them all
+
 
 class LeanFrame:
     """Per-group tables and the Python mirror of its playback state (see module doc)."""
@@ -52,33 +54,62 @@ class LeanFrame:
         self.speed_states = [(s.index, s.speed_col, float(s.const_v)) for s in g._speed_states]
         self.loop = g._loop_state.tolist()
         info = g._leaf_info.reshape(N, S1, W, 2)[0]
-        self.leaf = [[(float(a), float(b)) for a, b in info[s]] for s in range(S1)]
+        n_leaves = [len(st.clips) for st in g.states_info] + [0]  # the "none" state has none
+        self.leaf = [[(float(a), float(b)) for a, b in info[s][: n_leaves[s]]] for s in range(S1)]
         self.lw_col = g._lw_col.tolist()
         self.lw_const = g._lw_const.tolist()
         self.lw_clip = g._lw_clip
         self.mirror = None
-        C = g.bank.n_cols
-        cap = max(8, N * L * 2 * W)
-        self._G = np.empty((cap, 4, C))
-        self._Y = np.empty((cap, C))
-        self._n = np.empty((cap, g._R))
-        self._Fs = np.empty((cap, C))
         self._R4 = g._R4
+        R = g._R
+        # (4R, 4R) 0/1 map: squared rotation components -> each joint's squared norm, repeated
+        # over its 4 component columns (component-major x(R) y(R) z(R) w(R))
+        jj = np.tile(np.arange(R), 4)
+        self._esum = (jj[:, None] == jj[None, :]).astype(np.float64)
+        # block-diagonal power matrices (M, 4M) for up to BLOCK_DIAG_UNTIL samples
+        self._P, self._Pflat, self._Pidx = {}, {}, {}
+        for M in range(1, BLOCK_DIAG_UNTIL + 1):
+            P = np.zeros((M, 4 * M))
+            self._P[M], self._Pflat[M] = P, P.reshape(-1)
+            self._Pidx[M] = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
+        self._sqb = np.empty((N, self._R4))
+        self._n4b = np.empty((N, self._R4))
+        self._cap = 0
+        self._grow(max(8, N * L * 2 * W))
+        self._tau_flat = g.tau.reshape(-1)
+        self._fade_flat = g.fade.reshape(-1)
+        # "rigid-chain" local->model: normalised rotations go straight into its input
+        job = g._l2m
+        self._direct = None
+        if job.method == "rigid-chain" and np.array_equal(job._chain.varying_rotations, g._rot_j):
+            J = g.J
+            self._direct = job._chain.direct_q.reshape(N, 4 * R)  # (N, 4R) view
+            X1 = job._q.shape[1]
+            self._q_flat = job._q.reshape(-1)
+            self._q_idx = (np.arange(4)[None, :, None] * X1 + np.arange(N)[:, None, None] * J
+                           + g._rot_j[None, None, :]).reshape(-1)
+            T = g._trans_joints.size
+            self._t_flat = job._t.reshape(-1)
+            self._t_cols = g._t_cols
+            self._t_idx = (np.arange(3)[None, :, None] * (N * J) + np.arange(N)[:, None, None] * J
+                           + g._trans_joints[None, None, :]).reshape(-1) if T else None
 
     def invalidate(self) -> None:
         self.mirror = None
 
     def _load(self) -> dict:
+        """The Python mirror of the group's playback state, flat lists (index (n * L + l) * 2 + slot)."""
         g = self.g
         base = (np.arange(self.N) * self.S1)[:, None, None]
         m = {
-            "states": (g.states - base).tolist(),
-            "tau": g.tau.tolist(),
-            "fade": g.fade.tolist(),
-            "fade_rate": g.fade_rate.tolist(),
-            "inter": g.interruptible.tolist(),
-            "ramp": g.ramp.tolist(),
-            "lw": g.layer_weights.tolist(),
+            "states": (g.states - base).ravel().tolist(),
+            "tau": g.tau.ravel().tolist(),
+            "fade": g.fade.ravel().tolist(),
+            "fade_rate": g.fade_rate.ravel().tolist(),
+            "inter": g.interruptible.ravel().tolist(),
+            "snap": g.snap_active.ravel().tolist(),
+            "ramp": g.ramp.ravel().tolist(),
+            "lw": g.layer_weights.ravel().tolist(),
             "W": g.W_table.tolist(),
             "v": g.v_table.tolist(),
             "n_fading": g._n_fading,
@@ -98,9 +129,9 @@ class LeanFrame:
     def update(self, dt: float) -> bool:
         """Run one frame; False (nothing done) if the general frame must run it."""
         g = self.g
-        if g._any_snap:
-            return False
         m = self.mirror if self.mirror is not None else self._load()
+        if g._any_snap and any(sn and f < 1.0 for sn, f in zip(m["snap"], m["fade"])):
+            return False  # a frozen snapshot still fades out (once faded, it weighs exactly 0)
         N, L = self.N, self.L
         params = g.params.tolist()
         Wt, vt = m["W"], m["v"]
@@ -135,50 +166,46 @@ class LeanFrame:
                     v *= speed
                 if speed_col is not None:
                     v *= p[speed_col]
-                Wn[si] = w + pad if pad else w
+                Wn[si] = w
                 vn[si] = v
             for si, col, cv in self.speed_states:
                 vn[si] = p[col] * cv
         # 2: advance times, fades and layer-weight ramps
         states, tau = m["states"], m["tau"]
+        L2 = 2 * L
         for n in range(N):
-            vn, sn, tn = vt[n], states[n], tau[n]
-            for li in range(L):
-                s0, s1 = sn[li]
-                tl = tn[li]
-                tl[0] += vn[s0] * dt
-                tl[1] += vn[s1] * dt
-        g.tau[...] = tau
+            vn = vt[n]
+            for k in range(n * L2, n * L2 + L2):
+                tau[k] += vn[states[k]] * dt
+        self._tau_flat[:] = tau
         if m["n_fading"]:
             fade, rate = m["fade"], m["fade_rate"]
-            k = 0
-            for n in range(N):
-                fn, rn = fade[n], rate[n]
-                for li in range(L):
-                    f = fn[li] + rn[li] * dt
-                    if f >= 1.0:
-                        f = 1.0
-                    else:
-                        k += 1
-                    fn[li] = f
-            g.fade[...] = fade
-            m["n_fading"] = g._n_fading = k
+            c = 0
+            for k in range(N * L):
+                f = fade[k] + rate[k] * dt
+                if f >= 1.0:
+                    f = 1.0
+                else:
+                    c += 1
+                fade[k] = f
+            self._fade_flat[:] = fade
+            m["n_fading"] = g._n_fading = c
         ramp = m["ramp"]
         lw_col, lw_const, clip = self.lw_col, self.lw_const, self.lw_clip
         same = True
         for n in range(N):
-            p, rn = params[n], ramp[n]
+            p = params[n]
             for li in range(L):
                 t = p[lw_col[li]]
                 if clip:
                     t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
-                if t * lw_const[li] != rn[li]:
+                if t * lw_const[li] != ramp[n * L + li]:
                     same = False
         if not same:
             g._layer_targets(g._target)
             g._ramp_layers(dt)
-            m["ramp"] = g.ramp.tolist()
-            m["lw"] = g.layer_weights.tolist()
+            m["ramp"] = g.ramp.ravel().tolist()
+            m["lw"] = g.layer_weights.ravel().tolist()
         # 3: the state machine
         fired = g._sm_python_lists(states, tau, m["fade"] if m["n_fading"] else None, m["inter"], params)
         if fired:
@@ -186,26 +213,32 @@ class LeanFrame:
             g._apply_transitions(fired)
             m = self._load()
             m["v"] = vt
-            if g._any_snap:  # an interrupted fade: this frame's blend has a frozen snapshot
+            if any(sn and f < 1.0 for sn, f in zip(m["snap"], m["fade"])):  # an interrupted fade
                 g._blend()
                 g._l2m.run()
                 return True
             states, tau = m["states"], m["tau"]
             Wt = m["W"]
-        # 4: the sampling plan: (row, powers * weight, layer slot) of every non-zero sample
+        # 4: the sampling plan: per non-zero sample its row, powers of its fraction, weight
+        # and layer slot
         lw, fade = m["lw"], m["fade"]
         loop, leaf = self.loop, self.leaf
-        rows, pws, nls = [], [], []
+        rows, pws, ws, nls = [], [], [], []
         starts = []
         for n in range(N):
             starts.append(len(rows))
-            sn, tn, fn, ln, Wn = states[n], tau[n], fade[n], lw[n], Wt[n]
+            Wn = Wt[n]
             for li in range(L):
-                w_l = ln[li]
-                f0 = fn[li] * w_l
+                k = n * L + li
+                w_l = lw[k]
+                if w_l == 0.0:
+                    continue
+                f0 = fade[k] * w_l
                 for slot, fac in ((0, f0), (1, w_l - f0)):
-                    s = sn[li][slot]
-                    t = tn[li][slot]
+                    if fac == 0.0:
+                        continue
+                    s = states[2 * k + slot]
+                    t = tau[2 * k + slot]
                     ph = t - floor(t) * loop[s]
                     if ph > 1.0:
                         ph = 1.0
@@ -217,8 +250,9 @@ class LeanFrame:
                             x -= r
                             x2 = x * x
                             rows.append(r)
-                            pws.append((w, x * w, x2 * w, x2 * x * w))
-                            nls.append(n * L + li)
+                            pws.append((x, x2, x2 * x))
+                            ws.append(w)
+                            nls.append(k)
         M = len(rows)
         g.last_sample_count = M
         if M == 0 or any(b <= a for a, b in zip(starts, starts[1:] + [M])):
@@ -226,32 +260,97 @@ class LeanFrame:
             g._blend()
             g._l2m.run()
             return True
-        # 5: sample, normalise and weight each sample, mask, sum per character
-        pw = np.array(pws)
-        G = g.bank.coef.take(np.array(rows, dtype=np.intp), axis=0, out=self._G[:M], mode="clip")
+        # 5: sample (one gather, one product), normalise each sample's rotations (no
+        # broadcasting: the squared norms come out already repeated over the 4 components),
+        # then weights and masks: B = sum over layer slots of F_slot * (S @ samples)
+        if M > self._cap:
+            self._grow(M)
+        rb = self._rows[:M]
+        rb[:] = rows
+        G = g.bank.coef.take(rb, axis=0, out=self._G[:M], mode="clip")
         Y = self._Y[:M]
-        np.matmul(pw[:, None, :], G, out=Y[:, None, :])
-        R4, R = self._R4, g._R
-        Yr = Y[:, :R4].reshape(M, 4, R)
-        nrm = np.einsum("mcj,mcj->mj", Yr, Yr, out=self._n[:M])
-        np.sqrt(nrm, out=nrm)
-        np.maximum(nrm, 1e-300, out=nrm)
-        np.divide(pw[:, :1], nrm, out=nrm)
+        if M <= BLOCK_DIAG_UNTIL:
+            P = self._P[M]  # (M, 4M) block-diagonal powers (its zeros are never written)
+            flat = self._Pflat[M]
+            vals = []
+            for x, x2, x3 in pws:
+                vals += (1.0, x, x2, x3)
+            flat.put(self._Pidx[M], vals)
+            np.dot(P, G.reshape(4 * M, -1), out=Y)
+        else:
+            pw = self._pw[: 4 * M]
+            vals = []
+            for x, x2, x3 in pws:
+                vals += (1.0, x, x2, x3)
+            pw[:] = vals
+            np.matmul(pw.reshape(M, 1, 4), G, out=Y[:, None, :])
+        R4 = self._R4
+        Yq = Y[:, :R4]
+        sq = self._sqm[:M]
+        np.multiply(Yq, Yq, out=sq)
+        n4 = np.dot(sq, self._esum, out=self._n4[:M])
+        np.maximum(n4, 1e-300, out=n4)
+        np.sqrt(n4, out=n4)
+        np.divide(Yq, n4, out=Yq)
         B = g._blended
-        if g._F_trivial:
-            Yr *= nrm[:, None, :]
-            Wm = Y
+        NL = N * L
+        if g._F_trivial:  # no override layer carries weight: B[n] = sum of w * sample
+            if N == 1:
+                wv = self._w[:M]
+                wv[:] = ws
+                np.dot(wv, Y, out=B[0])
+            else:
+                Sf = self._Sflat[: N * M]
+                vals = [0.0] * (N * M)
+                for i, (k, w) in enumerate(zip(nls, ws)):
+                    vals[(k // L) * M + i] = w
+                Sf[:] = vals
+                np.dot(Sf.reshape(N, M), Y, out=B)
         else:
-            Fs = g._F_flat.take(np.array(nls, dtype=np.intp), axis=0, out=self._Fs[:M], mode="clip")
-            Fr = Fs[:, :R4].reshape(M, 4, R)
-            Fr *= nrm[:, None, :]
-            Fs *= Y
-            Wm = Fs
-        if N == 1:
-            np.add.reduce(Wm, axis=0, keepdims=True, out=B)
-        else:
-            np.add.reduceat(Wm, starts, axis=0, out=B)
-        # 6: the pose, curves (views of B) and local->model
-        g._write_pose(B)
-        g._l2m.run()
+            Sf = self._Sflat[: NL * M]
+            vals = [0.0] * (NL * M)
+            for i, (k, w) in enumerate(zip(nls, ws)):
+                vals[k * M + i] = w
+            Sf[:] = vals
+            A = np.dot(Sf.reshape(NL, M), Y, out=self._A[:NL])
+            A *= g._F_flat
+            if N == 1:
+                np.add.reduce(A, axis=0, keepdims=True, out=B)
+            else:
+                np.add.reduce(A.reshape(N, L, -1), axis=1, out=B)
+        # 6: the pose (rotations normalised straight into local->model's input), curves (views of B)
+        if self._direct is None:
+            g._write_pose(B)
+            g._l2m.run()
+            return True
+        Bq = B[:, :R4]
+        sqb = self._sqb
+        np.multiply(Bq, Bq, out=sqb)
+        n4 = np.dot(sqb, self._esum, out=self._n4b)
+        np.maximum(n4, 1e-300, out=n4)
+        np.sqrt(n4, out=n4)
+        dq = self._direct
+        np.divide(Bq, n4, out=dq)
+        self._q_flat.put(self._q_idx, dq)  # the local pose
+        if self._t_idx is not None:
+            self._t_flat.put(self._t_idx, B[:, self._t_cols])
+        g._l2m.run(direct=True)
         return True
+
+    def _grow(self, M: int) -> None:
+        g = self.g
+        cap = max(M, int(1.5 * self._cap))
+        C = g.bank.n_cols
+        self._cap = cap
+        self._G = np.empty((cap, 4, C))
+        self._Y = np.empty((cap, C))
+        self._n = np.empty((cap, g._R))
+        self._Fs = np.empty((cap, C))
+        self._pw = np.empty(4 * cap)
+        self._rows = np.empty(cap, dtype=np.intp)
+        self._w = np.empty(cap)
+        self._sqm = np.empty((cap, self._R4))
+        self._n4 = np.empty((cap, self._R4))
+        N, L = self.N, self.L
+        self._Sflat = np.empty(N * L * cap)
+        self._A = np.empty((N * L, C))
