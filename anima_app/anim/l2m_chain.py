@@ -205,9 +205,10 @@ class RigidChain:
         self._big = big
 
     # -- the run -------------------------------------------------------------------------
-    def run(self, direct: bool = False) -> np.ndarray:
+    def run(self, direct: bool = False, translations: np.ndarray | None = None) -> np.ndarray:
         """Model matrices from ``in_q`` / ``in_t``; ``direct``: the caller wrote this frame's
-        varying rotations into ``direct_q`` itself (and translations into ``in_t``)."""
+        varying rotations into ``direct_q`` itself; ``translations`` (n, 3, T), if given, are
+        this frame's varying root translations (otherwise read from ``in_t``)."""
         if self._big is None:
             self.refresh_static()
             direct = False
@@ -230,7 +231,7 @@ class RigidChain:
         R9 = self._R9
         dot(self._r16, ga.reshape(16, X), out=R9)
         if self.T:
-            R9.reshape(-1).put(self._t_dst, self._t_all.take(self._t_src_idx))
+            R9.reshape(-1).put(self._t_dst, self._t_all.take(self._t_src_idx) if translations is None else translations)
         if self.n == 1:  # one row of the chain's R9 times the constant map: a single product
             dot(self._R9_flat3, self._big, out=self._out[0])
         else:

@@ -44,12 +44,12 @@ class LeanFrame:
         self.trees = []
         for s in g._trees:
             b = g._tree_bufs[s.index]
-            P_s = len(s.clips)
             tab = b["tab"].tolist()  # rows: cycle length [, nominal velocity x, z]
             ev = s.blend.scalar_weights() if s.kind == "blend1d" else s.blend.scalar_evaluator()
+            cols = [int(c) for c in s.param_cols]
             self.trees.append((
-                s.index, s.kind == "blend1d", ev, [int(c) for c in s.param_cols], s.match, tab, len(tab[0]),
-                float(s.min_rate), float(s.max_rate), float(s.speed), s.speed_col, P_s, [0.0] * (W - P_s),
+                s.index, s.kind == "blend1d", ev, cols[0], cols[-1], s.match, tab, len(tab[0]),
+                float(s.min_rate), float(s.max_rate), float(s.speed), s.speed_col,
             ))
         self.speed_states = [(s.index, s.speed_col, float(s.const_v)) for s in g._speed_states]
         self.loop = g._loop_state.tolist()
@@ -65,15 +65,19 @@ class LeanFrame:
         # (4R, 4R) 0/1 map: squared rotation components -> each joint's squared norm, repeated
         # over its 4 component columns (component-major x(R) y(R) z(R) w(R))
         jj = np.tile(np.arange(R), 4)
-        self._esum = (jj[:, None] == jj[None, :]).astype(np.float64)
+        esum = np.zeros((4 * R + 1, 4 * R))
+        esum[: 4 * R] = jj[:, None] == jj[None, :]
+        esum[4 * R] = 1e-300  # times the constant 1 column of the squares: |q|^2 + 1e-300, never 0
+        self._esum = esum
         # block-diagonal power matrices (M, 4M) for up to BLOCK_DIAG_UNTIL samples
         self._P, self._Pflat, self._Pidx = {}, {}, {}
         for M in range(1, BLOCK_DIAG_UNTIL + 1):
             P = np.zeros((M, 4 * M))
             self._P[M], self._Pflat[M] = P, P.reshape(-1)
             self._Pidx[M] = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
-        self._sqb = np.empty((N, self._R4))
+        self._sqb = np.ones((N, self._R4 + 1))
         self._n4b = np.empty((N, self._R4))
+        self._onesL = np.ones(L)
         self._cap = 0
         self._grow(max(8, N * L * 2 * W))
         self._tau_flat = g.tau.reshape(-1)
@@ -122,8 +126,8 @@ class LeanFrame:
         g = self.g
         for n in range(self.N):
             for t in self.trees:
-                si, P_s = t[0], t[11]
-                g.W_table[n, si, :P_s] = m["W"][n][si][:P_s]
+                w = m["W"][n][t[0]]
+                g.W_table[n, t[0], : len(w)] = w
 
     # ------------------------------------------------------------------ the frame
     def update(self, dt: float) -> bool:
@@ -140,13 +144,13 @@ class LeanFrame:
         for n in range(N):
             p = params[n]
             Wn, vn = Wt[n], vt[n]
-            for si, is1d, ev, cols, match, tab, nt, min_rate, max_rate, speed, speed_col, _P, pad in self.trees:
+            for si, is1d, ev, c0, c1, match, tab, nt, min_rate, max_rate, speed, speed_col in self.trees:
                 if is1d:
-                    x = p[cols[0]]
+                    x = p[c0]
                     w = ev(x)
                     r = abs(x)
                 else:
-                    w, r = ev(p[cols[0]], p[cols[1]])
+                    w, r = ev(p[c0], p[c1])
                 res0 = res1 = res2 = 0.0
                 for wi, row in zip(w, tab):
                     res0 += wi * row[0]
@@ -287,9 +291,8 @@ class LeanFrame:
         R4 = self._R4
         Yq = Y[:, :R4]
         sq = self._sqm[:M]
-        np.multiply(Yq, Yq, out=sq)
+        np.multiply(Yq, Yq, out=sq[:, :R4])
         n4 = np.dot(sq, self._esum, out=self._n4[:M])
-        np.maximum(n4, 1e-300, out=n4)
         np.sqrt(n4, out=n4)
         np.divide(Yq, n4, out=Yq)
         B = g._blended
@@ -315,7 +318,7 @@ class LeanFrame:
             A = np.dot(Sf.reshape(NL, M), Y, out=self._A[:NL])
             A *= g._F_flat
             if N == 1:
-                np.add.reduce(A, axis=0, keepdims=True, out=B)
+                np.dot(self._onesL, A, out=B[0])
             else:
                 np.add.reduce(A.reshape(N, L, -1), axis=1, out=B)
         # 6: the pose (rotations normalised straight into local->model's input), curves (views of B)
@@ -325,16 +328,18 @@ class LeanFrame:
             return True
         Bq = B[:, :R4]
         sqb = self._sqb
-        np.multiply(Bq, Bq, out=sqb)
+        np.multiply(Bq, Bq, out=sqb[:, :R4])
         n4 = np.dot(sqb, self._esum, out=self._n4b)
-        np.maximum(n4, 1e-300, out=n4)
         np.sqrt(n4, out=n4)
         dq = self._direct
         np.divide(Bq, n4, out=dq)
         self._q_flat.put(self._q_idx, dq)  # the local pose
         if self._t_idx is not None:
-            self._t_flat.put(self._t_idx, B[:, self._t_cols])
-        g._l2m.run(direct=True)
+            t = B[:, self._t_cols]
+            self._t_flat.put(self._t_idx, t)
+            g._l2m.run(direct=True, translations=t)
+        else:
+            g._l2m.run(direct=True)
         return True
 
     def _grow(self, M: int) -> None:
@@ -349,7 +354,7 @@ class LeanFrame:
         self._pw = np.empty(4 * cap)
         self._rows = np.empty(cap, dtype=np.intp)
         self._w = np.empty(cap)
-        self._sqm = np.empty((cap, self._R4))
+        self._sqm = np.ones((cap, self._R4 + 1))  # squares, and a constant 1 column
         self._n4 = np.empty((cap, self._R4))
         N, L = self.N, self.L
         self._Sflat = np.empty(N * L * cap)

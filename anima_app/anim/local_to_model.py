@@ -297,7 +297,7 @@ class LocalToModelJob:
             self._chain.refresh_static()
 
     # -- the job -----------------------------------------------------------------------
-    def run(self, direct: bool = False) -> np.ndarray:
+    def run(self, direct: bool = False, translations: np.ndarray | None = None) -> np.ndarray:
         """Model matrices of the current inputs; returns ``model_matrices`` (n, J, 4, 4).
         ``direct`` ("rigid-chain" only): the caller wrote the varying rotations into
         ``direct_q`` instead of ``in_q`` (see ``anim.l2m_chain``)."""
@@ -306,7 +306,7 @@ class LocalToModelJob:
         if self.method == "rigid-levels":
             return self._run_rigid_levels()
         if self.method == "rigid-chain":
-            return self._chain.run(direct)
+            return self._chain.run(direct, translations)
         np.multiply(self._qq_a, self._qq_b, out=self._qq)
         np.matmul(QQ_TO_34, self._qq16, out=self._local12)
         self._local_r3 *= self.in_s[None]
