@@ -77,7 +77,6 @@ class LeanFrame:
             self._Pidx[M] = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
         self._sqb = np.ones((N, self._R4 + 1))
         self._n4b = np.empty((N, self._R4))
-        self._onesL = np.ones(L)
         self._cap = 0
         self._grow(max(8, N * L * 2 * W))
         self._tau_flat = g.tau.reshape(-1)
@@ -296,31 +295,23 @@ class LeanFrame:
         np.sqrt(n4, out=n4)
         np.divide(Yq, n4, out=Yq)
         B = g._blended
-        NL = N * L
-        if g._F_trivial:  # no override layer carries weight: B[n] = sum of w * sample
-            if N == 1:
-                wv = self._w[:M]
-                wv[:] = ws
-                np.dot(wv, Y, out=B[0])
-            else:
-                Sf = self._Sflat[: N * M]
-                vals = [0.0] * (N * M)
-                for i, (k, w) in enumerate(zip(nls, ws)):
-                    vals[(k // L) * M + i] = w
-                Sf[:] = vals
-                np.dot(Sf.reshape(N, M), Y, out=B)
+        wv = self._w[:M]
+        wv[:] = ws
+        if g._F_trivial:  # no override layer carries weight
+            Z = Y
+            Z *= wv[:, None]
+        else:  # masks: per-column factors of each sample's layer slot (1.0 and 0.0 are exact)
+            nb = self._nls[:M]
+            nb[:] = nls
+            Z = g._F_flat.take(nb, axis=0, out=self._Fs[:M], mode="clip")
+            Z *= wv[:, None]
+            Z *= Y
+        # per character, rows in order (the general frame's sum: so a masked layer leaves the
+        # pose outside its mask bit-identical)
+        if N == 1:
+            np.add.reduce(Z, axis=0, keepdims=True, out=B)
         else:
-            Sf = self._Sflat[: NL * M]
-            vals = [0.0] * (NL * M)
-            for i, (k, w) in enumerate(zip(nls, ws)):
-                vals[k * M + i] = w
-            Sf[:] = vals
-            A = np.dot(Sf.reshape(NL, M), Y, out=self._A[:NL])
-            A *= g._F_flat
-            if N == 1:
-                np.dot(self._onesL, A, out=B[0])
-            else:
-                np.add.reduce(A.reshape(N, L, -1), axis=1, out=B)
+            np.add.reduceat(Z, starts, axis=0, out=B)
         # 6: the pose (rotations normalised straight into local->model's input), curves (views of B)
         if self._direct is None:
             g._write_pose(B)
@@ -356,6 +347,4 @@ class LeanFrame:
         self._w = np.empty(cap)
         self._sqm = np.ones((cap, self._R4 + 1))  # squares, and a constant 1 column
         self._n4 = np.empty((cap, self._R4))
-        N, L = self.N, self.L
-        self._Sflat = np.empty(N * L * cap)
-        self._A = np.empty((N * L, C))
+        self._nls = np.empty(cap, dtype=np.intp)
