@@ -70,11 +70,13 @@ class LeanFrame:
         esum[4 * R] = 1e-300  # times the constant 1 column of the squares: |q|^2 + 1e-300, never 0
         self._esum = esum
         # block-diagonal power matrices (M, 4M) for up to BLOCK_DIAG_UNTIL samples
-        self._P, self._Pflat, self._Pidx = {}, {}, {}
+        # and, in the same buffer, the M sample weights: one put writes both
+        self._P, self._Pflat, self._Pidx, self._Pw = {}, {}, {}, {}
         for M in range(1, BLOCK_DIAG_UNTIL + 1):
-            P = np.zeros((M, 4 * M))
-            self._P[M], self._Pflat[M] = P, P.reshape(-1)
-            self._Pidx[M] = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
+            buf = np.zeros(4 * M * M + M)
+            self._P[M], self._Pflat[M], self._Pw[M] = buf[: 4 * M * M].reshape(M, 4 * M), buf, buf[4 * M * M :]
+            diag = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
+            self._Pidx[M] = np.concatenate((diag, 4 * M * M + np.arange(M)))
         self._sqb = np.ones((N, self._R4 + 1))
         self._n4b = np.empty((N, self._R4))
         self._cap = 0
@@ -226,7 +228,7 @@ class LeanFrame:
         # and layer slot
         lw, fade = m["lw"], m["fade"]
         loop, leaf = self.loop, self.leaf
-        rows, pws, ws, nls = [], [], [], []
+        rows, vals, ws, nls = [], [], [], []
         starts = []
         for n in range(N):
             starts.append(len(rows))
@@ -253,7 +255,7 @@ class LeanFrame:
                             x -= r
                             x2 = x * x
                             rows.append(r)
-                            pws.append((x, x2, x2 * x))
+                            vals += (1.0, x, x2, x2 * x)
                             ws.append(w)
                             nls.append(k)
         M = len(rows)
@@ -265,27 +267,29 @@ class LeanFrame:
             return True
         # 5: sample (one gather, one product), normalise each sample's rotations (no
         # broadcasting: the squared norms come out already repeated over the 4 components),
-        # then weights and masks: B = sum over layer slots of F_slot * (S @ samples)
+        # then weights and masks (per-column factors), summed per character
         if M > self._cap:
             self._grow(M)
-        rb = self._rows[:M]
-        rb[:] = rows
+        trivial = g._F_trivial
+        if trivial:
+            rb = self._rows[:M]
+            rb[:] = rows
+        else:  # rows and layer slots in one write
+            ib = self._rows[: 2 * M]
+            ib[:] = rows + nls
+            rb, nb = ib[:M], ib[M:]
         G = g.bank.coef.take(rb, axis=0, out=self._G[:M], mode="clip")
         Y = self._Y[:M]
         if M <= BLOCK_DIAG_UNTIL:
             P = self._P[M]  # (M, 4M) block-diagonal powers (its zeros are never written)
-            flat = self._Pflat[M]
-            vals = []
-            for x, x2, x3 in pws:
-                vals += (1.0, x, x2, x3)
-            flat.put(self._Pidx[M], vals)
+            self._Pflat[M].put(self._Pidx[M], vals + ws)
+            wv = self._Pw[M]
             np.dot(P, G.reshape(4 * M, -1), out=Y)
         else:
             pw = self._pw[: 4 * M]
-            vals = []
-            for x, x2, x3 in pws:
-                vals += (1.0, x, x2, x3)
             pw[:] = vals
+            wv = self._w[:M]
+            wv[:] = ws
             np.matmul(pw.reshape(M, 1, 4), G, out=Y[:, None, :])
         R4 = self._R4
         Yq = Y[:, :R4]
@@ -295,14 +299,10 @@ class LeanFrame:
         np.sqrt(n4, out=n4)
         np.divide(Yq, n4, out=Yq)
         B = g._blended
-        wv = self._w[:M]
-        wv[:] = ws
-        if g._F_trivial:  # no override layer carries weight
+        if trivial:  # no override layer carries weight
             Z = Y
             Z *= wv[:, None]
         else:  # masks: per-column factors of each sample's layer slot (1.0 and 0.0 are exact)
-            nb = self._nls[:M]
-            nb[:] = nls
             Z = g._F_flat.take(nb, axis=0, out=self._Fs[:M], mode="clip")
             Z *= wv[:, None]
             Z *= Y
@@ -343,8 +343,7 @@ class LeanFrame:
         self._n = np.empty((cap, g._R))
         self._Fs = np.empty((cap, C))
         self._pw = np.empty(4 * cap)
-        self._rows = np.empty(cap, dtype=np.intp)
+        self._rows = np.empty(2 * cap, dtype=np.intp)
         self._w = np.empty(cap)
         self._sqm = np.ones((cap, self._R4 + 1))  # squares, and a constant 1 column
         self._n4 = np.empty((cap, self._R4))
-        self._nls = np.empty(cap, dtype=np.intp)
