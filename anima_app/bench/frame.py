@@ -127,6 +127,8 @@ def run(args: argparse.Namespace) -> dict:
                 c["target_ms"] = target
                 c["meets_target"] = None if target is None else bool(c["frame"]["median_ms"] <= target)
                 cases.append(c)
+                print(f"  {c['size']}, {npcs} townsfolk: frame median {c['frame']['median_ms']:.1f} ms "
+                      f"(update {c['update']['median_ms']:.1f}, render {c['render']['median_ms']:.1f})", flush=True)
                 rows.append([c["size"], npcs, c["frame"]["median_ms"], c["frame"]["p95_ms"],
                              c["update"]["median_ms"], c["render"]["median_ms"], c["cpu_median_ms"],
                              "" if target is None else f"<= {target:g}: {'yes' if c['meets_target'] else 'NO'}"])
