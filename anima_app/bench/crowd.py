@@ -7,8 +7,8 @@ The copies stand in a grid on a ground plane, each at a different phase of the c
 (``--clip``, default the first), lit by one directional light; shadows are off unless
 ``--shadows``. Each frame advances the clock by 1/60 s and does what the game does:
 
-* **update**: sample the clip for all N characters at once (``sample_clip`` +
-  ``local_to_model``, batched over characters) and write their joint palettes into the
+* **update**: sample the clip for all N characters at once (the animator's ``ClipBank``
+  + ``local_to_model``, batched over characters) and write their joint palettes into the
   palette texture (``CharacterRenderer.frame``: one texture write for all);
 * **render**: draw the frame (one instanced skinned draw per model variant and material).
 
@@ -188,6 +188,11 @@ class CpuSkinnedCrowd:
         self.out[:, :, 3:6] = nrm.reshape(self.V, n, 3).transpose(1, 0, 2)
         self.vbo.write(self.out)
 
+    def release(self) -> None:
+        for v in (*self._vaos.values(), self.shadow_vao, self.vbo, self.ibo):
+            v.release()
+        self._vaos.clear()
+
     def draw_shadow(self, shadows, light_vp) -> None:
         from ..render.shadow import _mat
 
@@ -207,6 +212,7 @@ class CpuSkinnedCrowd:
 
 
 def run(args: argparse.Namespace) -> dict:
+    from ..anim.bank import ClipBank
     from ..anim.clip import sample_clip
     from ..anim.pose import local_to_model
     from ..commands.shot import parse_samples, parse_size
@@ -235,6 +241,7 @@ def run(args: argparse.Namespace) -> dict:
     from ..anim.skinning import pose_model
 
     rest = pose_model(model, clip, 0.0)
+    bank = ClipBank.build([clip], skel) if clip is not None else None
     face = yaw_matrix(facing_yaw(model))
     lo, hi = posed_bounds(model, rest, face)
     place, scale = placement(lo, hi)
@@ -267,15 +274,15 @@ def run(args: argparse.Namespace) -> dict:
                     else np.broadcast_to(rest, (n,) + rest.shape)
                 cpu.update(worlds, j0)
             clock = [0.0]
+            clip_ids = np.zeros(n, dtype=np.intp)
 
-            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock):
+            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock, clip_ids=clip_ids):
                 if args.mode == "rigid":
                     return [cpu]
                 clock[0] += 1.0 / 60.0
-                times = (clock[0] + phases) % duration
                 if clip is not None:
-                    local = sample_clip(clip, skel, times).local_matrices()
-                    joints = local_to_model(skel, local)
+                    pose, _ = bank.sample_pose(clip_ids, bank.phase_of(0, (clock[0] + phases) % duration))
+                    joints = local_to_model(skel, pose.local_matrices())
                 else:
                     joints = np.broadcast_to(rest, (n,) + rest.shape)
                 if cpu is not None:
@@ -316,6 +323,8 @@ def run(args: argparse.Namespace) -> dict:
                    "update_median_ms": summary_ms(up)["median_ms"], "render_median_ms": summary_ms(rd)["median_ms"],
                    "pipelined_mean_ms": 1e3 * total / args.frames,
                    "cpu_median_ms": summary_ms(cpu_t)["median_ms"]}
+            if cpu is not None:
+                cpu.release()
             figures[str(n)] = fig
             rows.append([n, fig["frame_median_ms"], fig["frame_p95_ms"], fig["update_median_ms"],
                          fig["render_median_ms"], fig["pipelined_mean_ms"], fig["cpu_median_ms"]])
