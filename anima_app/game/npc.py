@@ -23,7 +23,8 @@ the controller's rapier call):
 4. **facing** turns toward the direction of travel at ``turn_rate``;
 5. **obstacles**: a grounded character pushing against something it does not climb (the 35 cm
    beam; rapier's autostep also stalls at times on the crates' seam) for ``BLOCKED_STEPS``
-   steps without rising jumps (``jump_height``); one that makes no headway for
+   steps without rising hops over it: up to the obstacle's top ahead and 15 cm more (at most
+   ``jump_height``); one that makes no headway for
    ``GIVE_UP_S`` seconds goes on to the next waypoint (it never hangs);
 6. gravity (:func:`~anima_app.physics.character.fall`) and landing as for the player.
 
@@ -47,6 +48,8 @@ ARRIVE = 0.2            # a waypoint is reached within this (planar, m)
 BLOCKED_STEPS = 6       # pushing against an obstacle this many steps: jump
 GIVE_UP_S = 4.0         # no headway for this long: the next waypoint
 ZONE_ABOVE, ZONE_BELOW = 0.3, 0.05   # as PhysicsWorld.speed_zone_at
+HOP_PROBE = 0.4         # where the top of a blocking obstacle is looked for, ahead of the feet (m)
+HOP_CLEARANCE = 0.15    # a hop clears that top by this much (m)
 
 
 @dataclass(frozen=True)
@@ -100,7 +103,7 @@ class Townsfolk:
     """
 
     def __init__(self, scene, specs, rows, facing=None, acceleration: float = 4.0, deceleration: float = 6.0,
-                 turn_rate_deg: float = 360.0, jump_height: float = 0.5, gravity: float = GRAVITY):
+                 turn_rate_deg: float = 360.0, jump_height: float = 0.5, gravity: float = GRAVITY, world=None):
         self.specs = tuple(specs)
         self.rows = np.asarray(rows, dtype=np.intp).reshape(-1)
         n = len(self.specs)
@@ -142,6 +145,8 @@ class Townsfolk:
         self.turn_rate = math.radians(turn_rate_deg)
         self.gravity = float(gravity)
         self.jump_v = jump_speed(jump_height, gravity)
+        self.jump_height = float(jump_height)
+        self.world = world          # to size a hop to what is ahead (None: always jump_height)
         self.blocked = np.zeros(n, dtype=np.intp)
         self.no_headway = np.zeros(n)
         self.best_dist = np.full(n, np.inf)
@@ -256,7 +261,7 @@ class Townsfolk:
         vs = state[rows, 9].copy()
         jump = self.blocked >= BLOCKED_STEPS
         if self.jump_v > 0.0 and np.any(jump):
-            vs[jump] = self.jump_v
+            vs[jump] = [self._hop_speed(pos[k], unit[k]) for k in np.flatnonzero(jump)]
             self.jumps[jump] += 1
             self.blocked[jump] = 0
         closer = dist < self.best_dist - 0.05
@@ -269,6 +274,18 @@ class Townsfolk:
         translations[rows, 0] = v[:, 0] * dt
         translations[rows, 1] = dy
         translations[rows, 2] = v[:, 1] * dt
+
+    def _hop_speed(self, feet, unit_xz) -> float:
+        """Take-off speed of a hop over what blocks the way: up to its top (a ray down just
+        beyond the capsule's front) and HOP_CLEARANCE more, at most ``jump_height``."""
+        if self.world is None:
+            return self.jump_v
+        x, y, z = (float(v) for v in feet)
+        ahead = HOP_PROBE
+        top = self.world.ground_height(x + unit_xz[0] * ahead, z + unit_xz[1] * ahead, top=y + self.jump_height + 0.5)
+        if top is None or top <= y:
+            return self.jump_v
+        return jump_speed(min(top - y + HOP_CLEARANCE, self.jump_height), self.gravity)
 
     def end_step(self, bodies: CharacterBodies) -> None:
         """Landing and ceilings stop the townsfolk's vertical speed."""
@@ -299,7 +316,7 @@ def add_townsfolk(session, n: int | None = None, specs=None) -> Townsfolk:
     specs = list(specs)
     starts = Townsfolk.start_positions(session.scene, specs)
     rows = [session.bodies.add(p) for p in starts]
-    folk = Townsfolk(session.scene, specs, rows)
+    folk = Townsfolk(session.scene, specs, rows, world=session.world)
     session.attach_townsfolk(folk)
     return folk
 
