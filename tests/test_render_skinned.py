@@ -265,3 +265,38 @@ def test_many_instances_in_one_draw_each_where_placed(gl_ctx, cowboy):
     for x in xs:
         assert column(x) > 0.3
     assert column(1.0) < 0.02 and column(-1.0) < 0.02
+
+
+@pytest.mark.parametrize("name", OURS)
+def test_bounding_spheres_hold_every_posed_vertex(name, chars):
+    model = load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")
+    gpu = chars["lbs"].upload(model)
+    clips = [model.clip(c) for c in ("Walk", "Run", "AimRight", "Jump")]
+    joints = np.stack([pose_model(model, c, 0.4 * c.duration) for c in clips])
+    world = np.stack([world_matrix(30.0 * i, (i, 0.0, -i)) for i in range(len(clips))])
+    world[1, :3, :3] *= 1.7   # scaled instances too
+    centres, radii = gpu.bounding_spheres(world, joints)
+    for i in range(len(clips)):
+        pts = _cpu(model, gpu, joints[i], world[i])
+        assert np.linalg.norm(pts - centres[i], axis=1).max() <= radii[i]
+        assert radii[i] < 1.5 * 1.7 * 1.9   # and not absurdly large (about the body's size)
+
+
+def test_instances_outside_the_view_are_culled_from_the_lit_pass_only(gl_ctx, cowboy):
+    from anima_app.render.camera import CameraView
+    from anima_app.render.skinned import frustum_planes, spheres_in_frustum
+
+    cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=2.0, near=0.1, far=300)
+    planes = frustum_planes(cam.view_proj)
+    inside = spheres_in_frustum(np.array([[0, 1, 0], [0, 1, 20.0], [40.0, 1, 0], [5.4, 1, 0]]),
+                                np.array([1.0, 1.0, 1.0, 1.5]), planes)
+    assert inside.tolist() == [True, False, False, True]   # behind the eye, far left, at the edge
+    joints = _posed(cowboy, "Walk")
+    views = [View(world_matrix(0.0, (x, 0.0, z)), joints, cowboy) for x, z in ((0, 0), (0, 20.0), (-1.5, 0))]
+    r = Renderer(gl_ctx)
+    cr = CharacterRenderer(r)
+    b = cr.frame(views, camera=cam)[0].batches[0]
+    assert b.count == 3 and sum(run.count for run in b.runs) == 2   # shadows: all 3; lit: the 2 in view
+    assert cr.frame(views)[0].batches[0].runs[0].count == 3          # no camera: no culling
+    cr.release()
+    r.release()

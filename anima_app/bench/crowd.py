@@ -276,7 +276,7 @@ def run(args: argparse.Namespace) -> dict:
             clock = [0.0]
             clip_ids = np.zeros(n, dtype=np.intp)
 
-            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock, clip_ids=clip_ids):
+            def update(worlds=worlds, phases=phases, n=n, cpu=cpu, clock=clock, clip_ids=clip_ids, camera=camera):
                 if args.mode == "rigid":
                     return [cpu]
                 clock[0] += 1.0 / 60.0
@@ -288,7 +288,7 @@ def run(args: argparse.Namespace) -> dict:
                 if cpu is not None:
                     cpu.update(worlds, joints)
                     return [cpu]
-                return chars.frame([_View(worlds[i], joints[i], model) for i in range(n)])
+                return chars.frame([_View(worlds[i], joints[i], model) for i in range(n)], camera=camera)
 
             def render(drawables, camera=camera):
                 fv = FrameView(camera=camera, environment=env, static=ground, ground_height=0.0,

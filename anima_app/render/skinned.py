@@ -1,7 +1,7 @@
 """Skinned characters on the GPU: instanced draws with the joint palettes in a float texture.
 
     chars = CharacterRenderer(renderer)              # once, after the Renderer (same context)
-    view.characters = chars.frame(character_views)   # every frame: a list of DynamicDrawables
+    view.characters = chars.frame(character_views, camera=view.camera)   # every frame
     renderer.draw(view, target)
 
 ``character_views`` are :class:`~anima_app.game.session.CharacterView`-like objects:
@@ -27,7 +27,9 @@ How it works:
   instance's row is ``u_row_base + gl_InstanceID``), and one instanced depth draw per
   shadow cascade (``skinned_shadow.vert``); instances with hidden joints get their own
   draw with a cached index buffer that leaves out the triangles touching a vertex weighted
-  more than half to hidden joints.
+  more than half to hidden joints. Given the frame's camera, instances whose bounding
+  sphere (palette joints + the mesh's reach beyond them) is outside the view frustum are
+  left out of the lit pass; they still cast shadows.
 - ``skinning="dqs"`` switches to dual-quaternion skinning (the palette holds a rotation
   quaternion, its dual part and a uniform scale per entry); the default is linear blend
   skinning, which matches glTF and the CPU reference (``anim.skinning``).
@@ -119,6 +121,19 @@ def hidden_joint_mask(skeleton, hidden) -> np.ndarray:
     return mask
 
 
+def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
+    """(6, 4) unit planes (n, d) of a clip matrix's frustum; inside: n . p + d >= 0."""
+    m = np.asarray(view_proj, dtype=np.float64)
+    planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2], m[3] - m[2]])
+    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
+
+def spheres_in_frustum(centres: np.ndarray, radii: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(N,) bool: the sphere is not entirely outside any frustum plane (conservative)."""
+    dist = centres @ planes[:, :3].T + planes[:, 3]
+    return np.all(dist >= -radii[:, None], axis=1)
+
+
 def palettes_lbs(world: np.ndarray, joints_ms: np.ndarray, entry_joint: np.ndarray,
                  entry_bind: np.ndarray) -> np.ndarray:
     """(N, P, 3, 4) world-space skinning matrices (the top 3 rows), float32."""
@@ -204,6 +219,31 @@ class SkinnedModel:
         self._hidden: dict[tuple, tuple[moderngl.Buffer | None, list[DrawGroup]]] = {}
         sk = model.skeleton
         self.joint_count = len(sk.names)
+        self.reach = self._reach()
+
+    def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World-space spheres (centres (N, 3), radii (N,)) holding each posed instance: the
+        palette joints' box plus how far the mesh reaches beyond its joints (at rest)."""
+        pj = np.einsum("nij,npj->npi", world[:, :3, :], joints_ms[:, self.entry_joint][..., 3])
+        centre = 0.5 * (pj.min(axis=1) + pj.max(axis=1))
+        r = np.linalg.norm(pj - centre[:, None], axis=2).max(axis=1)
+        scale = np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)   # largest column norm
+        return centre, r + self.reach * scale
+
+    def _reach(self) -> float:
+        """How far (model units) any rest-posed vertex lies from its nearest palette joint."""
+        from ..anim.skinning import pose_model, posed_positions
+
+        if not self.palette_size or not self.primitives:
+            return 0.0
+        rest = pose_model(self.model, None, 0.0)
+        pts = np.concatenate([posed_positions(self.model, p, rest) for p in self.primitives])
+        jp = rest[self.entry_joint, :3, 3]
+        best = np.full(pts.shape[0], np.inf)
+        for k in range(0, jp.shape[0], 16):   # at upload: bounded memory, not per frame
+            d = np.linalg.norm(pts[:, None, :] - jp[None, k:k + 16], axis=2).min(axis=1)
+            best = np.minimum(best, d)
+        return float(best.max()) * 1.05
 
     def _grouped(self, keep) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array)."""
@@ -415,8 +455,12 @@ class CharacterRenderer:
 
     # -- per frame -------------------------------------------------------------------------
 
-    def frame(self, views, casts_shadow: bool = True) -> list[CharacterFrame]:
-        """Write all palettes of this frame (one texture write) and return the drawable."""
+    def frame(self, views, casts_shadow: bool = True, camera=None) -> list[CharacterFrame]:
+        """Write all palettes of this frame (one texture write) and return the drawable.
+
+        With ``camera`` (a ``CameraView``), instances whose bounding sphere lies outside its
+        view frustum are left out of the lit pass (they still cast shadows).
+        """
         import time
 
         t0 = time.perf_counter()
@@ -426,34 +470,41 @@ class CharacterRenderer:
         if not by_model:
             self.last_update_s = time.perf_counter() - t0
             return []
+        planes = frustum_planes(camera.view_proj) if camera is not None else None
         plans = []
         rows = 0
         width = 0
         for group in by_model.values():
             gpu = self.upload(group[0].model)
-            # instances without hidden joints first (one run), then one run per hidden set
-            group = sorted(group, key=lambda v: tuple(v.hidden_joints or ()))
-            plans.append((gpu, group, rows))
+            world = np.stack([np.asarray(v.world, np.float64) for v in group])
+            joints = np.stack([np.asarray(v.joints_ms) for v in group])
+            if planes is not None and gpu.palette_size:
+                visible = spheres_in_frustum(*gpu.bounding_spheres(world, joints), planes)
+            else:
+                visible = np.ones(len(group), dtype=bool)
+            # visible instances first: without hidden joints (one run), then one run per
+            # hidden set; then the culled ones (drawn into the shadow maps only)
+            hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
+            order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i]))
+            plans.append((gpu, world[order], joints[order], [hidden[i] for i in order],
+                          int(visible.sum()), rows))
             rows += len(group)
             width = max(width, 3 * gpu.palette_size)
         data = self._ensure_palette(rows, max(width, 3))
         batches = []
-        for gpu, group, row0 in plans:
-            n = len(group)
+        for gpu, world, joints, hidden, n_visible, row0 in plans:
+            n = world.shape[0]
             if gpu.palette_size:
-                world = np.stack([np.asarray(v.world, np.float64) for v in group])
-                joints = np.stack([np.asarray(v.joints_ms) for v in group])
                 pal = palettes_lbs(world, joints, gpu.entry_joint, gpu.entry_bind)
                 if self.skinning == "dqs":
                     pal = palettes_dqs(pal)
                 data[row0:row0 + n, :3 * gpu.palette_size] = pal.reshape(n, 3 * gpu.palette_size, 4)
             runs: list[_Run] = []
-            for i, v in enumerate(group):
-                hid = tuple(sorted(int(h) for h in (v.hidden_joints or ())))
-                if runs and runs[-1].hidden == hid:
+            for i in range(n_visible):
+                if runs and runs[-1].hidden == hidden[i]:
                     runs[-1].count += 1
                 else:
-                    runs.append(_Run(row0 + i, 1, hid))
+                    runs.append(_Run(row0 + i, 1, hidden[i]))
             batches.append(_Batch(gpu, row0, n, runs))
         self._palette.write(data[:rows].tobytes(), viewport=(0, 0, data.shape[1], rows))
         self.last_update_s = time.perf_counter() - t0
