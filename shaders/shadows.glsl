@@ -28,11 +28,14 @@ const float CASCADE_BLEND = 0.08;     // width (uv of cascade 0) of the hand-ove
 #endif
 
 // Percentage-closer filtering over hardware-filtered (bilinear) depth comparisons:
-// 9 taps one texel apart (a smooth 4x4-texel kernel) or 4 taps (3x3).
+// 9 taps one texel apart (a smooth 4x4-texel kernel), 4 taps (3x3) or 1 tap (the
+// bilinear comparison alone: a 2x2 kernel, the cheapest).
 float shadow_pcf(vec2 uv, float z, vec2 lo, vec2 hi) {
     vec2 texel = vec2(0.5, 1.0) / u_shadow_map_size;   // atlas uv per texel
     float sum = 0.0;
-#if SHADOW_PCF_TAPS == 4
+#if SHADOW_PCF_TAPS == 1
+    return texture(u_shadow_atlas, vec3(clamp(uv, lo, hi), z));
+#elif SHADOW_PCF_TAPS == 4
     for (int y = 0; y < 2; ++y) {
         for (int x = 0; x < 2; ++x) {
             vec2 p = clamp(uv + (vec2(x, y) - 0.5) * texel, lo, hi);

@@ -360,7 +360,7 @@ class HeadlessGame:
     """
 
     def __init__(self, size, inputs, options: AppOptions | None = None, scene: str = "scenes/test_scene.json",
-                 samples: int = 4, ctx=None, session_factory=None, scene_def=None):
+                 samples: int = 4, ctx=None, session_factory=None, scene_def=None, settings=None):
         from ..commands.shot import resolve_scene
         from ..loop import SIM_DT, FixedStepLoop
         from ..render.offscreen import HeadlessRenderer
@@ -368,7 +368,7 @@ class HeadlessGame:
         from ..scene import load_scene
 
         self.dt = SIM_DT
-        self.hr = HeadlessRenderer(size, samples, ctx=ctx)
+        self.hr = HeadlessRenderer(size, samples, settings, ctx=ctx)
         scene_def = scene_def if scene_def is not None else load_scene(resolve_scene(scene))
         self.scene = SceneRender.upload(self.hr.renderer, scene_def)
         self.platform = HeadlessPlatform()

@@ -26,8 +26,9 @@ import time
 
 import numpy as np
 
-from ..commands.shot import DEFAULT_SCENE, parse_samples, parse_size, resolve_scene
+from ..commands.shot import DEFAULT_SCENE, parse_size, resolve_scene
 from ..errors import AnimaError
+from ..render.quality import APP_DEFAULT, add_quality_argument, resolve_quality
 from .timing import format_table, summary_ms
 
 TARGETS_MS = {(640, 360, 8): 16.7, (1280, 720, None): 33.0}
@@ -39,7 +40,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated WxH list (default 1280x720,640x360)")
     parser.add_argument("--frames", type=int, default=120, help="timed frames per case (default 120)")
     parser.add_argument("--warmup", type=int, default=20, help="untimed frames first (default 20)")
-    parser.add_argument("--samples", default="4", help="MSAA samples (default 4, as the window)")
+    add_quality_argument(parser, APP_DEFAULT)
     parser.add_argument("--hud", action="store_true", help="draw the HUD too")
     parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
 
@@ -70,7 +71,8 @@ def _npcs(text: str) -> int:
     return n
 
 
-def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples: int, hud: bool) -> dict:
+def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples: int, hud: bool,
+             settings=None) -> dict:
     from ..app.characters import build_session
     from ..app.game_app import AppOptions, HeadlessGame
 
@@ -78,7 +80,7 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
     opts = AppOptions(start=True, hud=hud)
     factory = lambda on_escape: build_session(scene_def, npcs=npcs, on_escape=on_escape)  # noqa: E731
     with HeadlessGame(size, script, opts, samples=samples, ctx=ctx, scene_def=scene_def,
-                      session_factory=factory) as g:
+                      session_factory=factory, settings=settings) as g:
         app = g.app
         wall, upd, cpu = np.empty(frames), np.empty(frames), np.empty(frames)
         for i in range(warmup + frames):
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> dict:
     npcs_list = _parse_list(args.npcs, "--npcs", _npcs)
     if args.frames < 1 or args.warmup < 0:
         raise AnimaError("--frames must be >= 1 and --warmup >= 0")
-    samples = parse_samples(args.samples)
+    q, samples = resolve_quality(args)
     from ..render.context import create_headless_context
     from ..scene import load_scene
 
@@ -118,7 +120,8 @@ def run(args: argparse.Namespace) -> dict:
         for npcs in npcs_list:
             for size in sizes:
                 try:
-                    c = run_case(ctx, scene_def, size, npcs, args.frames, args.warmup, samples, args.hud)
+                    c = run_case(ctx, scene_def, size, npcs, args.frames, args.warmup, samples, args.hud,
+                                 q.settings)
                 except AnimaError as exc:
                     cases.append({"size": f"{size[0]}x{size[1]}", "npcs": npcs, "error": str(exc)})
                     rows.append([f"{size[0]}x{size[1]}", npcs, "-", "-", "-", "-", "-", str(exc)[:60]])
@@ -134,7 +137,9 @@ def run(args: argparse.Namespace) -> dict:
                              "" if target is None else f"<= {target:g}: {'yes' if c['meets_target'] else 'NO'}"])
     finally:
         ctx.release()
-    print(f"game frame, headless EGL, {args.frames} frames after {args.warmup} warm-up, MSAA {samples}"
+    print(f"game frame, headless EGL, {args.frames} frames after {args.warmup} warm-up, quality {q.name}: "
+          f"MSAA {samples}, {q.settings.pcf_taps}-tap PCF"
           f"{', HUD' if args.hud else ''} (ms; update = simulation step, render = draw + finish)")
     print(format_table(["size", "npcs", "median", "p95", "update", "render", "cpu", "target"], rows))
-    return {"frames": args.frames, "warmup": args.warmup, "samples": samples, "cases": cases}
+    return {"frames": args.frames, "warmup": args.warmup, "quality": q.name, "samples": samples,
+            "pcf_taps": q.settings.pcf_taps, "cases": cases}

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import argparse
 
-from ..commands.shot import DEFAULT_SCENE, DEFAULT_VIEW, parse_samples, parse_size, resolve_scene
+from ..commands.shot import DEFAULT_SCENE, DEFAULT_VIEW, parse_size, resolve_scene
 from ..errors import AnimaError
 from ..render.offscreen import HeadlessRenderer
+from ..render.quality import SHOT_DEFAULT, add_quality_argument, resolve_quality
 from ..render.scene_render import SceneRender
 from .timing import format_table, summary_ms
 
@@ -33,7 +34,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sizes", default="1280x720,640x360", help="comma-separated WxH list")
     parser.add_argument("--frames", type=int, default=60, help="timed frames per case (default 60)")
     parser.add_argument("--warmup", type=int, default=5, help="untimed frames first (default 5)")
-    parser.add_argument("--samples", default="4", help="MSAA samples (default 4)")
+    add_quality_argument(parser, SHOT_DEFAULT)
     parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
     parser.add_argument("--view", default=DEFAULT_VIEW, help="camera preset (default overview)")
 
@@ -70,18 +71,18 @@ def run(args: argparse.Namespace) -> dict:
         raise AnimaError("--sizes: give at least one WxH")
     if args.frames < 1:
         raise AnimaError(f"--frames must be >= 1, got {args.frames}")
-    samples = parse_samples(args.samples)
+    q, samples = resolve_quality(args)
     path = resolve_scene(args.scene)
     from ..scene import load_scene
 
     scene_def = load_scene(path)
     figures: dict = {"scene": str(path), "view": args.view, "frames": args.frames}
     rows, cpu_rows = [], []
-    with HeadlessRenderer(sizes[0], samples) as hr:
+    with HeadlessRenderer(sizes[0], samples, q.settings) as hr:
         scene = SceneRender.upload(hr.renderer, scene_def)
         spec = scene.preset(args.view)
         shadows = hr.renderer.shadows
-        figures.update(renderer=hr.ctx.info.get("GL_RENDERER", "?"), samples=hr.target.samples or 1,
+        figures.update(quality=q.name, renderer=hr.ctx.info.get("GL_RENDERER", "?"), samples=hr.target.samples or 1,
                        shadow_map=shadows.settings.size, pcf_taps=hr.renderer.settings.pcf_taps,
                        triangles=scene.static.triangle_count)
         for size in sizes:
@@ -123,7 +124,8 @@ def run(args: argparse.Namespace) -> dict:
             cpu_rows.append([key, fig["full_cpu_median_ms"], fig["cached_cpu_median_ms"],
                              fig["shadow_pass_cpu_median_ms"], fig["no_shadows_cpu_median_ms"]])
     print(f"static scene {path} ({figures['triangles']} triangles), view {args.view!r}, "
-          f"{figures['samples']}x MSAA, shadow map 2 x {figures['shadow_map']}^2, {figures['renderer']}")
+          f"quality {q.name}: {figures['samples']}x MSAA, {figures['pcf_taps']}-tap PCF, "
+          f"shadow map 2 x {figures['shadow_map']}^2, {figures['renderer']}")
     headers = ["size", "full med ms", "full p95", "cached med ms", "cached p95", "shadow pass ms",
                "no shadows ms"]
     print("wall-clock time per frame (ms):")

@@ -26,6 +26,7 @@ from ..game.freefly import FlyState, FreeFly, camera_view, lerp
 from ..input import InputState
 from ..loop import SIM_DT, FixedStepLoop, Interpolated
 from ..render.offscreen import save_png
+from ..render.quality import APP_DEFAULT, add_quality_argument, resolve_quality
 from ..render.scene_render import SceneRender, clip_planes
 
 DEFAULT_SCENE = "scenes/test_scene.json"
@@ -41,7 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hud", action="store_true", help="show the HUD from the start (F2 toggles it)")
     parser.add_argument("--npcs", type=int, default=8, metavar="N", help="townsfolk walking the scene (default 8)")
     parser.add_argument("--size", default="1280x720", metavar="WxH", help="window size (default 1280x720)")
-    parser.add_argument("--samples", default="4", metavar="N", help="MSAA samples (default 4)")
+    add_quality_argument(parser, APP_DEFAULT)
     parser.add_argument("--frames", type=int, default=0,
                         help="quit after N frames, each one 60 Hz step (0: run until closed)")
     parser.add_argument("--screenshot", default=None, metavar="PNG", help="save the last frame to this PNG")
@@ -85,7 +86,7 @@ class FreeFlyApp:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..commands.shot import parse_samples, parse_size, resolve_scene
+    from ..commands.shot import parse_size, resolve_scene
     from ..render.renderer import Renderer
     from ..render.window import NO_DISPLAY_HINT, NoDisplayError, Window, display_available
 
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         raise NoDisplayError(f"no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_HINT}")
     from ..scene import load_scene
     size = parse_size(args.size)
-    samples = parse_samples(args.samples)
+    q, samples = resolve_quality(args)
     if args.frames < 0:
         raise AnimaError(f"--frames must be >= 0, got {args.frames}")
     if args.screenshot and not args.frames:
@@ -101,10 +102,10 @@ def run(args: argparse.Namespace) -> int:
     scene_def = load_scene(resolve_scene(args.scene))   # validate the file before opening a window
 
     if args.view is None:
-        return _run_game(args, scene_def, size, samples)
+        return _run_game(args, scene_def, size, samples, q.settings)
     scripted = args.frames > 0
     with Window(size, "7S-Anima", samples=samples, vsync=not scripted) as window:
-        renderer = Renderer(window.ctx)
+        renderer = Renderer(window.ctx, q.settings)
         scene = SceneRender.upload(renderer, scene_def)
         spec = scene.preset(args.view)
         start = FlyState.looking_at(spec.eye, spec.look_at)
@@ -131,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_game(args: argparse.Namespace, scene_def, size, samples) -> int:
+def _run_game(args: argparse.Namespace, scene_def, size, samples, settings=None) -> int:
     """The game: GameApp in the window, one fixed-step loop."""
     from pathlib import Path
 
@@ -144,7 +145,7 @@ def _run_game(args: argparse.Namespace, scene_def, size, samples) -> int:
     scripted = args.frames > 0
     opts = AppOptions(screenshot_dir=Path(args.screenshot_dir), start=args.start, hud=args.hud, npcs=args.npcs)
     with Window(size, "7S-Anima", samples=samples, vsync=not scripted, capture_mouse=False) as window:
-        renderer = Renderer(window.ctx)
+        renderer = Renderer(window.ctx, settings)
         scene = SceneRender.upload(renderer, scene_def)
         app = GameApp(window.ctx, window.target, renderer, scene, window.input, window, opts)
         loop = FixedStepLoop(app.step, app.render)

@@ -32,6 +32,7 @@ from .shadow import ShadowMaps, ShadowSettings, _mat
 _VERSION = itertools.count(1)
 VERTEX_FORMAT = "3f 3f 3f"
 VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
+PCF_TAPS = (9, 4, 1)   # shadow filter kernels shadows.glsl compiles (SHADOW_PCF_TAPS)
 
 
 @dataclass(frozen=True)
@@ -40,12 +41,12 @@ class RenderSettings:
 
     shadows: ShadowSettings = field(default_factory=ShadowSettings)
     horizon_fog: float = 0.6   # how much fog colour gathers at the sky's horizon (0..1)
-    pcf_taps: int = 9          # shadow filter taps per fragment: 9 (smooth) or 4 (cheaper)
+    pcf_taps: int = 9          # shadow filter taps per fragment: 9 (smooth), 4 or 1 (cheapest)
     cull_back_faces: bool = True   # lit pass: skip faces turned away (MeshData winds CCW outside)
 
     def __post_init__(self):
-        if self.pcf_taps not in (4, 9):
-            raise ValueError(f"pcf_taps must be 4 or 9, got {self.pcf_taps}")
+        if self.pcf_taps not in PCF_TAPS:
+            raise ValueError(f"pcf_taps must be one of {PCF_TAPS}, got {self.pcf_taps}")
         if not 0.0 <= self.horizon_fog <= 1.0:
             raise ValueError(f"horizon_fog must be in 0..1, got {self.horizon_fog}")
 
