@@ -27,6 +27,7 @@ from ..errors import AnimaError
 from ..render.context import MAX_TARGET_SIZE
 from ..render.frame import FrameView
 from ..render.offscreen import HeadlessRenderer, save_png
+from ..render.renderer import RenderSettings
 from ..render.scene_render import CameraSpec, SceneRender
 from ..resources import scene_path
 
@@ -102,7 +103,9 @@ def add_camera_options(parser: argparse.ArgumentParser) -> None:
 def add_output_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("output")
     g.add_argument("--size", default="1280x720", metavar="WxH", help="image size (default 1280x720)")
-    g.add_argument("--samples", default="4", metavar="N", help="MSAA samples per pixel (default 4; 0: none)")
+    from ..render.quality import SHOT_DEFAULT, add_quality_argument
+
+    add_quality_argument(g, SHOT_DEFAULT)
     g.add_argument("--out", default="shot.png", metavar="PNG", help="output file (default shot.png)")
 
 
@@ -129,6 +132,7 @@ class ShotRequest:
     size: tuple[int, int]
     samples: int
     out: Path
+    settings: RenderSettings | None = None   # the quality preset's
 
     def camera_spec(self, scene: SceneRender) -> CameraSpec:
         """The camera: the preset (if any) overridden by --eye / --look-at / --fov."""
@@ -164,9 +168,11 @@ def shot_request(args: argparse.Namespace) -> ShotRequest:
     look = parse_vec3(args.look_at, "--look-at") if args.look_at is not None else None
     fov = parse_fov(args.fov)
     size = parse_size(args.size)
-    samples = parse_samples(args.samples)
+    from ..render.quality import resolve_quality
+
+    q, samples = resolve_quality(args)
     return ShotRequest(scene=resolve_scene(args.scene), view=args.view, eye=eye, look_at=look, fov=fov,
-                       size=size, samples=samples, out=Path(args.out))
+                       size=size, samples=samples, out=Path(args.out), settings=q.settings)
 
 
 def load_scene_render(hr: HeadlessRenderer, path: Path) -> SceneRender:
@@ -192,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
 
         return run_script(args)
     req = shot_request(args)
-    with HeadlessRenderer(req.size, req.samples) as hr:
+    with HeadlessRenderer(req.size, req.samples, req.settings) as hr:
         scene = load_scene_render(hr, req.scene)
         camera = scene.camera(req.camera_spec(scene), hr.target.aspect)
         out = render_view_to_png(hr, scene.frame_view(camera), req.out)

@@ -221,14 +221,15 @@ def render_character(model, clip, t: float, size: tuple[int, int], *, samples: i
 def run_character(args: argparse.Namespace) -> int:
     """``anima shot --character ...``."""
     from ..render.offscreen import save_png
-    from .shot import parse_samples, parse_size
+    from ..render.quality import resolve_quality
+    from .shot import parse_size
 
     full = parse_size(args.size)
     n_views = 4 if args.turntable else 1
     if full[0] < n_views:
         raise AnimaError(f"--size: {full[0]} pixels are too narrow for {n_views} views")
     size = (full[0] // n_views, full[1])
-    samples = parse_samples(args.samples)
+    samples = resolve_quality(args)[1]
     t = parse_time(args.time)
     model = load_character(args.character)
     clip = find_clip(model, args.clip, args.character)

@@ -148,7 +148,7 @@ def run_script(args: argparse.Namespace) -> int:
     from ..input import InputScript
     from ..render.offscreen import HeadlessRenderer, save_png
     from ..scene import load_scene
-    from .shot import parse_samples, parse_size, resolve_scene
+    from .shot import parse_size, resolve_scene
 
     path = Path(args.script)
     if not path.is_file():
@@ -158,7 +158,9 @@ def run_script(args: argparse.Namespace) -> int:
     if args.strip and len(frames) > MAX_STRIP:
         raise AnimaError(f"--strip: at most {MAX_STRIP} frames side by side, got {len(frames)}")
     size = parse_size(args.size)
-    samples = parse_samples(args.samples)
+    from ..render.quality import resolve_quality
+
+    q, samples = resolve_quality(args)
     npcs = parse_npcs(getattr(args, "npcs", 0))
     scene_file = resolve_scene(args.scene)
     camera = None if args.camera is None else CAMERAS[args.camera]
@@ -166,7 +168,7 @@ def run_script(args: argparse.Namespace) -> int:
     scene = load_scene(scene_file)
     session = make_session(scene, camera, npcs, spawn=parse_spawn(getattr(args, "spawn", None)))
     images: list[np.ndarray] = []
-    with HeadlessRenderer(size, samples) as hr:
+    with HeadlessRenderer(size, samples, q.settings) as hr:
         from ..render.scene_render import SceneRender
         from ..render.skinned import CharacterRenderer
 
