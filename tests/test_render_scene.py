@@ -17,6 +17,7 @@ from screenshot_compare import compare_golden
 
 from anima_app.physics.world import PhysicsWorld
 from anima_app.render.offscreen import HeadlessRenderer
+from anima_app.render.quality import QUALITIES
 from anima_app.render.scene_render import CameraSpec, SceneRender
 from anima_app.scene import build_render_meshes, load_scene
 
@@ -108,6 +109,23 @@ def test_shadow_darkens_the_ground_beside_the_stairs(headless, scene, scene_def)
     """Ground points around the straight staircase: those whose ray to the sun hits the
     stairs must be clearly darker than those it does not. The camera looks at the side the
     shadow falls on (wherever the scene file puts the sun)."""
+    _check_stairs_shadow(headless, scene, scene_def)
+
+
+@pytest.mark.parametrize("name", sorted(QUALITIES))
+def test_every_quality_preset_draws_the_stairs_shadow(gl_ctx, scene_def, name):
+    """The cheaper presets (fewer MSAA samples, fewer PCF taps, smaller maps) still shadow."""
+    q = QUALITIES[name]
+    with HeadlessRenderer(SIZE, q.samples, q.settings, ctx=gl_ctx) as hr:
+        assert hr.renderer.settings.pcf_taps == q.settings.pcf_taps
+        sr = SceneRender.upload(hr.renderer, scene_def)
+        try:
+            _check_stairs_shadow(hr, sr, scene_def)
+        finally:
+            sr.static.release()
+
+
+def _check_stairs_shadow(headless, scene, scene_def):
     world = PhysicsWorld.from_scene(scene_def)
     to_sun = -np.asarray(scene_def.environment.sun.direction, float)
     lo, hi = scene_def.element("stairs_straight").bounds
