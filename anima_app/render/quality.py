@@ -5,7 +5,8 @@ presets trade the two (measured in docs/rendering.md, "Benchmark: anima bench re
 
 * ``high``: 4x MSAA, 9-tap PCF (a smooth 4x4-texel shadow kernel) — ``anima shot`` and
   the golden images;
-* ``medium``: 2x MSAA, 4-tap PCF (3x3 texels);
+* ``medium``: no MSAA, 4-tap PCF (3x3 texels); (llvmpipe's 2x MSAA costs about as much
+  as its 4x: both shade every covered sample, so there is no 2x preset);
 * ``low``: no MSAA, 1-tap PCF (one hardware-bilinear comparison: a 2x2-texel kernel) and
   1024^2 cascades (a quarter of the texels to copy and draw dynamic casters into each
   frame) — the app's default on this machine.
@@ -31,7 +32,7 @@ class Quality:
 
 QUALITIES: dict[str, Quality] = {
     "high": Quality("high", 4, RenderSettings(pcf_taps=9)),
-    "medium": Quality("medium", 2, RenderSettings(pcf_taps=4)),
+    "medium": Quality("medium", 0, RenderSettings(pcf_taps=4)),
     "low": Quality("low", 0, RenderSettings(pcf_taps=1, shadows=ShadowSettings(size=1024))),
 }
 APP_DEFAULT = "low"      # `anima` and `anima bench frame` (the targets of issue 8 section 7)

@@ -4,8 +4,9 @@ Passes of one frame (``Renderer.draw``):
 
 1. shadows: fit the two sun cascades, re-render a cascade's static depth only if its key
    changed, draw dynamic casters into a copy (``anima_app.render.shadow``);
-2. lit pass: static scene (one draw of the merged meshes), then dynamic objects and
-   characters; flat per-face normals, vertex colours, sun * shadow + hemispheric ambient,
+2. lit pass: dynamic objects and characters, then the static scene (one draw of the
+   merged meshes; after the characters, which cover some of it, so fewer of its fragments
+   are shaded); flat per-face normals, vertex colours, sun * shadow + hemispheric ambient,
    distance fog, sRGB output (``static.vert`` + ``lit.frag``);
 3. debug lines;
 4. sky: a full-screen triangle at the far plane fills the pixels no geometry covered.
@@ -32,6 +33,8 @@ from .shadow import ShadowMaps, ShadowSettings, _mat
 _VERSION = itertools.count(1)
 VERTEX_FORMAT = "3f 3f 3f"
 VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
+_EYE4 = np.eye(4, dtype=np.float32).tobytes()   # identity u_model (symmetric: no transpose)
+_EYE3 = np.eye(3, dtype=np.float32).tobytes()   # identity u_normal_matrix
 PCF_TAPS = (9, 4, 1)   # shadow filter kernels shadows.glsl compiles (SHADOW_PCF_TAPS)
 
 
@@ -140,8 +143,8 @@ class MeshInstance:
         nm = np.linalg.inv(self.model[:3, :3]).T
         prog["u_normal_matrix"].write(np.ascontiguousarray(nm.T.astype(np.float32)).tobytes())
         self.mesh.draw_lit(prog)
-        prog["u_model"].write(_mat(np.eye(4)))
-        prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
+        prog["u_model"].write(_EYE4)
+        prog["u_normal_matrix"].write(_EYE3)
 
 
 @dataclass
@@ -229,22 +232,24 @@ class Renderer:
 
         prog = self.lit_program if shadows_on else self.lit_program_unshadowed
         self._set_lit_uniforms(prog, view)
-        prog["u_model"].write(_mat(np.eye(4)))
-        prog["u_normal_matrix"].write(np.eye(3, dtype=np.float32).tobytes())
+        prog["u_model"].write(_EYE4)
+        prog["u_normal_matrix"].write(_EYE3)
         if self.settings.cull_back_faces:
             # closed meshes: the faces turned away are hidden anyway; not shading them
             # halves the work on the big ground box (its bottom and far sides)
             ctx.enable(moderngl.CULL_FACE)
             ctx.front_face = "ccw"
             ctx.cull_face = "back"
-        if static is not None:
-            static.draw_lit(prog)
-            stats.triangles += static.triangle_count
+        # front to back, roughly: the characters (near the camera, in front of the ground)
+        # first, so the ground's fragments they cover fail the early depth test unshaded
         if dynamic:
             pc = PassContext(self, view, prog)
             for d in dynamic:
                 d.draw_color(pc)
                 self._set_lit_uniforms(prog, view)  # a drawable may have used other programs
+        if static is not None:
+            static.draw_lit(prog)
+            stats.triangles += static.triangle_count
         ctx.disable(moderngl.CULL_FACE)
 
         if view.lines is not None and len(view.lines):
