@@ -23,7 +23,7 @@ void main() {
     float t = ray.y;
     vec3 c;
     if (t >= 0.0) {
-        c = pow(mix(u_sky_horizon_srgb, u_sky_zenith_srgb, pow(t, 0.5)), vec3(2.2));
+        c = pow(mix(u_sky_horizon_srgb, u_sky_zenith_srgb, sqrt(t)), vec3(2.2));
         float band = 1.0 - smoothstep(0.0, 0.15, t);
         c = mix(c, u_fog_color, band * mix(u_horizon_fog, 1.0, band * band));
     } else {
@@ -32,7 +32,9 @@ void main() {
         vec3 lit = u_ambient_sky + u_sun_radiance * max(-u_sun_dir.y, 0.0);
         c = apply_fog(u_sky_ground * lit, dist);
     }
-    float s = max(dot(ray, -u_sun_dir), 0.0);
-    c += u_sun_radiance * (0.25 * pow(s, 48.0) + 2.0 * pow(s, 1500.0)) * step(-0.02, t);
+    // the glow s^48 and the disc s^1500 from one logarithm (a software rasteriser pays for
+    // every pow on every sky pixel)
+    float log_s = log2(max(dot(ray, -u_sun_dir), 1e-6));
+    c += u_sun_radiance * (0.25 * exp2(48.0 * log_s) + 2.0 * exp2(1500.0 * log_s)) * step(-0.02, t);
     f_color = vec4(encode_output(c), 1.0);
 }
