@@ -221,7 +221,9 @@ def skirt_rings(rig: Rig):
         f = k / n_lower
         y = top[0] + (hem - top[0]) * f
         g = f ** 0.9
-        rows.append((y, top[1] + 0.145 * g, top[2] + 0.140 * g, top[3] + 0.120 * g))
+        # fuller at the back (0.20 m of flare): a trailing leg in the walk and the run stays
+        # under the cloth instead of showing its shin through the back of the skirt
+        rows.append((y, top[1] + 0.160 * g, top[2] + 0.200 * g, top[3] + 0.120 * g))
     return rows
 
 
