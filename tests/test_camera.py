@@ -165,3 +165,38 @@ def test_pose_interpolates_between_steps(scene, world):
     p1 = CameraPose(np.zeros(3), np.ones(3), 60.0, THIRD_PERSON)
     p2 = CameraPose(np.ones(3), np.zeros(3), 70.0, FOOT_VIEW)
     assert p1.lerp(p2, 0.3) is p2
+
+
+def test_aiming_moves_the_orbit_over_the_right_shoulder(scene, world):
+    """While an arm is raised the third-person orbit eases over the right shoulder and in,
+    so the screen centre (where the revolver points) is beside the head, not on it; let
+    go, it eases back to the plain orbit."""
+    s = GameSession(scene, world=world, spawn=((0.0, 0.0, -14.0), 0.0))
+    s2 = GameSession(scene, world=world, spawn=((0.0, 0.0, -14.0), 0.0))
+    inputs = Script().button("right", 10, 70).build()
+    seen = {}
+    for step in range(200):
+        s2.step(inputs.state(step))
+        seen[step] = (s2.camera.current, s2.bodies.position[0].copy(), s2.camera.aim_blend)
+    plain, feet0, blend0 = seen[5]
+    aimed, feet1, blend1 = seen[65]
+    back, feet2, blend2 = seen[199]
+    assert blend0 == 0.0 and blend1 > 0.99 and blend2 < 0.01
+    head = feet1 + (0.0, CAM.pivot_height, 0.0)
+
+    def miss(pose):                       # distance of the head pivot from the centre ray
+        d = pose.forward
+        v = head - pose.eye
+        return float(np.linalg.norm(v - d * (v @ d)))
+
+    right = np.array([-math.cos(s2.camera.yaw), 0.0, math.sin(s2.camera.yaw)])
+    assert miss(plain) < 0.01                          # the plain orbit looks at the head
+    assert miss(aimed) > 0.4                           # aiming: the centre is beside it
+    assert (aimed.eye - plain.eye) @ right > 0.4       # ... because the camera moved right
+    assert np.linalg.norm(aimed.eye - head) < np.linalg.norm(plain.eye - head)   # and closer
+    assert np.allclose(back.eye, plain.eye, atol=0.02)  # released: back to the plain orbit (eased out)
+
+
+def test_aim_shoulder_setting_range():
+    with pytest.raises(SettingsError, match="aim_shoulder"):
+        CameraSettings(aim_shoulder=2.0)

@@ -84,6 +84,9 @@ class CameraSettings:
     | ``foot_target_height`` | foot view: the point looked at, above the feet | 0..1 |
     | ``foot_angle_deg`` | foot view: round from the look heading toward its right | -180..180 |
     | ``foot_fov_deg`` | foot view's field of view | 20..120 |
+    | ``aim_shoulder`` | third person while aiming: the pivot moves this far to the right (over the shoulder, so the reticle is not on the head) | -1..1 |
+    | ``aim_distance`` | third person while aiming: the orbit's distance | 0.5..20 |
+    | ``aim_blend_s`` | time constant of moving into and out of the aiming framing | 0..2 |
     """
 
     distance: float = 3.2
@@ -105,6 +108,9 @@ class CameraSettings:
     foot_target_height: float = 0.08
     foot_angle_deg: float = 75.0
     foot_fov_deg: float = 50.0
+    aim_shoulder: float = 0.5
+    aim_distance: float = 2.2
+    aim_blend_s: float = 0.1
 
     RANGES = {
         "distance": (0.5, 20.0),
@@ -125,6 +131,9 @@ class CameraSettings:
         "foot_target_height": (0.0, 1.0),
         "foot_angle_deg": (-180.0, 180.0),
         "foot_fov_deg": (20.0, 120.0),
+        "aim_shoulder": (-1.0, 1.0),
+        "aim_distance": (0.5, 20.0),
+        "aim_blend_s": (0.0, 2.0),
     }
 
     def __post_init__(self):
@@ -218,6 +227,7 @@ class CameraRig:
         self.foot_distance = s.foot_distance
         self.follow_y: float | None = None  # smoothed feet height
         self.blocked = False                # the last orbit cast was blocked
+        self.aim_blend = 0.0                # 0: the plain orbit, 1: the over-the-shoulder aiming framing
         self._ball = rp.SharedShape.ball(s.probe_radius)
         self._filter = world.query_filter(None) if world is not None else None
         self._options: dict[float, rp.ShapeCastOptions] = {}
@@ -246,10 +256,16 @@ class CameraRig:
         return self.yaw
 
     # ---- per step --------------------------------------------------------------------------
-    def update(self, feet_ws, facing: float, dt: float, head_ws=None) -> CameraPose:
+    def update(self, feet_ws, facing: float, dt: float, head_ws=None, aiming: bool = False) -> CameraPose:
         """One simulation step: follow the character at ``feet_ws`` facing ``facing`` (yaw);
-        ``head_ws`` is the head joint's world position when the character is animated."""
+        ``head_ws`` is the head joint's world position when the character is animated;
+        ``aiming`` (an arm raised) eases the third-person orbit over the right shoulder."""
         s = self.settings
+        goal = 1.0 if aiming else 0.0
+        if s.aim_blend_s <= 0.0:
+            self.aim_blend = goal
+        else:
+            self.aim_blend += (goal - self.aim_blend) * (1.0 - math.exp(-dt / s.aim_blend_s))
         fx, fy, fz = (float(v) for v in feet_ws)
         if self.follow_y is None or s.follow_s <= 0.0:
             self.follow_y = fy
@@ -298,9 +314,21 @@ class CameraRig:
     def _orbit(self, feet: np.ndarray, dt: float) -> CameraPose:
         s = self.settings
         pivot = feet + (0.0, s.pivot_height, 0.0)
+        want = s.distance
+        a = self.aim_blend
+        if a > 1e-4:
+            # over the shoulder: the pivot moves to the character's right (as far as the
+            # scene allows) and closer, so the screen centre (the aim) is beside the head
+            right = np.array([-math.cos(self.yaw), 0.0, math.sin(self.yaw)])
+            side = a * s.aim_shoulder
+            if side != 0.0:
+                sgn = 1.0 if side > 0.0 else -1.0
+                side = sgn * min(abs(side), self.clear_distance(pivot, sgn * right, abs(side)))
+                pivot = pivot + right * side
+            want = s.distance + (s.aim_distance - s.distance) * a
         back = -look_direction(self.yaw, self.pitch)
-        allowed = max(self.clear_distance(pivot, back, s.distance), s.min_distance)
-        self.blocked = allowed < s.distance - 1e-6
+        allowed = max(self.clear_distance(pivot, back, want), s.min_distance)
+        self.blocked = allowed < want - 1e-6
         self.distance = self._ease(self.distance, allowed, dt)
         return CameraPose(pivot + back * self.distance, pivot, s.fov_deg, THIRD_PERSON)
 

@@ -223,7 +223,8 @@ class GameSession:
             self.animation.update(dt, world=self.character_matrices(1.0), step_dy=bodies.step_dy)
             self.head_ws = self._eye_ws()
         # 7. camera; aim IK turns the raised arms onto what the camera centre looks at
-        self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws)
+        aiming = bool(self.params.aim_left or self.params.aim_right)
+        self.camera.update(bodies.position[i], player.facing, dt, head_ws=self.head_ws, aiming=aiming)
         self._aim(dt)
         # 8. Esc
         if inp.went_down(ESCAPE_KEY):
