@@ -171,7 +171,6 @@ def test_aiming_moves_the_orbit_over_the_right_shoulder(scene, world):
     """While an arm is raised the third-person orbit eases over the right shoulder and in,
     so the screen centre (where the revolver points) is beside the head, not on it; let
     go, it eases back to the plain orbit."""
-    s = GameSession(scene, world=world, spawn=((0.0, 0.0, -14.0), 0.0))
     s2 = GameSession(scene, world=world, spawn=((0.0, 0.0, -14.0), 0.0))
     inputs = Script().button("right", 10, 70).build()
     seen = {}

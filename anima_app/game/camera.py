@@ -84,7 +84,7 @@ class CameraSettings:
     | ``foot_target_height`` | foot view: the point looked at, above the feet | 0..1 |
     | ``foot_angle_deg`` | foot view: round from the look heading toward its right | -180..180 |
     | ``foot_fov_deg`` | foot view's field of view | 20..120 |
-    | ``aim_shoulder`` | third person while aiming: the pivot moves this far to the right (over the shoulder, so the reticle is not on the head) | -1..1 |
+    | ``aim_shoulder`` | aiming in third person: the pivot moves this far to the right | -1..1 |
     | ``aim_distance`` | third person while aiming: the orbit's distance | 0.5..20 |
     | ``aim_blend_s`` | time constant of moving into and out of the aiming framing | 0..2 |
     """
