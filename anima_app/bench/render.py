@@ -9,13 +9,16 @@ each frame so the GPU (or llvmpipe's CPU) work is counted, and reports the media
 * ``cached``: the cached static shadow map is reused (the common case: the near cascade
   only moves when the camera has travelled about 1/8 of its width);
 * ``shadow_pass``: the shadow pass alone (both cascades);
-* ``no_shadows``: the frame without sun shadows (no pass; the lookups are switched off by a
-  uniform, which a software rasteriser may still evaluate): what shadows cost.
+* ``no_shadows``: the frame without sun shadows (no pass; the lit program variant compiled
+  without the lookups): what shadows cost.
+
+``--quality`` picks the render preset (``anima_app.render.quality``; default ``high``, as
+``anima shot``), ``--samples`` overrides its MSAA.
 
 Each is reported as wall-clock time (median, p95) and as process CPU time (median), which
 with llvmpipe is the rendering work itself and stays stable on a busy machine.
 
-    anima bench render --sizes 1280x720,640x360 --frames 60 --json
+    anima bench render --sizes 1280x720,640x360 --frames 60 --quality low --json
 """
 
 from __future__ import annotations
