@@ -33,12 +33,12 @@ def stack3(a, b, c):
 
 
 def dot(a, b):
-    return np.sum(a * b, axis=-1)
+    return np.add.reduce(a * b, axis=-1)
 
 
 def normalize(v, fallback=None):
     """Unit vectors (..., 3); zero vectors become ``fallback`` (default: left as zero)."""
-    n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
     out = v / np.maximum(n, 1e-12)
     if fallback is not None:
         out = np.where(n > 1e-9, out, fallback)
@@ -139,7 +139,7 @@ def matrix_to_quat(m):
     cand = aug @ _M2Q  # (n, 16): four candidates
     k = np.argmax(cand[:, _DIAG], axis=1)
     q = cand.reshape(n, 4, 4)[np.arange(n), k]
-    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=1)))[:, None]
+    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
     return q.reshape(shape + (4,))
 
 

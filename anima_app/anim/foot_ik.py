@@ -62,11 +62,26 @@ _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlen
            "hipsMaxAccel", "hipsLookAhead")
 
 
+def _clip(x, lo, hi):
+    """np.clip(x, lo, hi) (lo <= hi) in two ufunc calls: np.clip's own dispatch costs several
+    microseconds on the foot IK's small arrays."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+def _stack(xs, axis=-1):
+    """np.stack(xs, axis=-1) for arrays of one shape (the first's), without np.stack's checks."""
+    assert axis == -1
+    out = np.empty(xs[0].shape + (len(xs),))
+    for i, x in enumerate(xs):
+        out[..., i] = x
+    return out
+
+
 def _rate(speed, dt: float):
     """A per-1/60-s lerp factor for a step of dt seconds."""
     if abs(dt - STEP_60) < 1e-9:
         return speed
-    return 1.0 - np.power(np.clip(1.0 - speed, 0.0, 1.0), dt / STEP_60)
+    return 1.0 - np.power(_clip(1.0 - speed, 0.0, 1.0), dt / STEP_60)
 
 
 def _mv(m, v):
@@ -95,13 +110,13 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     heading h (F, 3) (unit, horizontal; positive lifts the toes) and then roll by c_r, s_r
     about the pitched forward axis."""
     z = np.zeros_like(c_p)
-    side = np.stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
+    side = _stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
     u1 = UP * c_p[:, None] - h * s_p[:, None]
     u2 = u1 * c_r[:, None] + side * s_r[:, None]
     s2 = side * c_r[:, None] - u1 * s_r[:, None]
-    new = np.stack((f1, u2, s2), axis=-1)
-    old = np.stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
+    new = _stack((f1, u2, s2), axis=-1)
+    old = _stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
     return new @ old.transpose(0, 2, 1)
 
 
@@ -112,16 +127,16 @@ def _tilt_quat(h, pitch, roll, yaw):
     # yaw (0, sy, 0, cy); pitch about side (-hz, 0, hx); roll about the pitched forward
     c2, s2 = np.cos(pitch), np.sin(pitch)
     f1 = h * c2[:, None] + UP * s2[:, None]
-    qp = np.stack((-h[:, 2] * sp, np.zeros_like(sp), h[:, 0] * sp, cp), axis=-1)
+    qp = _stack((-h[:, 2] * sp, np.zeros_like(sp), h[:, 0] * sp, cp), axis=-1)
     qr = np.concatenate((f1 * sr[:, None], cr[:, None]), axis=-1)
-    qy = np.stack((np.zeros_like(sy), sy, np.zeros_like(sy), cy), axis=-1)
+    qy = _stack((np.zeros_like(sy), sy, np.zeros_like(sy), cy), axis=-1)
     return _qmul(_qmul(qr, qp), qy)
 
 
 def _qmul(a, b):
     ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
     bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+    return _stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
 
 
@@ -332,7 +347,7 @@ class FootIK:
         c = np.asarray(curves, dtype=np.float64).reshape(2 * N)
         c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
-        wgt = None if weight is None else np.clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
+        wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
         if wgt is not None and not np.any(wgt > 0.0):
             self.fresh[:] = True
             return
@@ -370,7 +385,7 @@ class FootIK:
         hip, knee, ank, toe = P[:, 0], P[:, 1], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
         d = goal - hip
-        L = np.sqrt(np.sum(d * d, axis=-1))
+        L = np.sqrt(np.add.reduce(d * d, axis=-1))
         u = d / np.maximum(L, 1e-12)[:, None]
         l0, l1 = self.f_l0, self.f_l1
         chain = l0 + l1
@@ -380,14 +395,14 @@ class FootIK:
         soft = (L > da) & (ds > 1e-12)
         alpha = (L - da) / np.where(soft, ds, 1.0)
         Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
-        Le = np.clip(Ls, np.abs(l0 - l1), chain)
+        Le = _clip(Ls, np.abs(l0 - l1), chain)
         reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
         axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
-        v = poles - np.sum(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
-        vn = np.sqrt(np.sum(v * v, axis=-1))
+        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
         bad = vn <= 1e-9
         v = v / np.maximum(vn, 1e-12)[:, None]
-        if np.any(bad):  # a hint along the hip-goal line: bend about the knee's own axis
+        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
             v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
         s = 0.5 * (l0 + l1 + Le)
         a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
@@ -399,8 +414,8 @@ class FootIK:
         axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
         thigh_o = (knee - hip) / l0[:, None]
         shin_o = (ank - knee) / l1[:, None]
-        ax_t = fm.normalize(axis_o - np.sum(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
-        ax_s = fm.normalize(axis_o - np.sum(axis_o * shin_o, axis=-1)[:, None] * shin_o)
+        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
+        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
         d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
         d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
         R_up = d_up @ Rm[:, 0]
@@ -438,7 +453,8 @@ class FootIK:
         model_ms[:, self.leg8] = G.reshape(N, 8, 4, 4)
         # local rotations: parent^T @ child, as quaternions
         Rh = model_ms[:, self.upper_parents, :3, :3].reshape(-1, 3, 3)
-        parents = np.stack([Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]], axis=1)
+        parents = np.empty((self.F, 3, 3, 3))
+        parents[:, 0], parents[:, 1], parents[:, 2] = Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]
         children = G[:, :3, :3, :3]
         q = fm.matrix_to_quat(parents.transpose(0, 1, 3, 2) @ children)  # (F, 3, 4)
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
@@ -448,7 +464,7 @@ class FootIK:
         local.rotations[:, cols] = q
         if self.hips_parent >= 0:
             pm = model_ms[:, self.hips_parent, :3, :3]
-            local.translations[:, rig.hips] += _mtv(pm, shift) / np.sum(pm * pm, axis=-2)
+            local.translations[:, rig.hips] += _mtv(pm, shift) / np.add.reduce(pm * pm, axis=-2)
         else:
             local.translations[:, rig.hips] += shift
 
@@ -460,7 +476,7 @@ class FootIK:
     @staticmethod
     def _weighted_rotation(r_fk, r_goal, w):
         """r_fk toward r_goal by w (F,): exact at 0 and 1, the matrix nlerp between."""
-        if np.all(w >= 1.0):
+        if (w >= 1.0).all():
             return r_goal
         mixed = fm.lerp_rotation(r_fk, r_goal, w)
         return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
@@ -522,9 +538,9 @@ class FootIK:
         goals = a + UP * rel[:, None]
         # the foot turned from up onto the normal (Unity's FromToRotation(up, normal) * foot)
         axis = np.cross(UP, n1)
-        sn = np.sqrt(np.sum(axis * axis, axis=-1))
+        sn = np.sqrt(np.add.reduce(axis * axis, axis=-1))
         rots = fm.axis_angle_matrix(axis / np.maximum(sn, 1e-12)[:, None], np.arctan2(sn, n1[:, 1])) @ fr.Rf_anim
-        hips = np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
+        hips = np.minimum.reduce(rel.reshape(-1, 2), axis=1) + p.hips_offset
         if self.debug is not None:
             dbg = self.debug
             dbg.segments(a, a - UP * p.f_max_step[:, None], ORANGE)
@@ -548,14 +564,14 @@ class FootIK:
         gT = _contact_height(toe[:, 1], toe[:, 0], toe[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
         # 2. pitch: the rotation taking forward * footLength onto toesHit - ankleHit
         v_anim = fr.fwd_f * self.f_foot_len[:, None]
-        v_hit = np.stack((toe[:, 0] - a[:, 0], gT - gA, toe[:, 2] - a[:, 2]), axis=-1)
+        v_hit = _stack((toe[:, 0] - a[:, 0], gT - gA, toe[:, 2] - a[:, 2]), axis=-1)
         ok = np.isfinite(gA) & np.isfinite(gT)
         v_hit = np.where(ok[:, None], v_hit, v_anim)
-        ok &= np.abs(np.sqrt(np.sum(v_hit * v_hit, axis=-1)) - self.f_foot_len) <= p.f_max_fld
+        ok &= np.abs(np.sqrt(np.add.reduce(v_hit * v_hit, axis=-1)) - self.f_foot_len) <= p.f_max_fld
         v_hit = np.where(ok[:, None], v_hit, v_anim)
         axis = np.cross(v_anim, v_hit)
-        sn = np.sqrt(np.sum(axis * axis, axis=-1))
-        ang = np.minimum(np.arctan2(sn, np.sum(v_anim * v_hit, axis=-1)), p.f_max_rot)  # clamped
+        sn = np.sqrt(np.add.reduce(axis * axis, axis=-1))
+        ang = np.minimum(np.arctan2(sn, np.add.reduce(v_anim * v_hit, axis=-1)), p.f_max_rot)  # clamped
         axis = np.where((sn > 1e-12)[:, None], axis / np.maximum(sn, 1e-12)[:, None], UP)
         pitch_m = fm.axis_angle_matrix(axis, ang)
         neutral = fr.Rc_f @ self.f_neutral
@@ -580,7 +596,7 @@ class FootIK:
         goals = a + UP * y[:, None]
         # hips: offset = min(left.y, right.y) - normal hips height, lerped in world space
         hips_ws_y = fr.hips_ws_y
-        h_target = hips_ws_y + np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
+        h_target = hips_ws_y + np.minimum.reduce(rel.reshape(-1, 2), axis=1) + p.hips_offset
         prev_h = np.where(self.fresh, h_target, self.hips_y)
         h_y = prev_h + (h_target - prev_h) * _rate(p.hips_speed, dt)
         self.hips_y[:] = h_y
@@ -594,7 +610,7 @@ class FootIK:
             dbg.segments(mid, mid - UP * p.f_max_step[:, None], PURPLE)
             h = tM < math.inf
             dbg.boxes((mid - UP * np.where(h, tM, 0.0)[:, None])[h], p.f_ankle_half[h], box_q[h], BLUE)
-            dbg.crosses(np.stack((target[:, 0], ty, target[:, 2]), axis=-1)[h], 0.02, WHITE)
+            dbg.crosses(_stack((target[:, 0], ty, target[:, 2]), axis=-1)[h], 0.02, WHITE)
             self._debug_goals(fr, goals, r_s, hips)
         return goals, r_s, c.copy(), hips, self._knee_plane_poles(fr)
 
@@ -608,7 +624,7 @@ class FootIK:
         #    when its curve rises past unlockThreshold or the animation has carried it too far
         lock_ok = p.f_stance_locking & ~fresh
         dxz = a[:, [0, 2]] - self.lock_xz
-        far = np.sum(dxz * dxz, axis=1) > p.f_lock_dist ** 2
+        far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
         # (a foot that let go locks again once it is back on its live goal: locking during the
@@ -647,15 +663,15 @@ class FootIK:
         both = hA & hT
         rise = np.where(both, gT - gA, 0.0)
         ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
-        pitch = np.clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
+        pitch = _clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
         nsum = np.where(hA[:, None], nA, 0.0) + np.where(hT[:, None], nT, 0.0)
         side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.sum(nsum * nsum, axis=-1))),
+        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))),
                         np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
-        roll = np.clip(roll, -p.f_max_rot, p.f_max_rot)
+        roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
         s = _rate(np.repeat(p.foot_speed, 2), dt)
-        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * np.clip(c * 4.0, 0.0, 1.0), s)
-        ang = np.stack((pitch, roll), axis=-1)
+        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0), s)
+        ang = _stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
         # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
@@ -666,7 +682,8 @@ class FootIK:
         ny = np.where(hA, nA[:, 1], 1.0)
         plane_t = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
         plane_a = wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2])) / ny
-        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5) & (np.max(np.abs(nA - nT), axis=1) < 1e-4)
+        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
+                  & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
                   & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
@@ -679,7 +696,7 @@ class FootIK:
         # a locked foot's ground is what it found when it locked (static world: exact)
         # toes over a drop too deep to be one surface with the heel's (the pitch was
         # rejected) hang: the foot rests on the ankle's ground and the mid cast
-        g3 = np.stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
+        g3 = _stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
@@ -711,21 +728,21 @@ class FootIK:
         #    fading out with the curve; a foot that lets go blends back to the live goal over
         #    unlockBlendTime
         lifted = a[:, 1] - flat
-        fade = np.clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
+        fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
         held = np.empty((F, 3))
         held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
         held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
         goals = np.where(stay[:, None], held, live)
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
-        if np.any(unlocking):
-            tb = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+        if unlocking.any():
+            tb = _clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
             # a foot the animation has carried away while planted (a blend into a new clip)
             # steps to its live goal, lifted in an arc, rather than sliding over the ground
             far_xz = np.hypot(live[:, 0] - self.lock_pos[:, 0], live[:, 2] - self.lock_pos[:, 2])
-            arc = np.clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
+            arc = _clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
             moved[:, 1] += arc
             goals = np.where(unlocking[:, None], moved, goals)
             self.stepping[:] = (unlocking & (arc > 0.0)).reshape(-1, 2)
@@ -735,7 +752,7 @@ class FootIK:
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
-        self.lock_h = np.where(fresh_g[:, None], np.stack((hx, hz), axis=-1), self.lock_h)
+        self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
@@ -749,7 +766,7 @@ class FootIK:
         #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
-        base = np.min(offs.reshape(-1, 2), axis=1) + p.hips_offset
+        base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
         base_f = np.repeat(base, 2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
@@ -762,17 +779,17 @@ class FootIK:
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
-        drop = np.max(drop.reshape(-1, 2), axis=1)
+        drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
         # next foot lands about there, so the hips start down before a step down, not after
         root_xz = fr.root_xz
         vel = np.where(fresh_n[:, None], 0.0, (root_xz - self.prev_root_xz) / dt)
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
-        moving = p.f_overext[::2] & (np.sum((ahead - root_xz) ** 2, axis=1) > 1e-6)
-        if np.any(moving):
+        moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
+        if moving.any():
             m = np.nonzero(moving)[0]
-            org = np.stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
+            org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
             ta, _ = self.caster.rays(org, np.broadcast_to(-UP, org.shape), (1.5 * p.max_step[m]).tolist(),
                                      [p.f_filter[2 * i] for i in m.tolist()])
@@ -783,7 +800,7 @@ class FootIK:
             rm = reach.reshape(-1, 2)[m]
             need_d = hm[..., 1] - ga[:, None] - np.sqrt(np.maximum(rm * rm - hz2, 0.0))
             need_d = np.where(np.isfinite(ta)[:, None] & (hz2 < rm * rm), need_d, 0.0)
-            drop[m] = np.maximum(drop[m], np.max(need_d, axis=1))
+            drop[m] = np.maximum(drop[m], np.maximum.reduce(need_d, axis=1))
             self._ahead = (org, ta)
         else:
             self._ahead = None
@@ -799,7 +816,7 @@ class FootIK:
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
         hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt
-        hv = hv + np.clip(want - hv, -acc, acc)
+        hv = hv + _clip(want - hv, -acc, acc)
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
@@ -827,8 +844,8 @@ class FootIK:
         P = fr.P
         h, k, a = P[:, 0], P[:, 1], P[:, 2]
         d = fm.normalize(a - h)
-        off = (k - h) - np.sum((k - h) * d, axis=-1)[:, None] * d
-        n = np.sqrt(np.sum(off * off, axis=-1))
+        off = (k - h) - np.add.reduce((k - h) * d, axis=-1)[:, None] * d
+        n = np.sqrt(np.add.reduce(off * off, axis=-1))
         return np.where((n > 1e-4)[:, None], off / np.maximum(n, 1e-12)[:, None], FWD)
 
     def _debug_goals(self, fr, goals, rots, hips, poles_ws=None):
