@@ -27,7 +27,8 @@ of the mesh's footprint, :mod:`anima_app.anim.grounding`), per method:
   whatever speed, as about 0), and the largest move in one frame (``hips_step_max_cm``);
 - the distance between the knees in Idle (the smallest over the Idle frames), flat and uneven;
 - foot-IK time per character per frame (median of the solve with one character, and with
-  ``--batch`` characters replaying the recorded stairs frames), and casts per foot per frame.
+  1, 4 and ``--batch`` characters replaying the recorded stairs frames: ``timing``), and
+  casts per foot per frame.
 
 It prints a table, writes ``--plot`` (PNG: the left foot's lowest sole point against the
 ground under it on the stairs route, one line per method) and with ``--json`` prints the
@@ -321,6 +322,7 @@ def _batch_timing(rig, world, settings, fk: list, n: int, frames: int) -> dict:
         casts.append(ik.casts)
     times = np.array(times[5:]) if len(times) > 10 else np.array(times)
     return {"n": n, "us_per_char": float(np.median(times) / n * 1e6),
+            "us_per_char_p95": float(np.percentile(times, 95) / n * 1e6),
             "casts_per_foot": float(np.mean(casts) / (2 * n))}
 
 
@@ -431,7 +433,11 @@ def run_bench(scene_path: str, model: str, animator: str, names=None, max_second
     figures = {"methods": {m: _figures(rec.rows[m]) for m in anim.methods}, "scenarios": [s.name for s in chosen],
                "frames": len(rec.rows[anim.methods[0]]), "wall_s": wall, "targets": TARGETS}
     if batch > 0 and rec.fk:
-        figures["batch"] = _batch_timing(rig, world, anim.settings(len(METHODS) - 1), rec.fk, batch, 300)
+        st = anim.settings(len(METHODS) - 1)
+        figures["batch"] = _batch_timing(rig, world, st, rec.fk, batch, 300)
+        # the small groups the game makes (grouped by model: 1-4 characters) and the batch
+        figures["timing"] = {str(n): _batch_timing(rig, world, st, rec.fk, n, 300)
+                             for n in sorted({1, 4, batch})}
     if plot:
         plot_stairs(rec.rows, plot)
         figures["plot"] = plot
@@ -482,6 +488,11 @@ def run(args: argparse.Namespace) -> dict:
         b = fig["batch"]
         print(f"batched foot IK (full), {b['n']} characters: {b['us_per_char']:.1f} us per character per frame, "
               f"{b['casts_per_foot']:.2f} casts per foot")
+    if "timing" in fig:
+        print("foot IK (full) time, median over the recorded stairs frames (noisy under load):")
+        print(format_table(["characters", "us/char/frame", "us/frame", "casts/foot"],
+                           [[t["n"], f"{t['us_per_char']:.1f}", f"{t['us_per_char'] * t['n']:.0f}",
+                             f"{t['casts_per_foot']:.2f}"] for t in fig["timing"].values()]))
     sc_names = list(next(iter(M.values()))["by_scenario"])
 
     def cell(m, s):
