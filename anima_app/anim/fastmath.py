@@ -14,7 +14,7 @@ def cross(a, b):
     """a x b for (..., 3) arrays (one output allocation, no stack)."""
     a = np.asarray(a)
     b = np.asarray(b)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out[..., 0] = a1 * b2 - a2 * b1
@@ -25,7 +25,8 @@ def cross(a, b):
 
 def stack3(a, b, c):
     """(..., 3, 3) matrices with columns a, b, c (..., 3)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape, c.shape) + (3,))
+    shape = a.shape if a.shape == b.shape == c.shape else np.broadcast_shapes(a.shape, b.shape, c.shape)
+    out = np.empty(shape + (3,))
     out[..., 0] = a
     out[..., 1] = b
     out[..., 2] = c

@@ -121,23 +121,27 @@ def _tilt(h, c_p, s_p, c_r, s_r):
 
 
 def _tilt_quat(h, pitch, roll, yaw):
-    """Quaternions (F, 4) of tilt(pitch, roll) @ yaw(yaw): a cast box turned to the ground."""
+    """Quaternions (F, 4) of tilt(pitch, roll) @ yaw(yaw): a cast box turned to the ground.
+    h (F, 3) is horizontal (h[:, 1] == 0)."""
     hp, hr, hy = 0.5 * pitch, 0.5 * roll, 0.5 * yaw
     sp, cp, sr, cr, sy, cy = np.sin(hp), np.cos(hp), np.sin(hr), np.cos(hr), np.sin(hy), np.cos(hy)
-    # yaw (0, sy, 0, cy); pitch about side (-hz, 0, hx); roll about the pitched forward
-    c2, s2 = np.cos(pitch), np.sin(pitch)
-    f1 = h * c2[:, None] + UP * s2[:, None]
-    qp = _stack((-h[:, 2] * sp, np.zeros_like(sp), h[:, 0] * sp, cp), axis=-1)
-    qr = np.concatenate((f1 * sr[:, None], cr[:, None]), axis=-1)
-    qy = _stack((np.zeros_like(sy), sy, np.zeros_like(sy), cy), axis=-1)
-    return _qmul(_qmul(qr, qp), qy)
-
-
-def _qmul(a, b):
-    ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return _stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
+    # roll r about the pitched forward f1 = h cos(pitch) + up sin(pitch), times the pitch p
+    # about the side (-hz, 0, hx), times the yaw (0, sy, 0, cy): the products written out
+    # without their zero terms (exactly what the general quaternion product gives)
+    hx, hz = h[:, 0], h[:, 2]
+    c2 = np.cos(pitch)
+    rx, ry, rz = hx * c2 * sr, np.sin(pitch) * sr, hz * c2 * sr
+    px, pz = -hz * sp, hx * sp
+    mx = cr * px + rx * cp + ry * pz
+    my = -(rx * pz) + ry * cp + rz * px
+    mz = cr * pz - ry * px + rz * cp
+    mw = cr * cp - rx * px - rz * pz
+    q = np.empty((len(hx), 4))
+    q[:, 0] = mx * cy - mz * sy
+    q[:, 1] = mw * sy + my * cy
+    q[:, 2] = mx * sy + mz * cy
+    q[:, 3] = mw * cy - my * sy
+    return q
 
 
 class _Params:
@@ -489,17 +493,21 @@ class FootIK:
         starts inside something is cast again from its foot's raise lower with half the
         reach (raisedCasts)."""
         F = self.F
-        toi = np.full(F, np.inf)
-        wit = np.full((F, 3), np.nan)
-        nrm = np.full((F, 3), np.nan)
-        col = np.full(F, -1.0)
         idx = np.nonzero(need)[0]
-        if not len(idx):
-            return toi, wit, nrm, col
+        if len(idx) < F:
+            toi = np.full(F, np.inf)
+            wit = np.full((F, 3), np.nan)
+            nrm = np.full((F, 3), np.nan)
+            col = np.full(F, -1.0)
+            if not len(idx):
+                return toi, wit, nrm, col
         t0 = time.perf_counter()
         il = idx.tolist()
-        T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
-                                          [p.f_opts_full[i] for i in il], [p.f_filter[i] for i in il])
+        if len(il) == F:
+            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, p.f_opts_full, p.f_filter)
+        else:
+            T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
+                                              [p.f_opts_full[i] for i in il], [p.f_filter[i] for i in il])
         if retry:
             pen = np.nonzero(T <= 0.0)[0]
             if len(pen):
@@ -514,6 +522,8 @@ class FootIK:
                 Nr[pen] = N2
                 Co[pen] = C2
         self.cast_seconds += time.perf_counter() - t0
+        if len(il) == F:  # every foot cast: the caster's arrays are the answer
+            return T, Wt, Nr, Co
         toi[idx] = T
         wit[idx] = Wt
         nrm[idx] = Nr
