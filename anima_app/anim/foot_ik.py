@@ -207,6 +207,13 @@ class _Params:
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
+        # two feet's rows in one cast call: the ankles, then the toes
+        self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
+        self.f2_opts_full = self.f_opts_full * 2
+        self.f2_opts_half = self.f_opts_half * 2
+        self.f2_filter = self.f_filter * 2
+        self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
+        self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
 
 
 class FootIK:
@@ -486,13 +493,16 @@ class FootIK:
         return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
 
     # ---- casts ----------------------------------------------------------------------------
-    def _box_casts(self, origins, quats, shapes, p, need, retry: bool):
+    def _box_casts(self, origins, quats, shapes, p, need, retry: bool, two: bool = False):
         """Box casts straight down for the feet where ``need`` (F,): origins (F, 3), quats
         (F, 4), shapes (F prebuilt). Returns toi (F,) (inf: no hit or not cast), witness and
         normal (F, 3), collider (F,) (element index, -1: none). With ``retry`` a cast that
         starts inside something is cast again from its foot's raise lower with half the
-        reach (raisedCasts)."""
-        F = self.F
+        reach (raisedCasts). ``two``: 2F rows, the ankles then the toes (one call for both).
+        """
+        F = len(shapes)
+        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise) if two else
+                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise))
         idx = np.nonzero(need)[0]
         if len(idx) < F:
             toi = np.full(F, np.inf)
@@ -504,20 +514,20 @@ class FootIK:
         t0 = time.perf_counter()
         il = idx.tolist()
         if len(il) == F:
-            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, p.f_opts_full, p.f_filter)
+            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, o_full, filt)
         else:
             T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
-                                              [p.f_opts_full[i] for i in il], [p.f_filter[i] for i in il])
+                                              [o_full[i] for i in il], [filt[i] for i in il])
         if retry:
             pen = np.nonzero(T <= 0.0)[0]
             if len(pen):
                 j = idx[pen]
                 jl = j.tolist()
                 o2 = origins[j].copy()
-                o2[:, 1] -= p.f_raise[j]
+                o2[:, 1] -= lift[j]
                 T2, W2, N2, C2 = self.caster.boxes(o2, quats[j], [shapes[x] for x in jl],
-                                                   [p.f_opts_half[x] for x in jl], [p.f_filter[x] for x in jl])
-                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + p.f_raise[j]  # still inside: no ground
+                                                   [o_half[x] for x in jl], [filt[x] for x in jl])
+                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + lift[j]  # still inside: no ground
                 Wt[pen] = W2
                 Nr[pen] = N2
                 Co[pen] = C2
@@ -656,17 +666,18 @@ class FootIK:
         h = np.zeros((F, 3))
         h[:, 0], h[:, 2] = hx, hz
         yaw = np.arctan2(hx, hz)
-        q_yaw = np.zeros((F, 4))
-        q_yaw[:, 1], q_yaw[:, 3] = np.sin(0.5 * yaw), np.cos(0.5 * yaw)
+        q2 = np.zeros((2 * F, 4))  # the ankles' rows, then the toes'
+        q2[:F, 1], q2[:F, 3] = np.sin(0.5 * yaw), np.cos(0.5 * yaw)
+        q2[F:] = q2[:F]
+        q_yaw = q2[:F]
         lift = p.f_raise
-        oa = a.copy()
-        oa[:, 1] += lift
-        ot = toe.copy()
-        ot[:, 1] += lift
-        tA, wA, nA, cA = self._box_casts(oa, q_yaw, p.f_ankle_shape, p, need, p.any_raised)
-        tT, wT, nT, cT = self._box_casts(ot, q_yaw, p.f_toes_shape, p, need, p.any_raised)
-        gA = _contact_height(oa[:, 1], oa[:, 0], oa[:, 2], tA, wA, nA, p.f_ankle_half[:, 1])
-        gT = _contact_height(ot[:, 1], ot[:, 0], ot[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
+        o2 = np.concatenate((a, toe))
+        o2[:, 1] += p.f2_raise
+        oa, ot = o2[:F], o2[F:]
+        t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
+        g2 = _contact_height(o2[:, 1], o2[:, 0], o2[:, 2], t2, w2, n2, p.f2_half_up)
+        tA, wA, nA, cA, gA = t2[:F], w2[:F], n2[:F], c2[:F], g2[:F]
+        tT, nT, cT, gT = t2[F:], n2[F:], c2[F:], g2[F:]
         hA, hT = np.isfinite(gA), np.isfinite(gT)
         # 3. the ground's tilt under the foot: pitch from the two hits (rejected past
         #    maxFootLengthDifference), roll from their normals; smoothed like the position
