@@ -49,6 +49,7 @@ from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
 from .leg_rig import LegRig
+from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -393,44 +394,14 @@ class FootIK:
         P = fr.P + shift_f[:, None, :]  # leg joint positions after the shift (F, 4, 3)
         Rm = fr.Rm  # leg joint model rotations (F, 4, 3, 3)
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
-        hip, knee, ank, toe = P[:, 0], P[:, 1], P[:, 2], P[:, 3]
+        hip, ank, toe = P[:, 0], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
-        d = goal - hip
-        L = np.sqrt(np.add.reduce(d * d, axis=-1))
-        u = d / np.maximum(L, 1e-12)[:, None]
-        l0, l1 = self.f_l0, self.f_l1
-        chain = l0 + l1
         soften = self.soften_f
-        da = chain * soften
-        ds = chain - da
-        soft = (L > da) & (ds > 1e-12)
-        alpha = (L - da) / np.where(soft, ds, 1.0)
-        Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
-        Le = _clip(Ls, np.abs(l0 - l1), chain)
-        reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
-        axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
-        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
-        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
-        bad = vn <= 1e-9
-        v = v / np.maximum(vn, 1e-12)[:, None]
-        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
-            v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
-        s = 0.5 * (l0 + l1 + Le)
-        a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
-                                 np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
-        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
-        knee_n = hip + thigh * l0[:, None]
-        ank_n = hip + u * Le[:, None]
-        shin = (ank_n - knee_n) / l1[:, None]
-        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
-        thigh_o = (knee - hip) / l0[:, None]
-        shin_o = (ank - knee) / l1[:, None]
-        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
-        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
-        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
-        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
-        R_up = d_up @ Rm[:, 0]
-        R_lo = d_lo @ Rm[:, 1]
+        if self.F <= SCALAR_MAX_FEET:  # a few feet: Python floats beat numpy's per-call cost
+            R_up, R_lo, knee_n, ank_n, reached = solve_legs(P, Rm, goal, poles, self.f_mid_axis, self.f_l0,
+                                                            self.f_l1, soften)
+        else:
+            R_up, R_lo, knee_n, ank_n, reached = self._legs_numpy(P, Rm, goal, poles, soften)
         # 3. the foot: its goal rotation (world -> model) by the rotation weight, from the
         #    animated (FK) foot, so that a bent knee does not tip the foot
         goal_rot = Rf_w.transpose(0, 2, 1) @ rots
@@ -478,6 +449,46 @@ class FootIK:
             local.translations[:, rig.hips] += _mtv(pm, shift) / np.add.reduce(pm * pm, axis=-2)
         else:
             local.translations[:, rig.hips] += shift
+
+    def _legs_numpy(self, P, Rm, goal, poles, soften):
+        """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
+        hip, knee, ank = P[:, 0], P[:, 1], P[:, 2]
+        d = goal - hip
+        L = np.sqrt(np.add.reduce(d * d, axis=-1))
+        u = d / np.maximum(L, 1e-12)[:, None]
+        l0, l1 = self.f_l0, self.f_l1
+        chain = l0 + l1
+        da = chain * soften
+        ds = chain - da
+        soft = (L > da) & (ds > 1e-12)
+        alpha = (L - da) / np.where(soft, ds, 1.0)
+        Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
+        Le = _clip(Ls, np.abs(l0 - l1), chain)
+        reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
+        axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
+        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
+        bad = vn <= 1e-9
+        v = v / np.maximum(vn, 1e-12)[:, None]
+        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
+            v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
+        s = 0.5 * (l0 + l1 + Le)
+        a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
+                                 np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
+        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
+        knee_n = hip + thigh * l0[:, None]
+        ank_n = hip + u * Le[:, None]
+        shin = (ank_n - knee_n) / l1[:, None]
+        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
+        thigh_o = (knee - hip) / l0[:, None]
+        shin_o = (ank - knee) / l1[:, None]
+        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
+        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
+        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
+        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
+        R_up = d_up @ Rm[:, 0]
+        R_lo = d_lo @ Rm[:, 1]
+        return R_up, R_lo, knee_n, ank_n, reached
 
     @property
     def soften_f(self):
