@@ -852,7 +852,10 @@ class FootIK:
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
-        poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        if p.f_hints.all():  # (the other branch only where some character has no hints)
+            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        else:
+            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
         if self.debug is not None:
             dbg = self.debug
             reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
