@@ -208,6 +208,7 @@ class _Params:
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
+        self._foot_rate = (None, None)
         # two feet's rows in one cast call: the ankles, then the toes
         self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
         self.f2_opts_full = self.f_opts_full * 2
@@ -215,6 +216,13 @@ class _Params:
         self.f2_filter = self.f_filter * 2
         self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
         self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
+
+
+    def foot_rate(self, dt: float):
+        """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
+        if self._foot_rate[0] != dt:
+            self._foot_rate = (dt, _rate(np.repeat(self.foot_speed, 2), dt))
+        return self._foot_rate[1]
 
 
 class FootIK:
@@ -665,8 +673,11 @@ class FootIK:
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
         okh = hxz > 1e-4
-        hx = np.where(okh, hd[:, 0] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 0])
-        hz = np.where(okh, hd[:, 2] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 2])
+        m = np.maximum(hxz, 1e-12)
+        hx, hz = hd[:, 0] / m, hd[:, 2] / m
+        if not okh.all():  # a foot pointing straight down: the character's forward
+            hx = np.where(okh, hx, fr.fwd_f[:, 0])
+            hz = np.where(okh, hz, fr.fwd_f[:, 2])
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         reuse = stay & p.f_reuse & ~turned
         need = ~reuse
@@ -701,7 +712,7 @@ class FootIK:
         roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))),
                         np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
         roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
-        s = _rate(np.repeat(p.foot_speed, 2), dt)
+        s = p.foot_rate(dt)
         s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0), s)
         ang = _stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
