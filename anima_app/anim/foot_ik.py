@@ -57,6 +57,7 @@ FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
+_FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -110,6 +111,8 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     """Rotation matrices (F, 3, 3) that pitch by (cos, sin) c_p, s_p about the side axis of
     heading h (F, 3) (unit, horizontal; positive lifts the toes) and then roll by c_r, s_r
     about the pitched forward axis."""
+    if len(h) <= _FEW_FEET:
+        return _tilt_few(h, c_p, s_p, c_r, s_r)
     z = np.zeros_like(c_p)
     side = _stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
@@ -119,6 +122,35 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     new = _stack((f1, u2, s2), axis=-1)
     old = _stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
     return new @ old.transpose(0, 2, 1)
+
+
+def _tilt_few(h, c_p, s_p, c_r, s_r):
+    """_tilt for a few feet in Python floats: the same products with h[:, 1] == 0 and the
+    zero terms dropped (f1, u1, u2, s2 as in _tilt; new @ old^T written out)."""
+    out = np.empty((len(h), 3, 3))
+    for f, ((hx, _, hz), cp, sp, cr, sr) in enumerate(zip(h.tolist(), c_p.tolist(), s_p.tolist(), c_r.tolist(),
+                                                          s_r.tolist())):
+        f1 = (hx * cp, sp, hz * cp)
+        u1x, u1z = -(hx * sp), -(hz * sp)
+        u2 = (u1x * cr + -hz * sr, cp * cr, u1z * cr + hx * sr)
+        s2 = (-hz * cr - u1x * sr, -(cp * sr), hx * cr - u1z * sr)
+        out[f] = [(f1[i] * hx + s2[i] * -hz, u2[i], f1[i] * hz + s2[i] * hx) for i in range(3)]
+    return out
+
+
+def _tilt_quat_few(cols):
+    """_tilt_quat's products for a few feet on Python floats; cols: lists of hx, hz, cos and
+    sin of the pitch, sin and cos of the half pitch, the half roll and the half yaw."""
+    q = np.empty((len(cols[0]), 4))
+    for f, (hx, hz, c2, s2, sp, cp, sr, cr, sy, cy) in enumerate(zip(*cols)):
+        rx, ry, rz = hx * c2 * sr, s2 * sr, hz * c2 * sr
+        px, pz = -hz * sp, hx * sp
+        mx = cr * px + rx * cp + ry * pz
+        my = -(rx * pz) + ry * cp + rz * px
+        mz = cr * pz - ry * px + rz * cp
+        mw = cr * cp - rx * px - rz * pz
+        q[f] = (mx * cy - mz * sy, mw * sy + my * cy, mx * sy + mz * cy, mw * cy - my * sy)
+    return q
 
 
 def _tilt_quat(h, pitch, roll, yaw):
@@ -131,6 +163,8 @@ def _tilt_quat(h, pitch, roll, yaw):
     # without their zero terms (exactly what the general quaternion product gives)
     hx, hz = h[:, 0], h[:, 2]
     c2 = np.cos(pitch)
+    if len(hx) <= _FEW_FEET:  # the same arithmetic on Python floats
+        return _tilt_quat_few([x.tolist() for x in (hx, hz, c2, np.sin(pitch), sp, cp, sr, cr, sy, cy)])
     rx, ry, rz = hx * c2 * sr, np.sin(pitch) * sr, hz * c2 * sr
     px, pz = -hz * sp, hx * sp
     mx = cr * px + rx * cp + ry * pz
