@@ -14,7 +14,7 @@ def cross(a, b):
     """a x b for (..., 3) arrays (one output allocation, no stack)."""
     a = np.asarray(a)
     b = np.asarray(b)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out[..., 0] = a1 * b2 - a2 * b1
@@ -25,7 +25,8 @@ def cross(a, b):
 
 def stack3(a, b, c):
     """(..., 3, 3) matrices with columns a, b, c (..., 3)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape, c.shape) + (3,))
+    shape = a.shape if a.shape == b.shape == c.shape else np.broadcast_shapes(a.shape, b.shape, c.shape)
+    out = np.empty(shape + (3,))
     out[..., 0] = a
     out[..., 1] = b
     out[..., 2] = c
@@ -33,12 +34,12 @@ def stack3(a, b, c):
 
 
 def dot(a, b):
-    return np.sum(a * b, axis=-1)
+    return np.add.reduce(a * b, axis=-1)
 
 
 def normalize(v, fallback=None):
     """Unit vectors (..., 3); zero vectors become ``fallback`` (default: left as zero)."""
-    n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
     out = v / np.maximum(n, 1e-12)
     if fallback is not None:
         out = np.where(n > 1e-9, out, fallback)
@@ -139,7 +140,7 @@ def matrix_to_quat(m):
     cand = aug @ _M2Q  # (n, 16): four candidates
     k = np.argmax(cand[:, _DIAG], axis=1)
     q = cand.reshape(n, 4, 4)[np.arange(n), k]
-    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=1)))[:, None]
+    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
     return q.reshape(shape + (4,))
 
 

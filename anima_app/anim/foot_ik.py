@@ -49,6 +49,7 @@ from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
 from .leg_rig import LegRig
+from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -56,17 +57,33 @@ FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
+_FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
            "hipsMaxAccel", "hipsLookAhead")
 
 
+def _clip(x, lo, hi):
+    """np.clip(x, lo, hi) (lo <= hi) in two ufunc calls: np.clip's own dispatch costs several
+    microseconds on the foot IK's small arrays."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+def _stack(xs, axis=-1):
+    """np.stack(xs, axis=-1) for arrays of one shape (the first's), without np.stack's checks."""
+    assert axis == -1
+    out = np.empty(xs[0].shape + (len(xs),))
+    for i, x in enumerate(xs):
+        out[..., i] = x
+    return out
+
+
 def _rate(speed, dt: float):
     """A per-1/60-s lerp factor for a step of dt seconds."""
     if abs(dt - STEP_60) < 1e-9:
         return speed
-    return 1.0 - np.power(np.clip(1.0 - speed, 0.0, 1.0), dt / STEP_60)
+    return 1.0 - np.power(_clip(1.0 - speed, 0.0, 1.0), dt / STEP_60)
 
 
 def _mv(m, v):
@@ -94,35 +111,72 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     """Rotation matrices (F, 3, 3) that pitch by (cos, sin) c_p, s_p about the side axis of
     heading h (F, 3) (unit, horizontal; positive lifts the toes) and then roll by c_r, s_r
     about the pitched forward axis."""
+    if len(h) <= _FEW_FEET:
+        return _tilt_few(h, c_p, s_p, c_r, s_r)
     z = np.zeros_like(c_p)
-    side = np.stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
+    side = _stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
     u1 = UP * c_p[:, None] - h * s_p[:, None]
     u2 = u1 * c_r[:, None] + side * s_r[:, None]
     s2 = side * c_r[:, None] - u1 * s_r[:, None]
-    new = np.stack((f1, u2, s2), axis=-1)
-    old = np.stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
+    new = _stack((f1, u2, s2), axis=-1)
+    old = _stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
     return new @ old.transpose(0, 2, 1)
 
 
+def _tilt_few(h, c_p, s_p, c_r, s_r):
+    """_tilt for a few feet in Python floats: the same products with h[:, 1] == 0 and the
+    zero terms dropped (f1, u1, u2, s2 as in _tilt; new @ old^T written out)."""
+    out = np.empty((len(h), 3, 3))
+    for f, ((hx, _, hz), cp, sp, cr, sr) in enumerate(zip(h.tolist(), c_p.tolist(), s_p.tolist(), c_r.tolist(),
+                                                          s_r.tolist())):
+        f1 = (hx * cp, sp, hz * cp)
+        u1x, u1z = -(hx * sp), -(hz * sp)
+        u2 = (u1x * cr + -hz * sr, cp * cr, u1z * cr + hx * sr)
+        s2 = (-hz * cr - u1x * sr, -(cp * sr), hx * cr - u1z * sr)
+        out[f] = [(f1[i] * hx + s2[i] * -hz, u2[i], f1[i] * hz + s2[i] * hx) for i in range(3)]
+    return out
+
+
+def _tilt_quat_few(cols):
+    """_tilt_quat's products for a few feet on Python floats; cols: lists of hx, hz, cos and
+    sin of the pitch, sin and cos of the half pitch, the half roll and the half yaw."""
+    q = np.empty((len(cols[0]), 4))
+    for f, (hx, hz, c2, s2, sp, cp, sr, cr, sy, cy) in enumerate(zip(*cols)):
+        rx, ry, rz = hx * c2 * sr, s2 * sr, hz * c2 * sr
+        px, pz = -hz * sp, hx * sp
+        mx = cr * px + rx * cp + ry * pz
+        my = -(rx * pz) + ry * cp + rz * px
+        mz = cr * pz - ry * px + rz * cp
+        mw = cr * cp - rx * px - rz * pz
+        q[f] = (mx * cy - mz * sy, mw * sy + my * cy, mx * sy + mz * cy, mw * cy - my * sy)
+    return q
+
+
 def _tilt_quat(h, pitch, roll, yaw):
-    """Quaternions (F, 4) of tilt(pitch, roll) @ yaw(yaw): a cast box turned to the ground."""
+    """Quaternions (F, 4) of tilt(pitch, roll) @ yaw(yaw): a cast box turned to the ground.
+    h (F, 3) is horizontal (h[:, 1] == 0)."""
     hp, hr, hy = 0.5 * pitch, 0.5 * roll, 0.5 * yaw
     sp, cp, sr, cr, sy, cy = np.sin(hp), np.cos(hp), np.sin(hr), np.cos(hr), np.sin(hy), np.cos(hy)
-    # yaw (0, sy, 0, cy); pitch about side (-hz, 0, hx); roll about the pitched forward
-    c2, s2 = np.cos(pitch), np.sin(pitch)
-    f1 = h * c2[:, None] + UP * s2[:, None]
-    qp = np.stack((-h[:, 2] * sp, np.zeros_like(sp), h[:, 0] * sp, cp), axis=-1)
-    qr = np.concatenate((f1 * sr[:, None], cr[:, None]), axis=-1)
-    qy = np.stack((np.zeros_like(sy), sy, np.zeros_like(sy), cy), axis=-1)
-    return _qmul(_qmul(qr, qp), qy)
-
-
-def _qmul(a, b):
-    ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
+    # roll r about the pitched forward f1 = h cos(pitch) + up sin(pitch), times the pitch p
+    # about the side (-hz, 0, hx), times the yaw (0, sy, 0, cy): the products written out
+    # without their zero terms (exactly what the general quaternion product gives)
+    hx, hz = h[:, 0], h[:, 2]
+    c2 = np.cos(pitch)
+    if len(hx) <= _FEW_FEET:  # the same arithmetic on Python floats
+        return _tilt_quat_few([x.tolist() for x in (hx, hz, c2, np.sin(pitch), sp, cp, sr, cr, sy, cy)])
+    rx, ry, rz = hx * c2 * sr, np.sin(pitch) * sr, hz * c2 * sr
+    px, pz = -hz * sp, hx * sp
+    mx = cr * px + rx * cp + ry * pz
+    my = -(rx * pz) + ry * cp + rz * px
+    mz = cr * pz - ry * px + rz * cp
+    mw = cr * cp - rx * px - rz * pz
+    q = np.empty((len(hx), 4))
+    q[:, 0] = mx * cy - mz * sy
+    q[:, 1] = mw * sy + my * cy
+    q[:, 2] = mx * sy + mz * cy
+    q[:, 3] = mw * cy - my * sy
+    return q
 
 
 class _Params:
@@ -188,6 +242,21 @@ class _Params:
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
+        self._foot_rate = (None, None)
+        # two feet's rows in one cast call: the ankles, then the toes
+        self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
+        self.f2_opts_full = self.f_opts_full * 2
+        self.f2_opts_half = self.f_opts_half * 2
+        self.f2_filter = self.f_filter * 2
+        self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
+        self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
+
+
+    def foot_rate(self, dt: float):
+        """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
+        if self._foot_rate[0] != dt:
+            self._foot_rate = (dt, _rate(np.repeat(self.foot_speed, 2), dt))
+        return self._foot_rate[1]
 
 
 class FootIK:
@@ -332,7 +401,7 @@ class FootIK:
         c = np.asarray(curves, dtype=np.float64).reshape(2 * N)
         c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
-        wgt = None if weight is None else np.clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
+        wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
         if wgt is not None and not np.any(wgt > 0.0):
             self.fresh[:] = True
             return
@@ -367,44 +436,14 @@ class FootIK:
         P = fr.P + shift_f[:, None, :]  # leg joint positions after the shift (F, 4, 3)
         Rm = fr.Rm  # leg joint model rotations (F, 4, 3, 3)
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
-        hip, knee, ank, toe = P[:, 0], P[:, 1], P[:, 2], P[:, 3]
+        hip, ank, toe = P[:, 0], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
-        d = goal - hip
-        L = np.sqrt(np.sum(d * d, axis=-1))
-        u = d / np.maximum(L, 1e-12)[:, None]
-        l0, l1 = self.f_l0, self.f_l1
-        chain = l0 + l1
         soften = self.soften_f
-        da = chain * soften
-        ds = chain - da
-        soft = (L > da) & (ds > 1e-12)
-        alpha = (L - da) / np.where(soft, ds, 1.0)
-        Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
-        Le = np.clip(Ls, np.abs(l0 - l1), chain)
-        reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
-        axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
-        v = poles - np.sum(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
-        vn = np.sqrt(np.sum(v * v, axis=-1))
-        bad = vn <= 1e-9
-        v = v / np.maximum(vn, 1e-12)[:, None]
-        if np.any(bad):  # a hint along the hip-goal line: bend about the knee's own axis
-            v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
-        s = 0.5 * (l0 + l1 + Le)
-        a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
-                                 np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
-        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
-        knee_n = hip + thigh * l0[:, None]
-        ank_n = hip + u * Le[:, None]
-        shin = (ank_n - knee_n) / l1[:, None]
-        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
-        thigh_o = (knee - hip) / l0[:, None]
-        shin_o = (ank - knee) / l1[:, None]
-        ax_t = fm.normalize(axis_o - np.sum(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
-        ax_s = fm.normalize(axis_o - np.sum(axis_o * shin_o, axis=-1)[:, None] * shin_o)
-        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
-        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
-        R_up = d_up @ Rm[:, 0]
-        R_lo = d_lo @ Rm[:, 1]
+        if self.F <= SCALAR_MAX_FEET:  # a few feet: Python floats beat numpy's per-call cost
+            R_up, R_lo, knee_n, ank_n, reached = solve_legs(P, Rm, goal, poles, self.f_mid_axis, self.f_l0,
+                                                            self.f_l1, soften)
+        else:
+            R_up, R_lo, knee_n, ank_n, reached = self._legs_numpy(P, Rm, goal, poles, soften)
         # 3. the foot: its goal rotation (world -> model) by the rotation weight, from the
         #    animated (FK) foot, so that a bent knee does not tip the foot
         goal_rot = Rf_w.transpose(0, 2, 1) @ rots
@@ -438,7 +477,8 @@ class FootIK:
         model_ms[:, self.leg8] = G.reshape(N, 8, 4, 4)
         # local rotations: parent^T @ child, as quaternions
         Rh = model_ms[:, self.upper_parents, :3, :3].reshape(-1, 3, 3)
-        parents = np.stack([Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]], axis=1)
+        parents = np.empty((self.F, 3, 3, 3))
+        parents[:, 0], parents[:, 1], parents[:, 2] = Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]
         children = G[:, :3, :3, :3]
         q = fm.matrix_to_quat(parents.transpose(0, 1, 3, 2) @ children)  # (F, 3, 4)
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
@@ -448,9 +488,49 @@ class FootIK:
         local.rotations[:, cols] = q
         if self.hips_parent >= 0:
             pm = model_ms[:, self.hips_parent, :3, :3]
-            local.translations[:, rig.hips] += _mtv(pm, shift) / np.sum(pm * pm, axis=-2)
+            local.translations[:, rig.hips] += _mtv(pm, shift) / np.add.reduce(pm * pm, axis=-2)
         else:
             local.translations[:, rig.hips] += shift
+
+    def _legs_numpy(self, P, Rm, goal, poles, soften):
+        """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
+        hip, knee, ank = P[:, 0], P[:, 1], P[:, 2]
+        d = goal - hip
+        L = np.sqrt(np.add.reduce(d * d, axis=-1))
+        u = d / np.maximum(L, 1e-12)[:, None]
+        l0, l1 = self.f_l0, self.f_l1
+        chain = l0 + l1
+        da = chain * soften
+        ds = chain - da
+        soft = (L > da) & (ds > 1e-12)
+        alpha = (L - da) / np.where(soft, ds, 1.0)
+        Ls = np.where(soft, da + ds - ds * (3.0 / (alpha + 3.0)) ** 4, L)
+        Le = _clip(Ls, np.abs(l0 - l1), chain)
+        reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
+        axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
+        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
+        bad = vn <= 1e-9
+        v = v / np.maximum(vn, 1e-12)[:, None]
+        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
+            v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
+        s = 0.5 * (l0 + l1 + Le)
+        a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
+                                 np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
+        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
+        knee_n = hip + thigh * l0[:, None]
+        ank_n = hip + u * Le[:, None]
+        shin = (ank_n - knee_n) / l1[:, None]
+        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
+        thigh_o = (knee - hip) / l0[:, None]
+        shin_o = (ank - knee) / l1[:, None]
+        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
+        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
+        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
+        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
+        R_up = d_up @ Rm[:, 0]
+        R_lo = d_lo @ Rm[:, 1]
+        return R_up, R_lo, knee_n, ank_n, reached
 
     @property
     def soften_f(self):
@@ -460,44 +540,53 @@ class FootIK:
     @staticmethod
     def _weighted_rotation(r_fk, r_goal, w):
         """r_fk toward r_goal by w (F,): exact at 0 and 1, the matrix nlerp between."""
-        if np.all(w >= 1.0):
+        if (w >= 1.0).all():
             return r_goal
         mixed = fm.lerp_rotation(r_fk, r_goal, w)
         return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
 
     # ---- casts ----------------------------------------------------------------------------
-    def _box_casts(self, origins, quats, shapes, p, need, retry: bool):
+    def _box_casts(self, origins, quats, shapes, p, need, retry: bool, two: bool = False):
         """Box casts straight down for the feet where ``need`` (F,): origins (F, 3), quats
         (F, 4), shapes (F prebuilt). Returns toi (F,) (inf: no hit or not cast), witness and
         normal (F, 3), collider (F,) (element index, -1: none). With ``retry`` a cast that
         starts inside something is cast again from its foot's raise lower with half the
-        reach (raisedCasts)."""
-        F = self.F
-        toi = np.full(F, np.inf)
-        wit = np.full((F, 3), np.nan)
-        nrm = np.full((F, 3), np.nan)
-        col = np.full(F, -1.0)
+        reach (raisedCasts). ``two``: 2F rows, the ankles then the toes (one call for both).
+        """
+        F = len(shapes)
+        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise) if two else
+                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise))
         idx = np.nonzero(need)[0]
-        if not len(idx):
-            return toi, wit, nrm, col
+        if len(idx) < F:
+            toi = np.full(F, np.inf)
+            wit = np.full((F, 3), np.nan)
+            nrm = np.full((F, 3), np.nan)
+            col = np.full(F, -1.0)
+            if not len(idx):
+                return toi, wit, nrm, col
         t0 = time.perf_counter()
         il = idx.tolist()
-        T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
-                                          [p.f_opts_full[i] for i in il], [p.f_filter[i] for i in il])
+        if len(il) == F:
+            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, o_full, filt)
+        else:
+            T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
+                                              [o_full[i] for i in il], [filt[i] for i in il])
         if retry:
             pen = np.nonzero(T <= 0.0)[0]
             if len(pen):
                 j = idx[pen]
                 jl = j.tolist()
                 o2 = origins[j].copy()
-                o2[:, 1] -= p.f_raise[j]
+                o2[:, 1] -= lift[j]
                 T2, W2, N2, C2 = self.caster.boxes(o2, quats[j], [shapes[x] for x in jl],
-                                                   [p.f_opts_half[x] for x in jl], [p.f_filter[x] for x in jl])
-                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + p.f_raise[j]  # still inside: no ground
+                                                   [o_half[x] for x in jl], [filt[x] for x in jl])
+                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + lift[j]  # still inside: no ground
                 Wt[pen] = W2
                 Nr[pen] = N2
                 Co[pen] = C2
         self.cast_seconds += time.perf_counter() - t0
+        if len(il) == F:  # every foot cast: the caster's arrays are the answer
+            return T, Wt, Nr, Co
         toi[idx] = T
         wit[idx] = Wt
         nrm[idx] = Nr
@@ -522,9 +611,9 @@ class FootIK:
         goals = a + UP * rel[:, None]
         # the foot turned from up onto the normal (Unity's FromToRotation(up, normal) * foot)
         axis = np.cross(UP, n1)
-        sn = np.sqrt(np.sum(axis * axis, axis=-1))
+        sn = np.sqrt(np.add.reduce(axis * axis, axis=-1))
         rots = fm.axis_angle_matrix(axis / np.maximum(sn, 1e-12)[:, None], np.arctan2(sn, n1[:, 1])) @ fr.Rf_anim
-        hips = np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
+        hips = np.minimum.reduce(rel.reshape(-1, 2), axis=1) + p.hips_offset
         if self.debug is not None:
             dbg = self.debug
             dbg.segments(a, a - UP * p.f_max_step[:, None], ORANGE)
@@ -548,14 +637,14 @@ class FootIK:
         gT = _contact_height(toe[:, 1], toe[:, 0], toe[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
         # 2. pitch: the rotation taking forward * footLength onto toesHit - ankleHit
         v_anim = fr.fwd_f * self.f_foot_len[:, None]
-        v_hit = np.stack((toe[:, 0] - a[:, 0], gT - gA, toe[:, 2] - a[:, 2]), axis=-1)
+        v_hit = _stack((toe[:, 0] - a[:, 0], gT - gA, toe[:, 2] - a[:, 2]), axis=-1)
         ok = np.isfinite(gA) & np.isfinite(gT)
         v_hit = np.where(ok[:, None], v_hit, v_anim)
-        ok &= np.abs(np.sqrt(np.sum(v_hit * v_hit, axis=-1)) - self.f_foot_len) <= p.f_max_fld
+        ok &= np.abs(np.sqrt(np.add.reduce(v_hit * v_hit, axis=-1)) - self.f_foot_len) <= p.f_max_fld
         v_hit = np.where(ok[:, None], v_hit, v_anim)
         axis = np.cross(v_anim, v_hit)
-        sn = np.sqrt(np.sum(axis * axis, axis=-1))
-        ang = np.minimum(np.arctan2(sn, np.sum(v_anim * v_hit, axis=-1)), p.f_max_rot)  # clamped
+        sn = np.sqrt(np.add.reduce(axis * axis, axis=-1))
+        ang = np.minimum(np.arctan2(sn, np.add.reduce(v_anim * v_hit, axis=-1)), p.f_max_rot)  # clamped
         axis = np.where((sn > 1e-12)[:, None], axis / np.maximum(sn, 1e-12)[:, None], UP)
         pitch_m = fm.axis_angle_matrix(axis, ang)
         neutral = fr.Rc_f @ self.f_neutral
@@ -580,7 +669,7 @@ class FootIK:
         goals = a + UP * y[:, None]
         # hips: offset = min(left.y, right.y) - normal hips height, lerped in world space
         hips_ws_y = fr.hips_ws_y
-        h_target = hips_ws_y + np.min(rel.reshape(-1, 2), axis=1) + p.hips_offset
+        h_target = hips_ws_y + np.minimum.reduce(rel.reshape(-1, 2), axis=1) + p.hips_offset
         prev_h = np.where(self.fresh, h_target, self.hips_y)
         h_y = prev_h + (h_target - prev_h) * _rate(p.hips_speed, dt)
         self.hips_y[:] = h_y
@@ -594,7 +683,7 @@ class FootIK:
             dbg.segments(mid, mid - UP * p.f_max_step[:, None], PURPLE)
             h = tM < math.inf
             dbg.boxes((mid - UP * np.where(h, tM, 0.0)[:, None])[h], p.f_ankle_half[h], box_q[h], BLUE)
-            dbg.crosses(np.stack((target[:, 0], ty, target[:, 2]), axis=-1)[h], 0.02, WHITE)
+            dbg.crosses(_stack((target[:, 0], ty, target[:, 2]), axis=-1)[h], 0.02, WHITE)
             self._debug_goals(fr, goals, r_s, hips)
         return goals, r_s, c.copy(), hips, self._knee_plane_poles(fr)
 
@@ -608,7 +697,7 @@ class FootIK:
         #    when its curve rises past unlockThreshold or the animation has carried it too far
         lock_ok = p.f_stance_locking & ~fresh
         dxz = a[:, [0, 2]] - self.lock_xz
-        far = np.sum(dxz * dxz, axis=1) > p.f_lock_dist ** 2
+        far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
         # (a foot that let go locks again once it is back on its live goal: locking during the
@@ -618,8 +707,11 @@ class FootIK:
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
         okh = hxz > 1e-4
-        hx = np.where(okh, hd[:, 0] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 0])
-        hz = np.where(okh, hd[:, 2] / np.maximum(hxz, 1e-12), fr.fwd_f[:, 2])
+        m = np.maximum(hxz, 1e-12)
+        hx, hz = hd[:, 0] / m, hd[:, 2] / m
+        if not okh.all():  # a foot pointing straight down: the character's forward
+            hx = np.where(okh, hx, fr.fwd_f[:, 0])
+            hz = np.where(okh, hz, fr.fwd_f[:, 2])
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         reuse = stay & p.f_reuse & ~turned
         need = ~reuse
@@ -630,32 +722,33 @@ class FootIK:
         h = np.zeros((F, 3))
         h[:, 0], h[:, 2] = hx, hz
         yaw = np.arctan2(hx, hz)
-        q_yaw = np.zeros((F, 4))
-        q_yaw[:, 1], q_yaw[:, 3] = np.sin(0.5 * yaw), np.cos(0.5 * yaw)
+        q2 = np.zeros((2 * F, 4))  # the ankles' rows, then the toes'
+        q2[:F, 1], q2[:F, 3] = np.sin(0.5 * yaw), np.cos(0.5 * yaw)
+        q2[F:] = q2[:F]
+        q_yaw = q2[:F]
         lift = p.f_raise
-        oa = a.copy()
-        oa[:, 1] += lift
-        ot = toe.copy()
-        ot[:, 1] += lift
-        tA, wA, nA, cA = self._box_casts(oa, q_yaw, p.f_ankle_shape, p, need, p.any_raised)
-        tT, wT, nT, cT = self._box_casts(ot, q_yaw, p.f_toes_shape, p, need, p.any_raised)
-        gA = _contact_height(oa[:, 1], oa[:, 0], oa[:, 2], tA, wA, nA, p.f_ankle_half[:, 1])
-        gT = _contact_height(ot[:, 1], ot[:, 0], ot[:, 2], tT, wT, nT, p.f_toes_half[:, 1])
+        o2 = np.concatenate((a, toe))
+        o2[:, 1] += p.f2_raise
+        oa, ot = o2[:F], o2[F:]
+        t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
+        g2 = _contact_height(o2[:, 1], o2[:, 0], o2[:, 2], t2, w2, n2, p.f2_half_up)
+        tA, wA, nA, cA, gA = t2[:F], w2[:F], n2[:F], c2[:F], g2[:F]
+        tT, nT, cT, gT = t2[F:], n2[F:], c2[F:], g2[F:]
         hA, hT = np.isfinite(gA), np.isfinite(gT)
         # 3. the ground's tilt under the foot: pitch from the two hits (rejected past
         #    maxFootLengthDifference), roll from their normals; smoothed like the position
         both = hA & hT
         rise = np.where(both, gT - gA, 0.0)
         ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
-        pitch = np.clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
+        pitch = _clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
         nsum = np.where(hA[:, None], nA, 0.0) + np.where(hT[:, None], nT, 0.0)
         side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.sum(nsum * nsum, axis=-1))),
+        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))),
                         np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
-        roll = np.clip(roll, -p.f_max_rot, p.f_max_rot)
-        s = _rate(np.repeat(p.foot_speed, 2), dt)
-        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * np.clip(c * 4.0, 0.0, 1.0), s)
-        ang = np.stack((pitch, roll), axis=-1)
+        roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
+        s = p.foot_rate(dt)
+        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0), s)
+        ang = _stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
         # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
@@ -666,7 +759,8 @@ class FootIK:
         ny = np.where(hA, nA[:, 1], 1.0)
         plane_t = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
         plane_a = wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2])) / ny
-        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5) & (np.max(np.abs(nA - nT), axis=1) < 1e-4)
+        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
+                  & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
                   & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
@@ -679,7 +773,7 @@ class FootIK:
         # a locked foot's ground is what it found when it locked (static world: exact)
         # toes over a drop too deep to be one surface with the heel's (the pitch was
         # rejected) hang: the foot rests on the ankle's ground and the mid cast
-        g3 = np.stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
+        g3 = _stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
@@ -711,21 +805,21 @@ class FootIK:
         #    fading out with the curve; a foot that lets go blends back to the live goal over
         #    unlockBlendTime
         lifted = a[:, 1] - flat
-        fade = np.clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
+        fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
         held = np.empty((F, 3))
         held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
         held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
         goals = np.where(stay[:, None], held, live)
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
-        if np.any(unlocking):
-            tb = np.clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+        if unlocking.any():
+            tb = _clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
             # a foot the animation has carried away while planted (a blend into a new clip)
             # steps to its live goal, lifted in an arc, rather than sliding over the ground
             far_xz = np.hypot(live[:, 0] - self.lock_pos[:, 0], live[:, 2] - self.lock_pos[:, 2])
-            arc = np.clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
+            arc = _clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
             moved[:, 1] += arc
             goals = np.where(unlocking[:, None], moved, goals)
             self.stepping[:] = (unlocking & (arc > 0.0)).reshape(-1, 2)
@@ -735,7 +829,7 @@ class FootIK:
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
-        self.lock_h = np.where(fresh_g[:, None], np.stack((hx, hz), axis=-1), self.lock_h)
+        self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
@@ -749,7 +843,7 @@ class FootIK:
         #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
-        base = np.min(offs.reshape(-1, 2), axis=1) + p.hips_offset
+        base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
         base_f = np.repeat(base, 2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
@@ -762,17 +856,17 @@ class FootIK:
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
-        drop = np.max(drop.reshape(-1, 2), axis=1)
+        drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
         # next foot lands about there, so the hips start down before a step down, not after
         root_xz = fr.root_xz
         vel = np.where(fresh_n[:, None], 0.0, (root_xz - self.prev_root_xz) / dt)
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
-        moving = p.f_overext[::2] & (np.sum((ahead - root_xz) ** 2, axis=1) > 1e-6)
-        if np.any(moving):
+        moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
+        if moving.any():
             m = np.nonzero(moving)[0]
-            org = np.stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
+            org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
             ta, _ = self.caster.rays(org, np.broadcast_to(-UP, org.shape), (1.5 * p.max_step[m]).tolist(),
                                      [p.f_filter[2 * i] for i in m.tolist()])
@@ -783,7 +877,7 @@ class FootIK:
             rm = reach.reshape(-1, 2)[m]
             need_d = hm[..., 1] - ga[:, None] - np.sqrt(np.maximum(rm * rm - hz2, 0.0))
             need_d = np.where(np.isfinite(ta)[:, None] & (hz2 < rm * rm), need_d, 0.0)
-            drop[m] = np.maximum(drop[m], np.max(need_d, axis=1))
+            drop[m] = np.maximum(drop[m], np.maximum.reduce(need_d, axis=1))
             self._ahead = (org, ta)
         else:
             self._ahead = None
@@ -799,11 +893,14 @@ class FootIK:
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
         hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt
-        hv = hv + np.clip(want - hv, -acc, acc)
+        hv = hv + _clip(want - hv, -acc, acc)
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
-        poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        if p.f_hints.all():  # (the other branch only where some character has no hints)
+            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        else:
+            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
         if self.debug is not None:
             dbg = self.debug
             reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
@@ -827,8 +924,8 @@ class FootIK:
         P = fr.P
         h, k, a = P[:, 0], P[:, 1], P[:, 2]
         d = fm.normalize(a - h)
-        off = (k - h) - np.sum((k - h) * d, axis=-1)[:, None] * d
-        n = np.sqrt(np.sum(off * off, axis=-1))
+        off = (k - h) - np.add.reduce((k - h) * d, axis=-1)[:, None] * d
+        n = np.sqrt(np.add.reduce(off * off, axis=-1))
         return np.where((n > 1e-4)[:, None], off / np.maximum(n, 1e-12)[:, None], FWD)
 
     def _debug_goals(self, fr, goals, rots, hips, poles_ws=None):
