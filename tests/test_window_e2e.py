@@ -80,4 +80,5 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     # Esc returns to the menu; Quit ends the app
     assert state["escape_menu"] == "menu" and panel_fraction(img["escape_menu"]) > 0.6
     assert res["returncode"] == 0, res["stderr"]
-    assert res["seconds"] < 120
+    # (no wall-clock assertion: speed is measured by `anima bench`, and the subprocess
+    # timeout above guards against a hang)
