@@ -193,6 +193,12 @@ class CpuSkinnedCrowd:
             v.release()
         self._vaos.clear()
 
+    def shadow_bounds(self):
+        """Per instance, the sphere around its skinned vertices' box (for the shadow maps)."""
+        pos = self.out[:, :, 0:3]
+        lo, hi = pos.min(axis=1).astype(np.float64), pos.max(axis=1).astype(np.float64)
+        return 0.5 * (lo + hi), 0.5 * np.linalg.norm(hi - lo, axis=1)
+
     def draw_shadow(self, shadows, light_vp) -> None:
         from ..render.shadow import _mat
 

@@ -93,7 +93,10 @@ class DynamicDrawable(Protocol):
     target bound; ``pass_ctx`` is a :class:`~anima_app.render.renderer.PassContext`
     (``lit_program`` has every lighting uniform set; ``prepare_lit(program)`` sets them on
     another program built on ``lit.frag``). Only drawables with ``casts_shadow`` are drawn
-    into the shadow maps.
+    into the shadow maps. An optional ``shadow_bounds()`` returns world-space spheres
+    ``(centres (K, 3), radii (K,))`` holding everything the drawable casts (or ``None``): the
+    shadow maps then refresh only the texels under them each frame instead of the whole
+    atlas (see :mod:`anima_app.render.shadow`).
     """
 
     casts_shadow: bool

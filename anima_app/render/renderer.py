@@ -127,6 +127,15 @@ class MeshInstance:
         self.model = np.eye(4) if model is None else np.asarray(model, dtype=np.float64)
         self.casts_shadow = casts_shadow
 
+    def shadow_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The world-space sphere around the moved mesh's box (centres (1, 3), radii (1,))."""
+        lo, hi = (np.asarray(b, np.float64) for b in self.mesh.bounds)
+        if not (np.isfinite(lo).all() and np.isfinite(hi).all()) or (hi < lo).any():
+            return None
+        c = 0.5 * (lo + hi)
+        r = 0.5 * float(np.linalg.norm(hi - lo)) * float(np.linalg.norm(self.model[:3, :3], axis=0).max())
+        return (self.model[:3, :3] @ c + self.model[:3, 3])[None, :], np.array([r])
+
     def draw_shadow(self, shadows: ShadowMaps, light_vp: np.ndarray) -> None:
         prog = shadows.program
         prog["u_light_vp"].write(_mat(light_vp))

@@ -13,8 +13,14 @@ the static geometry.
 
 Each cascade keeps the static scene's depth in a texture and re-renders it only when its
 key (light direction, static scene version, light-space box) changed. Dynamic casters
-(characters, moved meshes) are drawn every frame into a copy of that texture, so the
-static scene is not drawn again for them.
+(characters, moved meshes) are drawn every frame into a second atlas that holds a copy of
+the static depth, so the static scene is not drawn again for them. That copy is not
+redone every frame: only the light-space rectangles under this frame's and the previous
+frame's dynamic casters are restored from the static atlas (scissored copies; a full copy
+only when a cascade's static depth changed, or for a caster that cannot say where it is).
+On a software rasteriser the full copy of the 2 x 2048^2 atlas costs tens of ms a frame;
+the rectangles under a few characters are a small fraction of it. The atlas the lit pass
+samples is identical, texel for texel, to a full copy with the casters drawn on top.
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ class ShadowSettings:
     depth_bias: float = 0.5          # constant depth bias, in texels of world size
     caster_margin_up: float = 3.0    # room above the static casters for dynamic ones (m)
     caster_margin_side: float = 3.0  # room beside them (m)
+    caster_pad: float = 0.1          # dynamic casters' bounds are widened by this fraction (+2 texels)
 
     def __post_init__(self):
         if self.size < 64 or self.size & (self.size - 1):
@@ -100,11 +107,18 @@ class ShadowMaps:
     Both cascades live side by side in one depth texture (``static_atlas``, 2N x N; cascade
     i is the viewport (i*N, 0, N, N)). ``update(camera, sun_direction, static, dynamic)``
     fits the cascades, re-renders a cascade's static depth only when its key changed, and
-    when there are dynamic casters copies the static atlas into ``frame_atlas`` and draws
-    them there. ``texture`` is the atlas the lit pass samples this frame.
+    when there are dynamic casters restores the static depth in ``frame_atlas`` under the
+    last and the current casters and draws them there. ``texture`` is the atlas the lit
+    pass samples this frame.
 
-    ``static_renders`` counts static re-renders per cascade and ``dynamic_renders`` the
-    frames with dynamic casters, so tests and the benchmark can see what the cache saved.
+    A dynamic caster may have ``shadow_bounds()``: world-space spheres ``(centres (K, 3),
+    radii (K,))`` that hold all of it (or ``None``). Without them the whole static atlas is
+    copied that frame.
+
+    ``static_renders`` counts static re-renders per cascade, ``dynamic_renders`` the frames
+    with dynamic casters, ``full_copies`` the frames that copied the whole atlas and
+    ``copied_texels`` the texels restored by the last frame, so tests and the benchmark can
+    see what the caches saved.
     """
 
     def __init__(self, ctx: moderngl.Context, shaders: ShaderLibrary, settings: ShadowSettings | None = None):
@@ -122,6 +136,10 @@ class ShadowMaps:
         self.has_dynamic = False
         self.static_renders = [0, 0]
         self.dynamic_renders = 0
+        self.full_copies = 0
+        self.copied_texels = 0
+        self._frame_keys: tuple | None = None   # cascade keys of the static depth in frame_atlas
+        self._dirty: list[list[tuple]] = [[], []]  # per cascade: texel rects holding caster depth
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -139,6 +157,7 @@ class ShadowMaps:
         """Force the next update to re-render the static depth (both cascades)."""
         for c in self.cascades:
             c.key = None
+        self._frame_keys = None
 
     # -- fitting -------------------------------------------------------------------------
 
@@ -196,6 +215,7 @@ class ShadowMaps:
         if any(c.key != k for c, k in zip(self.cascades, keys)):
             # one full clear of the atlas is much cheaper than a scissored clear per cascade
             # (on a software rasteriser), so a change of either redraws both
+            self._frame_keys = None   # the frame atlas no longer holds this static depth
             self._static_fbo.use()
             ctx.viewport = (0, 0, 2 * n, n)
             ctx.clear(depth=1.0)
@@ -217,6 +237,38 @@ class ShadowMaps:
             self._prog["u_model"].write(_mat(np.eye(4)))
             static.draw_depth()
 
+    def caster_rects(self, casters) -> list[list[tuple]] | None:
+        """Per cascade, the texel rectangles ``(x, y, w, h)`` (inside the cascade's own N x N
+        viewport) that hold the casters' depth: the light-space squares around their bounding
+        spheres, widened by ``caster_pad`` and 2 texels, overlapping ones merged. ``None`` when
+        a caster has no bounds."""
+        spheres = []
+        for d in casters:
+            fn = getattr(d, "shadow_bounds", None)
+            b = fn() if fn is not None else None
+            if b is None:
+                return None
+            c, r = np.asarray(b[0], np.float64).reshape(-1, 3), np.asarray(b[1], np.float64).reshape(-1)
+            if not (np.isfinite(c).all() and np.isfinite(r).all()):
+                return None
+            spheres.append((c, r))
+        if not spheres:
+            return [[], []]
+        centres = np.concatenate([c for c, _ in spheres])
+        radii = np.concatenate([r for _, r in spheres]) * (1.0 + self.settings.caster_pad)
+        n = self.settings.size
+        out = []
+        for cascade in self.cascades:
+            vp = cascade.light_vp
+            uv = (centres @ vp[:2, :3].T + vp[:2, 3]) * 0.5 + 0.5            # ortho: w == 1
+            half = radii[:, None] * np.linalg.norm(vp[:2, :3], axis=1)[None, :] * 0.5
+            lo = np.floor((uv - half) * n).astype(np.int64) - 2
+            hi = np.ceil((uv + half) * n).astype(np.int64) + 2
+            lo, hi = np.clip(lo, 0, n), np.clip(hi, 0, n)
+            keep = (hi > lo).all(axis=1)
+            out.append(_merge_rects(np.concatenate([lo[keep], hi[keep]], axis=1)))
+        return out
+
     def _render_dynamic(self, casters) -> None:
         ctx = self.ctx
         n = self.settings.size
@@ -224,15 +276,32 @@ class ShadowMaps:
             self.frame_atlas = self._depth_texture((2 * n, n))
             self._frame_fbo = ctx.framebuffer(depth_attachment=self.frame_atlas)
         self._frame_fbo.use()
-        ctx.viewport = (0, 0, 2 * n, n)
-        # start from the cached static depth, copied texel for texel
+        keys = tuple(c.key for c in self.cascades)
+        rects = self.caster_rects(casters)
+        full = rects is None or self._frame_keys != keys
+        # start from the cached static depth, copied texel for texel: everywhere, or only
+        # where the last frame's casters were and this frame's will be
         src = self.static_atlas
         src.compare_func = ""
         src.filter = (moderngl.NEAREST, moderngl.NEAREST)
         src.use(0)
         self._copy_prog["u_depth"].value = 0
         ctx.depth_func = "1"  # always
-        self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.viewport = (0, 0, 2 * n, n)
+        if full:
+            self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
+            self.full_copies += 1
+            self.copied_texels = 2 * n * n
+        else:
+            self.copied_texels = 0
+            for cascade in self.cascades:
+                i = cascade.index
+                both = np.array([(x, y, x + w, y + h) for x, y, w, h in self._dirty[i] + rects[i]], np.int64)
+                for x, y, w, h in _merge_rects(both.reshape(-1, 4)):
+                    ctx.scissor = (i * n + x, y, w, h)
+                    self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
+                    self.copied_texels += w * h
+            ctx.scissor = None
         ctx.depth_func = "<"
         src.compare_func = "<="
         src.filter = (moderngl.LINEAR, moderngl.LINEAR)
@@ -240,6 +309,9 @@ class ShadowMaps:
             ctx.viewport = (cascade.index * n, 0, n, n)
             for d in casters:
                 d.draw_shadow(self, cascade.light_vp)
+        self._frame_keys = keys
+        # without bounds the casters' depth may be anywhere: the next frame copies it all
+        self._dirty = rects if rects is not None else [[(0, 0, n, n)], [(0, 0, n, n)]]
 
     @property
     def program(self) -> moderngl.Program:
@@ -250,6 +322,30 @@ class ShadowMaps:
         for obj in (self._static_fbo, self.static_atlas, self._frame_fbo, self.frame_atlas, self._copy_vao):
             if obj is not None:
                 obj.release()
+
+
+def _merge_rects(boxes: np.ndarray) -> list[tuple]:
+    """Boxes ``(x0, y0, x1, y1)`` (K, 4) merged until none overlap: rects ``(x, y, w, h)``.
+
+    Overlapping (or touching) boxes become their common bounding box, so every texel of
+    the input lies in exactly one output rect and no output rect is copied twice.
+    """
+    merged = [list(map(int, b)) for b in boxes]
+    changed = True
+    while changed and len(merged) > 1:
+        changed = False
+        out: list[list[int]] = []
+        for b in merged:
+            for m in out:
+                if b[0] <= m[2] and m[0] <= b[2] and b[1] <= m[3] and m[1] <= b[3]:
+                    m[0], m[1] = min(m[0], b[0]), min(m[1], b[1])
+                    m[2], m[3] = max(m[2], b[2]), max(m[3], b[3])
+                    changed = True
+                    break
+            else:
+                out.append(b)
+        merged = out
+    return [(x0, y0, x1 - x0, y1 - y0) for x0, y0, x1, y1 in merged if x1 > x0 and y1 > y0]
 
 
 def _mat(m: np.ndarray) -> bytes:

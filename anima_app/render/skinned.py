@@ -336,12 +336,19 @@ class CharacterFrame:
 
     casts_shadow = True
 
-    def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True):
+    def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True,
+                 bounds: tuple[np.ndarray, np.ndarray] | None = None):
         self.owner = owner
         self.batches = batches
         self.casts_shadow = casts_shadow
+        self.bounds = bounds
         self.instances = sum(b.count for b in batches)
         self.triangles = sum(b.count * b.gpu.triangle_count for b in batches)
+
+    def shadow_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """World-space spheres (centres (N, 3), radii (N,)) around every instance, shown or
+        culled (the shadow maps restore only the texels under them), or None if unknown."""
+        return self.bounds
 
     def draw_shadow(self, shadows, light_vp: np.ndarray) -> None:
         o = self.owner
@@ -474,12 +481,19 @@ class CharacterRenderer:
         plans = []
         rows = 0
         width = 0
+        spheres: list[tuple[np.ndarray, np.ndarray]] | None = []
         for group in by_model.values():
             gpu = self.upload(group[0].model)
             world = np.stack([np.asarray(v.world, np.float64) for v in group])
             joints = np.stack([np.asarray(v.joints_ms) for v in group])
-            if planes is not None and gpu.palette_size:
-                visible = spheres_in_frustum(*gpu.bounding_spheres(world, joints), planes)
+            if gpu.palette_size:
+                sph = gpu.bounding_spheres(world, joints)
+                if spheres is not None:
+                    spheres.append(sph)
+            else:
+                sph, spheres = None, None   # (no joints: no bounds; the shadows copy all)
+            if planes is not None and sph is not None:
+                visible = spheres_in_frustum(*sph, planes)
             else:
                 visible = np.ones(len(group), dtype=bool)
             # visible instances first: without hidden joints (one run), then one run per
@@ -508,7 +522,10 @@ class CharacterRenderer:
             batches.append(_Batch(gpu, row0, n, runs))
         self._palette.write(data[:rows].tobytes(), viewport=(0, 0, data.shape[1], rows))
         self.last_update_s = time.perf_counter() - t0
-        return [CharacterFrame(self, batches, casts_shadow)]
+        bounds = None
+        if spheres:
+            bounds = (np.concatenate([c for c, _ in spheres]), np.concatenate([r for _, r in spheres]))
+        return [CharacterFrame(self, batches, casts_shadow, bounds)]
 
     def capture(self, view) -> tuple[np.ndarray, np.ndarray]:
         """GPU-skinned world positions and normals (V, 3) of one character, through transform

@@ -1,0 +1,168 @@
+"""Dynamic shadow casters over the cached static shadow (``ShadowMaps._render_dynamic``).
+
+Each frame only the light-space rectangles under the previous and the current dynamic
+casters are restored from the static atlas. These tests check that the result is the same,
+texel for texel, as a full copy with the casters drawn on top (no stale caster depth left
+behind when a caster moves), that the restored area is small, and in pixels that a
+walking character's feet still get their contact shadow on the ground with that path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from render_meshes import box, ground
+
+from anima_app.render.camera import CameraView
+from anima_app.render.frame import Environment, FrameView
+from anima_app.render.renderer import MeshInstance, RenderSettings
+from anima_app.render.shadow import ShadowSettings, _merge_rects
+
+ROOT = Path(__file__).resolve().parent.parent
+SUN = np.array([-0.6, -0.75, -0.28])
+
+
+class Unbounded:
+    """A caster that does not say where it is (the shadow maps copy the whole atlas)."""
+
+    def __init__(self, inner):
+        self.inner, self.casts_shadow = inner, True
+
+    def draw_shadow(self, shadows, light_vp):
+        self.inner.draw_shadow(shadows, light_vp)
+
+    def draw_color(self, pass_ctx):
+        self.inner.draw_color(pass_ctx)
+
+
+def _depth(tex) -> np.ndarray:
+    w, h = tex.size
+    return np.frombuffer(tex.read(), np.float32).reshape(h, w)
+
+
+def test_merge_rects_covers_every_box_without_overlap():
+    boxes = np.array([[0, 0, 10, 10], [5, 5, 20, 12], [30, 30, 40, 40], [100, 0, 101, 1], [39, 0, 41, 31]])
+    rects = _merge_rects(boxes)
+    cover = np.zeros((128, 128), int)
+    for x, y, w, h in rects:
+        cover[y:y + h, x:x + w] += 1
+    assert cover.max() == 1                          # no texel is copied twice
+    for x0, y0, x1, y1 in boxes:
+        assert (cover[y0:y1, x0:x1] == 1).all()      # every input box is covered
+    assert len(rects) == 3                           # {0,1}, {2,4} (touching) and {3}
+
+
+def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    settings = RenderSettings(shadows=ShadowSettings(size=512))
+    env = Environment(sun_direction=SUN)
+    cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
+    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as a, \
+            HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as b:
+        scenes, cubes = [], []
+        for hr in (a, b):
+            post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
+            scenes.append(hr.renderer.upload_static([ground(16.0), post]))
+            cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+        sa, sb = a.renderer.shadows, b.renderer.shadows
+        for k, x in enumerate(np.linspace(-1.5, 2.0, 6)):
+            model = np.eye(4)
+            model[:3, 3] = (x, 0.0, 0.4 * k - 1.0)
+            img_a = a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], model)]))
+            img_b = b.render(FrameView(cam, env, scenes[1], dynamic=[Unbounded(MeshInstance(cubes[1], model))]))
+            assert np.array_equal(_depth(sa.texture), _depth(sb.texture)), f"frame {k}: shadow atlases differ"
+            assert np.array_equal(img_a, img_b)
+            if k:
+                # after the first frame only the texels under the cube (last and now) are restored
+                assert sa.copied_texels < 0.05 * 2 * 512 * 512
+        assert sa.full_copies == 1 and sb.full_copies == 6
+        # a new static scene: its first frame copies the whole atlas again
+        sa.invalidate()
+        a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], np.eye(4))]))
+        assert sa.full_copies == 2
+        for s in (*scenes, *cubes):
+            s.release()
+
+
+class _View:
+    def __init__(self, world, joints_ms, model):
+        self.world, self.joints_ms, self.model, self.hidden_joints = world, joints_ms, model, ()
+
+
+def test_walking_character_keeps_its_feet_contact_shadow(gl_ctx):
+    """A character steps 1.6 m sideways between two frames (the second frame restores only the
+    rects under it): the ground just beyond each boot, away from the sun, is in the boot's
+    contact shadow, and no shadow is left where the character stood before."""
+    from anima_app.anim.skinning import pose_model, posed_positions
+    from anima_app.assets.gltf import load_gltf
+    from anima_app.commands.shot_character import ground_plane
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.skinned import CharacterRenderer
+
+    model = load_gltf(ROOT / "scenes" / "characters" / "cowboy.glb")
+    joints = pose_model(model, model.clip("StandingStill"), 0.0)
+    sun = np.array([0.6, -0.75, 0.2]) / np.linalg.norm([0.6, -0.75, 0.2])   # shadows to the side
+    env = Environment(sun_direction=sun)
+    size = (320, 240)
+    cam = CameraView.look((0.7, 1.3, 2.8), (0.0, 0.3, 0.2), aspect=size[0] / size[1], fov_y_deg=40.0)
+
+    def world_at(x):
+        m = np.eye(4)
+        m[:3, 3] = (x, 0.0, 0.0)
+        return m
+
+    def shot(hr, chars, ground_mesh, x, shadows=True):
+        fv = FrameView(camera=cam, environment=env, static=ground_mesh, ground_height=0.0, shadows=shadows,
+                       characters=chars.frame([_View(world_at(x), joints, model)]) if x is not None else [])
+        return hr.render(fv).astype(int)
+
+    def px(img, p):
+        (x, y), = cam.project(np.asarray(p, float)[None], size)[0].astype(int)
+        assert 1 <= x < size[0] - 1 and 1 <= y < size[1] - 1, f"{p} is outside the image"
+        return img[y - 1:y + 2, x - 1:x + 2].reshape(-1, 3).mean(axis=0).sum()
+
+    away = np.array([sun[0], 0.0, sun[2]]) / np.linalg.norm(sun[[0, 2]])
+    rest = np.concatenate([posed_positions(model, pr, joints) for pr in model.primitives])
+
+    def contact_points(x):
+        """Per boot: its vertices 8-16 cm above the ground, split left / right; the sun rays
+        through the 8 farthest from the sun reach the ground just beyond the boot, in its
+        contact shadow (2 cm back toward the boot: inside the shadow's soft edge)."""
+        pts = rest + [x, 0.0, 0.0]
+        low = pts[(pts[:, 1] > 0.08) & (pts[:, 1] < 0.16)]
+        mid = 0.5 * (low[:, 0].min() + low[:, 0].max())
+        out = []
+        for boot in (low[low[:, 0] < mid], low[low[:, 0] >= mid]):
+            tips = boot[np.argsort(boot @ away)[-8:]]
+            out.append(tips + sun[None] * (-tips[:, 1:2] / sun[1]) - 0.02 * away)
+        return out
+
+    settings = RenderSettings(shadows=ShadowSettings(size=1024))
+    with HeadlessRenderer(size, 0, settings=settings, ctx=gl_ctx) as hr:
+        g = hr.renderer.upload_static([ground_plane(20.0)])
+        chars = CharacterRenderer(hr.renderer)
+        bare = shot(hr, chars, g, None)
+        plain = shot(hr, chars, g, 0.6, shadows=False)
+        before = shot(hr, chars, g, -1.0)
+        stale_checked = False
+        sh = hr.renderer.shadows
+        full = sh.full_copies
+        img = shot(hr, chars, g, 0.6)
+        assert sh.full_copies == full, "the second frame should restore rects, not the whole atlas"
+        assert 0 < sh.copied_texels < 0.25 * 2 * 1024 * 1024
+        for boot in contact_points(0.6):
+            seen = [p for p in boot if abs(px(plain, p) - px(bare, p)) < 6]   # not behind the boot
+            assert seen, "no test point is bare ground in view"
+            for p in seen:
+                assert px(img, p) < 0.75 * px(bare, p), f"no contact shadow beside the boot at {p}"
+        # where the character stood in the first frame there is bare ground again (no stale depth)
+        for boot in contact_points(-1.0):
+            for p in boot:
+                if px(before, p) < 0.75 * px(bare, p):     # the old contact shadow (where in view)...
+                    assert abs(px(img, p) - px(bare, p)) < 6, f"a stale shadow is left at {p}"   # ...is gone
+                    stale_checked = True
+        assert stale_checked
+        chars.release()
+        g.release()
