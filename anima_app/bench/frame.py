@@ -81,7 +81,11 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
                       session_factory=factory) as g:
         app = g.app
         wall, upd, cpu = np.empty(frames), np.empty(frames), np.empty(frames)
+        shadows = g.hr.renderer.shadows
+        copied = np.zeros(frames)
         for i in range(warmup + frames):
+            if i == warmup:
+                full0, static0 = shadows.full_copies, sum(shadows.static_renders)
             c0, t0 = time.process_time(), time.perf_counter()
             g.frame()
             ctx.finish()
@@ -91,6 +95,7 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
                 wall[k] = t1 - t0
                 upd[k] = app.last_update_s
                 cpu[k] = time.process_time() - c0
+                copied[k] = shadows.copied_texels / (2 * shadows.settings.size ** 2)
         session = app.session
         walked = float(np.linalg.norm(session.player_position - session.scene.spawn.position))
         characters = len(session.bodies)
@@ -99,6 +104,11 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
         "size": f"{size[0]}x{size[1]}", "npcs": npcs, "characters": characters,
         "frame": summary_ms(wall), "update": summary_ms(upd), "render": summary_ms(render),
         "cpu_median_ms": float(np.median(cpu) * 1e3), "player_moved_m": walked,
+        # the shadow caches: frames that re-rendered static depth / copied the whole atlas,
+        # and the median fraction of the atlas restored under the dynamic casters
+        "shadow_static_renders": sum(shadows.static_renders) - static0,
+        "shadow_full_copies": shadows.full_copies - full0,
+        "shadow_copied_fraction": float(np.median(copied)),
     }
 
 
