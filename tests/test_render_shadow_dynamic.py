@@ -166,3 +166,49 @@ def test_walking_character_keeps_its_feet_contact_shadow(gl_ctx):
         assert stale_checked
         chars.release()
         g.release()
+
+
+def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_result(gl_ctx):
+    """Three townsfolk, one 20 m away (outside the near cascade): the near cascade draws only
+    the two that reach it, and both atlases still equal a full copy with all drawn."""
+    from anima_app.anim.skinning import pose_model
+    from anima_app.assets.gltf import load_gltf
+    from anima_app.commands.shot_character import ground_plane
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.skinned import CharacterRenderer
+
+    model = load_gltf(ROOT / "scenes" / "characters" / "townswoman.glb")
+    clip = model.clips[0] if model.clips else None
+    env = Environment(sun_direction=SUN)
+    cam = CameraView.look((0.0, 1.6, 4.0), (0.0, 0.8, 0.0), aspect=160 / 120)
+    settings = RenderSettings(shadows=ShadowSettings(size=512))
+    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl_ctx) as a, \
+            HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl_ctx) as b:
+        posts = [box("post", (-3, 0, -3), (-2.6, 2, -2.6), (0.7, 0.6, 0.5)),
+                 box("far post", (24, 0, -14), (24.4, 2, -13.6), (0.7, 0.6, 0.5))]
+        grounds = [hr.renderer.upload_static([ground_plane(40.0), *posts]) for hr in (a, b)]
+        chars = [CharacterRenderer(hr.renderer) for hr in (a, b)]
+        for k in range(3):
+            joints = pose_model(model, clip, 0.3 * k)
+            views = []
+            # the far one first: the palette rows put the instances in view first
+            for x, z in ((20.0 + k, -12.0), (-0.8 + 0.3 * k, 0.0), (0.9, -0.5 * k)):
+                w = np.eye(4)
+                w[:3, 3] = (x, 0.0, z)
+                views.append(_View(w, joints, model))
+            fa = chars[0].frame(views, camera=cam)
+            fb = [Unbounded(f) for f in chars[1].frame(views, camera=cam)]
+            img_a = a.render(FrameView(camera=cam, environment=env, static=grounds[0], characters=fa))
+            img_b = b.render(FrameView(camera=cam, environment=env, static=grounds[1], characters=fb))
+            sa = a.renderer.shadows
+            sa._cascade = 0
+            assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, False]   # near cascade: 2
+            sa._cascade = 1
+            assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, True]    # the whole scene
+            assert np.array_equal(_depth(sa.texture), _depth(b.renderer.shadows.texture)), f"frame {k}"
+            assert np.array_equal(img_a, img_b)
+        assert sa.full_copies == 1
+        for c in chars:
+            c.release()
+        for g in grounds:
+            g.release()

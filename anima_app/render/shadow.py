@@ -140,6 +140,9 @@ class ShadowMaps:
         self.copied_texels = 0
         self._frame_keys: tuple | None = None   # cascade keys of the static depth in frame_atlas
         self._dirty: list[list[tuple]] = [[], []]  # per cascade: texel rects holding caster depth
+        self._reach: list[np.ndarray] | None = None  # per cascade: which caster spheres reach it
+        self._slices: dict[int, slice] = {}          # id(caster) -> its spheres in _reach
+        self._cascade = 0                            # the cascade being drawn
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -243,21 +246,25 @@ class ShadowMaps:
         spheres, widened by ``caster_pad`` and 2 texels, overlapping ones merged. ``None`` when
         a caster has no bounds."""
         spheres = []
+        self._reach, self._slices = None, {}
+        k = 0
         for d in casters:
             fn = getattr(d, "shadow_bounds", None)
             b = fn() if fn is not None else None
             if b is None:
                 return None
             c, r = np.asarray(b[0], np.float64).reshape(-1, 3), np.asarray(b[1], np.float64).reshape(-1)
-            if not (np.isfinite(c).all() and np.isfinite(r).all()):
+            if not (np.isfinite(c).all() and np.isfinite(r).all()) or c.shape[0] != r.shape[0]:
                 return None
             spheres.append((c, r))
+            self._slices[id(d)] = slice(k, k + c.shape[0])
+            k += c.shape[0]
         if not spheres:
             return [[], []]
         centres = np.concatenate([c for c, _ in spheres])
         radii = np.concatenate([r for _, r in spheres]) * (1.0 + self.settings.caster_pad)
         n = self.settings.size
-        out = []
+        out, reach = [], []
         for cascade in self.cascades:
             vp = cascade.light_vp
             uv = (centres @ vp[:2, :3].T + vp[:2, 3]) * 0.5 + 0.5            # ortho: w == 1
@@ -266,8 +273,19 @@ class ShadowMaps:
             hi = np.ceil((uv + half) * n).astype(np.int64) + 2
             lo, hi = np.clip(lo, 0, n), np.clip(hi, 0, n)
             keep = (hi > lo).all(axis=1)
+            reach.append(keep)
             out.append(_merge_rects(np.concatenate([lo[keep], hi[keep]], axis=1)))
+        self._reach = reach
         return out
+
+    def instances_in_cascade(self, caster) -> np.ndarray | None:
+        """For a caster drawing several instances: which of its ``shadow_bounds`` spheres
+        reach the cascade being drawn (bool (K,)); None: draw them all. Instances outside a
+        cascade's box (far townsfolk, for the near cascade) need not be drawn into it."""
+        sl = self._slices.get(id(caster))
+        if self._reach is None or sl is None:
+            return None
+        return self._reach[self._cascade][sl]
 
     def _render_dynamic(self, casters) -> None:
         ctx = self.ctx
@@ -307,6 +325,7 @@ class ShadowMaps:
         src.filter = (moderngl.LINEAR, moderngl.LINEAR)
         for cascade in self.cascades:
             ctx.viewport = (cascade.index * n, 0, n, n)
+            self._cascade = cascade.index
             for d in casters:
                 d.draw_shadow(self, cascade.light_vp)
         self._frame_keys = keys

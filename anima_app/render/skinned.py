@@ -351,15 +351,26 @@ class CharacterFrame:
         return self.bounds
 
     def draw_shadow(self, shadows, light_vp: np.ndarray) -> None:
+        """Depth of the instances that reach this cascade (``shadows.instances_in_cascade``;
+        all when it cannot tell), in runs of consecutive palette rows."""
         o = self.owner
         prog = o.shadow_program
         prog["u_light_vp"].write(_mat(light_vp))
         o.bind_palette(prog)
+        pick = getattr(shadows, "instances_in_cascade", None)
+        mask = pick(self) if pick is not None else None
         for b in self.batches:
             if b.gpu.ibo is None:
                 continue
-            prog["u_row_base"].value = b.row
-            b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=b.count)
+            if mask is None:
+                runs = [(0, b.count)]
+            else:
+                m = np.concatenate(([False], mask[b.row:b.row + b.count], [False]))
+                edges = np.flatnonzero(m[1:] != m[:-1])
+                runs = [(int(a), int(e - a)) for a, e in zip(edges[::2], edges[1::2])]
+            for start, count in runs:
+                prog["u_row_base"].value = b.row + start
+                b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=count)
 
     def draw_color(self, pass_ctx) -> None:
         o = self.owner
@@ -488,8 +499,6 @@ class CharacterRenderer:
             joints = np.stack([np.asarray(v.joints_ms) for v in group])
             if gpu.palette_size:
                 sph = gpu.bounding_spheres(world, joints)
-                if spheres is not None:
-                    spheres.append(sph)
             else:
                 sph, spheres = None, None   # (no joints: no bounds; the shadows copy all)
             if planes is not None and sph is not None:
@@ -500,6 +509,8 @@ class CharacterRenderer:
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
             order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i]))
+            if spheres is not None:
+                spheres.append((sph[0][order], sph[1][order]))   # sphere k: palette row k
             plans.append((gpu, world[order], joints[order], [hidden[i] for i in order],
                           int(visible.sum()), rows))
             rows += len(group)
