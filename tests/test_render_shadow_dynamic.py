@@ -41,16 +41,20 @@ def _depth(tex) -> np.ndarray:
     return np.frombuffer(tex.read(), np.float32).reshape(h, w)
 
 
-def test_merge_rects_covers_every_box_without_overlap():
-    boxes = np.array([[0, 0, 10, 10], [5, 5, 20, 12], [30, 30, 40, 40], [100, 0, 101, 1], [39, 0, 41, 31]])
+def test_merge_rects_covers_every_box_and_copies_no_more_than_the_boxes():
+    boxes = np.array([[0, 0, 10, 10], [2, 2, 8, 8], [5, 5, 20, 12], [30, 30, 40, 40], [100, 0, 101, 1],
+                      [39, 0, 41, 31], [60, 60, 80, 80], [79, 79, 100, 100]])
     rects = _merge_rects(boxes)
     cover = np.zeros((128, 128), int)
     for x, y, w, h in rects:
         cover[y:y + h, x:x + w] += 1
-    assert cover.max() == 1                          # no texel is copied twice
     for x0, y0, x1, y1 in boxes:
-        assert (cover[y0:y1, x0:x1] == 1).all()      # every input box is covered
-    assert len(rects) == 3                           # {0,1}, {2,4} (touching) and {3}
+        assert (cover[y0:y1, x0:x1] >= 1).all()      # every input box is covered
+    copied = sum(w * h for _, _, w, h in rects)
+    assert copied <= sum((b[2] - b[0]) * (b[3] - b[1]) for b in boxes)
+    # nested and much-overlapping boxes merge; corner-touching big ones stay two rects
+    assert (0, 0, 10, 10) in rects and (2, 2, 6, 6) not in rects
+    assert (60, 60, 20, 20) in rects and (79, 79, 21, 21) in rects
 
 
 def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):

@@ -344,12 +344,18 @@ class ShadowMaps:
 
 
 def _merge_rects(boxes: np.ndarray) -> list[tuple]:
-    """Boxes ``(x0, y0, x1, y1)`` (K, 4) merged until none overlap: rects ``(x, y, w, h)``.
+    """Boxes ``(x0, y0, x1, y1)`` (K, 4) as rects ``(x, y, w, h)`` to copy, every input texel
+    in at least one of them.
 
-    Overlapping (or touching) boxes become their common bounding box, so every texel of
-    the input lies in exactly one output rect and no output rect is copied twice.
+    Two overlapping (or touching) boxes become their common bounding box when that is no
+    larger than the two together (nested or much-overlapping ones: fewer, not larger,
+    copies); otherwise both stay and their overlap is copied twice (harmless: the same
+    texels). A dense crowd therefore does not grow into one box around all of it.
     """
-    merged = [list(map(int, b)) for b in boxes]
+    def area(b):
+        return (b[2] - b[0]) * (b[3] - b[1])
+
+    merged = [list(map(int, b)) for b in boxes if b[2] > b[0] and b[3] > b[1]]
     changed = True
     while changed and len(merged) > 1:
         changed = False
@@ -357,14 +363,15 @@ def _merge_rects(boxes: np.ndarray) -> list[tuple]:
         for b in merged:
             for m in out:
                 if b[0] <= m[2] and m[0] <= b[2] and b[1] <= m[3] and m[1] <= b[3]:
-                    m[0], m[1] = min(m[0], b[0]), min(m[1], b[1])
-                    m[2], m[3] = max(m[2], b[2]), max(m[3], b[3])
-                    changed = True
-                    break
+                    u = [min(m[0], b[0]), min(m[1], b[1]), max(m[2], b[2]), max(m[3], b[3])]
+                    if area(u) <= area(m) + area(b):
+                        m[:] = u
+                        changed = True
+                        break
             else:
                 out.append(b)
         merged = out
-    return [(x0, y0, x1 - x0, y1 - y0) for x0, y0, x1, y1 in merged if x1 > x0 and y1 > y0]
+    return [(x0, y0, x1 - x0, y1 - y0) for x0, y0, x1, y1 in merged]
 
 
 def _mat(m: np.ndarray) -> bytes:
