@@ -336,23 +336,41 @@ class CharacterFrame:
 
     casts_shadow = True
 
-    def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True):
+    def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True,
+                 bounds: tuple[np.ndarray, np.ndarray] | None = None):
         self.owner = owner
         self.batches = batches
         self.casts_shadow = casts_shadow
+        self.bounds = bounds
         self.instances = sum(b.count for b in batches)
         self.triangles = sum(b.count * b.gpu.triangle_count for b in batches)
 
+    def shadow_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """World-space spheres (centres (N, 3), radii (N,)) around every instance, shown or
+        culled (the shadow maps restore only the texels under them), or None if unknown."""
+        return self.bounds
+
     def draw_shadow(self, shadows, light_vp: np.ndarray) -> None:
+        """Depth of the instances that reach this cascade (``shadows.instances_in_cascade``;
+        all when it cannot tell), in runs of consecutive palette rows."""
         o = self.owner
         prog = o.shadow_program
         prog["u_light_vp"].write(_mat(light_vp))
         o.bind_palette(prog)
+        pick = getattr(shadows, "instances_in_cascade", None)
+        mask = pick(self) if pick is not None else None
         for b in self.batches:
             if b.gpu.ibo is None:
                 continue
-            prog["u_row_base"].value = b.row
-            b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=b.count)
+            if mask is None:
+                runs = [(0, b.count)]
+            else:
+                m = np.concatenate(([False], mask[b.row:b.row + b.count], [False]))
+                edges = np.flatnonzero(m[1:] != m[:-1])
+                runs = [(int(a), int(e - a)) for a, e in zip(edges[::2], edges[1::2])]
+            for start, count in runs:
+                prog["u_row_base"].value = b.row + start
+                b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=count)
 
     def draw_color(self, pass_ctx) -> None:
         o = self.owner
@@ -474,18 +492,25 @@ class CharacterRenderer:
         plans = []
         rows = 0
         width = 0
+        spheres: list[tuple[np.ndarray, np.ndarray]] | None = []
         for group in by_model.values():
             gpu = self.upload(group[0].model)
             world = np.stack([np.asarray(v.world, np.float64) for v in group])
             joints = np.stack([np.asarray(v.joints_ms) for v in group])
-            if planes is not None and gpu.palette_size:
-                visible = spheres_in_frustum(*gpu.bounding_spheres(world, joints), planes)
+            if gpu.palette_size:
+                sph = gpu.bounding_spheres(world, joints)
+            else:
+                sph, spheres = None, None   # (no joints: no bounds; the shadows copy all)
+            if planes is not None and sph is not None:
+                visible = spheres_in_frustum(*sph, planes)
             else:
                 visible = np.ones(len(group), dtype=bool)
             # visible instances first: without hidden joints (one run), then one run per
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
             order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i]))
+            if spheres is not None:
+                spheres.append((sph[0][order], sph[1][order]))   # sphere k: palette row k
             plans.append((gpu, world[order], joints[order], [hidden[i] for i in order],
                           int(visible.sum()), rows))
             rows += len(group)
@@ -508,7 +533,10 @@ class CharacterRenderer:
             batches.append(_Batch(gpu, row0, n, runs))
         self._palette.write(data[:rows].tobytes(), viewport=(0, 0, data.shape[1], rows))
         self.last_update_s = time.perf_counter() - t0
-        return [CharacterFrame(self, batches, casts_shadow)]
+        bounds = None
+        if spheres:
+            bounds = (np.concatenate([c for c, _ in spheres]), np.concatenate([r for _, r in spheres]))
+        return [CharacterFrame(self, batches, casts_shadow, bounds)]
 
     def capture(self, view) -> tuple[np.ndarray, np.ndarray]:
         """GPU-skinned world positions and normals (V, 3) of one character, through transform
