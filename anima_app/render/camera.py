@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import AnimaError
+from ..mathx import transform as _transform
 
 WORLD_UP = np.array([0.0, 1.0, 0.0])
 
@@ -50,26 +51,11 @@ def look_at(eye, target, up=WORLD_UP) -> np.ndarray:
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
     """OpenGL perspective projection (vertical field of view in degrees)."""
-    f = 1.0 / math.tan(math.radians(fov_y_deg) / 2.0)
-    m = np.zeros((4, 4))
-    m[0, 0] = f / aspect
-    m[1, 1] = f
-    m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2.0 * far * near / (near - far)
-    m[3, 2] = -1.0
-    return m
+    return _transform.perspective(math.radians(fov_y_deg), aspect, near, far)
 
 
-def orthographic(left, right, bottom, top, near, far) -> np.ndarray:
-    """OpenGL orthographic projection of the box [l,r]x[b,t] and view depth [near, far]."""
-    m = np.eye(4)
-    m[0, 0] = 2.0 / (right - left)
-    m[1, 1] = 2.0 / (top - bottom)
-    m[2, 2] = -2.0 / (far - near)
-    m[0, 3] = -(right + left) / (right - left)
-    m[1, 3] = -(top + bottom) / (top - bottom)
-    m[2, 3] = -(far + near) / (far - near)
-    return m
+# OpenGL orthographic projection of the box [l,r]x[b,t] and view depth [near, far]
+orthographic = _transform.orthographic
 
 
 @dataclass(frozen=True, eq=False)
