@@ -28,7 +28,7 @@ controller's step pops do not shake the picture.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
@@ -36,6 +36,7 @@ import rapier3d as rp
 
 from ..errors import SettingsError
 from ..input import InputState
+from ..ranged_settings import RangedSettings
 
 CYCLE_KEY = "F1"
 
@@ -55,12 +56,8 @@ FIRST_PERSON = CameraMode.FIRST_PERSON
 FOOT_VIEW = CameraMode.FOOT_VIEW
 
 
-def _num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 @dataclass(frozen=True)
-class CameraSettings:
+class CameraSettings(RangedSettings):
     """The cameras' settings (distances in metres, angles in degrees, times in seconds).
 
     | setting | meaning | range |
@@ -112,6 +109,7 @@ class CameraSettings:
     aim_distance: float = 2.2
     aim_blend_s: float = 0.1
 
+    KIND = "camera settings"
     RANGES = {
         "distance": (0.5, 20.0),
         "min_distance": (0.05, 20.0),
@@ -137,39 +135,13 @@ class CameraSettings:
     }
 
     def __post_init__(self):
-        for name, (lo, hi) in self.RANGES.items():
-            v = getattr(self, name)
-            if not _num(v):
-                raise SettingsError(None, name, f"must be a finite number, got {v!r}")
-            if not lo <= v <= hi:
-                raise SettingsError(None, name, f"must be in {lo:g}..{hi:g}, got {v:g}")
+        self.check_ranges()
         if not isinstance(self.invert_y, bool):
             raise SettingsError(None, "invert_y", f"must be true or false, got {self.invert_y!r}")
         if self.min_distance > self.distance:
             raise SettingsError(None, "min_distance", f"must be at most distance ({self.distance:g})")
         if abs(self.start_pitch_deg) > self.pitch_limit_deg:
             raise SettingsError(None, "start_pitch_deg", f"must be within +-pitch_limit_deg ({self.pitch_limit_deg:g})")
-
-    def replace(self, **changes) -> CameraSettings:
-        d = asdict(self)
-        unknown = set(changes) - set(d)
-        if unknown:
-            raise SettingsError(None, sorted(unknown)[0], "unknown setting")
-        d.update(changes)
-        return CameraSettings(**d)
-
-    @classmethod
-    def from_dict(cls, doc, file=None, where: str = "") -> CameraSettings:
-        if not isinstance(doc, dict):
-            raise SettingsError(file, where or "/", "the camera settings must be an object")
-        names = {f.name for f in fields(cls)}
-        for k in doc:
-            if k not in names:
-                raise SettingsError(file, f"{where}/{k}", "unknown setting")
-        try:
-            return cls(**doc)
-        except SettingsError as e:
-            raise SettingsError(file, f"{where}/{e.where}", e.problem) from None
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,13 +26,14 @@ is ``(sin yaw, 0, cos yaw)`` (as the scene file's ``yaw_deg``). Right of a headi
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from ..errors import SettingsError
 from ..input import InputState
 from ..physics.character import ABOVE, GRAVITY, CharacterBodies, fall_one, jump_speed
+from ..ranged_settings import RangedSettings
 
 FORWARD_KEYS = ("W", "UP")
 BACK_KEYS = ("S", "DOWN")
@@ -42,12 +43,8 @@ SPRINT_KEYS = ("LEFT_SHIFT", "RIGHT_SHIFT")
 JUMP_KEYS = ("SPACE",)
 
 
-def _num(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 @dataclass(frozen=True)
-class MovementSettings:
+class MovementSettings(RangedSettings):
     """How the player's character moves.
 
     | setting | meaning | range |
@@ -75,6 +72,7 @@ class MovementSettings:
     gravity: float = GRAVITY
     max_fall_speed: float = 50.0
 
+    KIND = "movement settings"
     RANGES = {
         "walk_speed": (0.1, 10.0),
         "sprint_speed": (0.1, 20.0),
@@ -88,12 +86,7 @@ class MovementSettings:
     }
 
     def __post_init__(self):
-        for name, (lo, hi) in self.RANGES.items():
-            v = getattr(self, name)
-            if not _num(v):
-                raise SettingsError(None, name, f"must be a finite number, got {v!r}")
-            if not lo <= v <= hi:
-                raise SettingsError(None, name, f"must be in {lo:g}..{hi:g}, got {v:g}")
+        self.check_ranges()
         if self.sprint_speed < self.walk_speed:
             raise SettingsError(None, "sprint_speed", f"must be at least walk_speed ({self.walk_speed:g}), "
                                                       f"got {self.sprint_speed:g}")
@@ -101,27 +94,6 @@ class MovementSettings:
     @property
     def sprint_factor(self) -> float:
         return self.sprint_speed / self.walk_speed
-
-    def replace(self, **changes) -> MovementSettings:
-        d = asdict(self)
-        unknown = set(changes) - set(d)
-        if unknown:
-            raise SettingsError(None, sorted(unknown)[0], "unknown setting")
-        d.update(changes)
-        return MovementSettings(**d)
-
-    @classmethod
-    def from_dict(cls, doc, file=None, where: str = "") -> MovementSettings:
-        if not isinstance(doc, dict):
-            raise SettingsError(file, where or "/", "the movement settings must be an object")
-        names = {f.name for f in fields(cls)}
-        for k in doc:
-            if k not in names:
-                raise SettingsError(file, f"{where}/{k}", "unknown setting")
-        try:
-            return cls(**doc)
-        except SettingsError as e:
-            raise SettingsError(file, f"{where}/{e.where}", e.problem) from None
 
 
 @dataclass(frozen=True)
