@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import JobError
+from ..mathx.quat import mul as qmul
 
 _AXIS_TOL = 1e-3  # |len - 1| allowed for unit axes
 _EPS = 1e-9
@@ -49,20 +50,6 @@ def _cross(a, b):
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
     bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), axis=-1)
-
-
-def _qmul(a, b):
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack(
-        (
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ),
-        axis=-1,
-    )
 
 
 def _qrot(q, v):
@@ -304,9 +291,9 @@ def two_bone_ik(
     axis_flipped = np.where((_dot(joint_n, pole) < 0.0)[..., None], -axis, axis)
     plane = _from_axis_cos(axis_flipped, cos_plane)
     plane = np.where(ok[..., None], plane, np.array([0.0, 0.0, 0.0, 1.0]))
-    start_rot = _qmul(plane, end_to_target)
+    start_rot = qmul(plane, end_to_target)
     if np.any(twist_angle != 0.0):
-        start_rot = _qmul(_from_axis_angle(axis, np.broadcast_to(twist_angle, axis.shape[:-1])), start_rot)
+        start_rot = qmul(_from_axis_angle(axis, np.broadcast_to(twist_angle, axis.shape[:-1])), start_rot)
 
     # 5. weight
     return _weighted(start_rot, weight), _weighted(mid_rot, weight), reached
@@ -390,8 +377,8 @@ def aim_ik(
     axis_flipped = np.where((_dot(ref_n, up_c) < 0.0)[..., None], -axis, axis)
     plane = _from_axis_cos(axis_flipped, cos_plane)
     plane = np.where(ok[..., None], plane, np.array([0.0, 0.0, 0.0, 1.0]))
-    rot = _qmul(plane, to_rot)
+    rot = qmul(plane, to_rot)
     if np.any(twist_angle != 0.0):
-        rot = _qmul(_from_axis_angle(axis, np.broadcast_to(twist_angle, axis.shape[:-1])), rot)
+        rot = qmul(_from_axis_angle(axis, np.broadcast_to(twist_angle, axis.shape[:-1])), rot)
     rot = np.where(aimable[..., None], rot, np.array([0.0, 0.0, 0.0, 1.0]))
     return _weighted(rot, weight), reached

@@ -110,24 +110,8 @@ def run(args: argparse.Namespace) -> int:
         spec = scene.preset(args.view)
         start = FlyState.looking_at(spec.eye, spec.look_at)
         app = FreeFlyApp(window, scene, renderer, window.input, start, spec.fov_deg)
-        loop = FixedStepLoop(app.step, app.render)
-        last = window.time()
-        while not (window.should_close or app.quit):
-            window.poll()
-            if window.target.empty:
-                window.wait(0.1)   # minimised: do not spin, do not simulate a backlog
-                last = window.time()
-                continue
-            now = window.time()
-            loop.tick(SIM_DT if scripted else now - last)   # scripted: one step per frame
-            last = now
-            if scripted and loop.frames >= args.frames:
-                if args.screenshot:
-                    out = save_png(window.target.read_rgb(), args.screenshot)
-                    w, h = window.target.size
-                    print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
-                break
-            window.swap()
+        _run_loop(window, FixedStepLoop(app.step, app.render), app, args.frames, args.screenshot,
+                  lambda path: save_png(window.target.read_rgb(), path))
         renderer.release()
     return 0
 
@@ -148,27 +132,37 @@ def _run_game(args: argparse.Namespace, scene_def, size, samples, settings=None)
         renderer = Renderer(window.ctx, settings)
         scene = SceneRender.upload(renderer, scene_def)
         app = GameApp(window.ctx, window.target, renderer, scene, window.input, window, opts)
-        loop = FixedStepLoop(app.step, app.render)
-        last = window.time()
         try:
-            while not (window.should_close or app.quit):
-                window.poll()
-                if window.target.empty:
-                    window.wait(0.1)   # minimised: do not spin, do not simulate a backlog
-                    last = window.time()
-                    continue
-                now = window.time()
-                loop.tick(SIM_DT if scripted else now - last)   # scripted: one step per frame
-                last = now
-                app.after_frame()
-                if scripted and loop.frames >= args.frames:
-                    if args.screenshot:
-                        out = app.save_screenshot(args.screenshot)
-                        w, h = window.target.size
-                        print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
-                    break
-                window.swap()
+            _run_loop(window, FixedStepLoop(app.step, app.render), app, args.frames, args.screenshot,
+                      app.save_screenshot, after_frame=app.after_frame)
         finally:
             app.release()
             renderer.release()
     return 0
+
+
+def _run_loop(window, loop: FixedStepLoop, app, frames: int, screenshot, save, after_frame=None) -> None:
+    """The window's frame loop, shared by the game and the free-fly camera: poll, skip while
+    minimised (no spinning, no simulated backlog), tick the fixed-step loop (``frames`` > 0:
+    exactly one 60 Hz step per frame, then save ``screenshot`` with ``save(path)`` and
+    stop), swap."""
+    scripted = frames > 0
+    last = window.time()
+    while not (window.should_close or app.quit):
+        window.poll()
+        if window.target.empty:
+            window.wait(0.1)
+            last = window.time()
+            continue
+        now = window.time()
+        loop.tick(SIM_DT if scripted else now - last)
+        last = now
+        if after_frame is not None:
+            after_frame()
+        if scripted and loop.frames >= frames:
+            if screenshot:
+                out = save(screenshot)
+                w, h = window.target.size
+                print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
+            break
+        window.swap()
