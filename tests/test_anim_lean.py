@@ -114,10 +114,12 @@ def test_lean_only_for_few_characters(bank):
     assert AnimatorGroup(defn, bank, LEAN_UNTIL)._lean is None
 
 
-@pytest.mark.parametrize("n", [1, 2, 5])
-def test_rigid_chain_matches_reference(n):
+@pytest.mark.parametrize("n, method", [(1, "rigid-chain"), (2, "rigid-chain"), (5, "rigid-chain"),
+                                       (1, "rigid-chain-levels"), (3, "rigid-chain-levels"),
+                                       (40, "rigid-chain-levels")])
+def test_rigid_chain_matches_reference(n, method):
     """Random varying subsets (rotations anywhere, translations on roots) and random static
-    values: the chain schedule equals the level-by-level reference to 1e-12, run after run."""
+    values: both chain schedules equal the level-by-level reference to 1e-12, run after run."""
     rng = np.random.default_rng(n)
     sk = synthetic.humanoid_skeleton()
     J = sk.num_joints
@@ -127,8 +129,9 @@ def test_rigid_chain_matches_reference(n):
         vt = roots[rng.random(roots.size) < 0.5]
         t0 = np.broadcast_to(rng.normal(size=(1, J, 3)), (n, J, 3)).copy()
         r0 = np.broadcast_to(quat.normalize(rng.normal(size=(1, J, 4))), (n, J, 4)).copy()
-        job = LocalToModelJob(sk, n, rigid=True, varying_rotations=vr, varying_translations=vt)
-        assert job.method == "rigid-chain"
+        job = LocalToModelJob(sk, n, method, rigid=True, varying_rotations=vr, varying_translations=vt)
+        auto = LocalToModelJob(sk, n, rigid=True, varying_rotations=vr, varying_translations=vt)
+        assert auto.method == ("rigid-chain" if n < 8 else "rigid-chain-levels")
         job.set_local_trs(t0, r0)
         for _ in range(3):
             t, r = t0.copy(), r0.copy()

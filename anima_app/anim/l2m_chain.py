@@ -133,9 +133,18 @@ class RigidChain:
         self._A_R = self._A.reshape(n, 3, 3, C1)
         self._R9_nc = self._R9.reshape(3, 3, n, C1).transpose(2, 0, 1, 3)  # (n, 3, 3, C1) view
         self._R9_flat3 = self._R9.reshape(3, K) if n == 1 else None
-        self._out = np.empty((n, 3, 4 * J))
-        self._out_view = self._out.reshape(n, 3, J, 4).transpose(0, 2, 1, 3)
-        self._dst34 = model_matrices[:, :, :3, :]
+        # the product's rows of 4 (plus one constant [0, 0, 0, 1] row), gathered into
+        # ``model_matrices`` in its order: a take of 32-byte rows, several times faster
+        # than a strided transposing assignment
+        self._rows = np.zeros((n * 3 * J + 1, 4))
+        self._rows[-1, 3] = 1.0
+        self._out = self._rows[:-1].reshape(n, 3, 4 * J)
+        src = np.empty((n, J, 4), dtype=np.intp)
+        src[:, :, :3] = (np.arange(n)[:, None, None] * 3 * J + np.arange(3)[None, None, :] * J
+                         + np.arange(J)[None, :, None])
+        src[:, :, 3] = n * 3 * J
+        self._src = src.reshape(-1)
+        self._mm_rows = model_matrices.reshape(n * J * 4, 4)
         self._big: np.ndarray | None = None
 
     # -- the constant map ----------------------------------------------------------------
@@ -236,6 +245,6 @@ class RigidChain:
             dot(self._R9_flat3, self._big, out=self._out[0])
         else:
             self._A_R[...] = self._R9_nc
-            np.matmul(self._A, self._big, out=self._out)
-        self._dst34[...] = self._out_view
+            dot(self._A.reshape(3 * self.n, self.K), self._big, out=self._out.reshape(3 * self.n, 4 * self.J))
+        self._rows.take(self._src, axis=0, out=self._mm_rows, mode="clip")
         return self.model_matrices

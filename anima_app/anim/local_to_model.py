@@ -44,6 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from .l2m_chain import RigidChain, chain_eligible
+from .l2m_chain_levels import RigidChainLevels
 from .skeleton import Skeleton
 
 AUTO_LEVELS_FROM = 24
@@ -115,14 +116,14 @@ class LocalToModelJob:
         known = varying_rotations is not None and varying_translations is not None
         if method == "auto":
             few = n < AUTO_LEVELS_FROM
-            if rigid and known and n < AUTO_CHAIN_UNTIL and chain_eligible(skeleton, varying_translations):
-                method = "rigid-chain"
+            if rigid and known and chain_eligible(skeleton, varying_translations):
+                method = "rigid-chain" if n < AUTO_CHAIN_UNTIL else "rigid-chain-levels"
             else:
                 method = ("rigid" if few else "rigid-levels") if rigid else ("doubling" if few else "levels")
-        if method not in ("doubling", "levels", "rigid", "rigid-levels", "rigid-chain"):
+        if method not in ("doubling", "levels", "rigid", "rigid-levels", "rigid-chain", "rigid-chain-levels"):
             raise ValueError(f"unknown local->model method {method!r}")
-        if method == "rigid-chain" and not known:
-            raise ValueError("the rigid-chain method needs varying_rotations and varying_translations")
+        if method.startswith("rigid-chain") and not known:
+            raise ValueError(f"the {method} method needs varying_rotations and varying_translations")
         self.method = method
         self.skeleton = skeleton
         self.n = n
@@ -152,6 +153,11 @@ class LocalToModelJob:
         if method == "rigid-chain":
             self._chain = RigidChain(skeleton, n, varying_rotations, varying_translations, self.in_q, self.in_t,
                                      self.model_matrices, HAMILTON, QQ_TO_R9, _doubling_steps)
+            return
+        if method == "rigid-chain-levels":
+            self._chain = RigidChainLevels(skeleton, n, varying_rotations, varying_translations, self.in_q,
+                                           self.in_t, self.model_matrices, HAMILTON, QQ10_TO_R9, QQ_TO_R9,
+                                           _doubling_steps)
             return
         if method == "rigid-levels":
             self._init_rigid_levels(skeleton, n)
@@ -293,7 +299,7 @@ class LocalToModelJob:
 
     def refresh_static(self) -> None:
         """For "rigid-chain": re-read the non-varying joints' local values (taken at the first run)."""
-        if self.method == "rigid-chain":
+        if self.method.startswith("rigid-chain"):
             self._chain.refresh_static()
 
     # -- the job -----------------------------------------------------------------------
@@ -305,7 +311,7 @@ class LocalToModelJob:
             return self._run_rigid()
         if self.method == "rigid-levels":
             return self._run_rigid_levels()
-        if self.method == "rigid-chain":
+        if self.method.startswith("rigid-chain"):
             return self._chain.run(direct, translations)
         np.multiply(self._qq_a, self._qq_b, out=self._qq)
         np.matmul(QQ_TO_34, self._qq16, out=self._local12)

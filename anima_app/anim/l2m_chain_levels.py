@@ -1,0 +1,120 @@
+"""local->model for many characters when only some joints move: ``"rigid-chain-levels"``.
+
+The same split as ``anim.l2m_chain`` ("rigid-chain"): the chain set C (the varying joints
+and their ancestors) is composed on quaternions, and everything else (static subtrees and
+every model translation) is linear in the chain's model rotation matrices, one constant map
+built at the first run. What changes is the layout, chosen for tens to thousands of
+characters rather than one:
+
+1. the chain's rotations are composed level by level (parents first, chain joints in
+   breadth-first order, characters innermost: each level is one contiguous block, three
+   numpy calls: a gather of the parents, one outer product, one (4, 16) product). The
+   cowboy's chain has 7 levels below the hips; the fingers (static) cost nothing here;
+2. its rotation matrices from the 10 distinct products of each quaternion, one (9, 10)
+   product, copied once into rows ``(character, i)`` of a ``(3 n, 3 |C1|)`` matrix A
+   (|C1|: the chain, one identity column for constant terms, one per varying root
+   translation);
+3. one BLAS product ``A @ map`` gives every joint's 3x4 block, rows (character, i),
+   columns (joint, column): at ~30 GFLOP/s a dense product is cheaper here than the
+   sparse elementwise equivalent (an elementwise call costs ~1 ns an element);
+4. one gather of 4-wide rows (with a constant ``[0, 0, 0, 1]`` row) writes
+   ``model_matrices`` (n, J, 4, 4) in order (as in "rigid-chain").
+
+Results equal the reference to rounding (the same products, associated differently).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .l2m_chain import _PAIR_A, _PAIR_B, RigidChain
+
+
+class RigidChainLevels(RigidChain):
+    """The "rigid-chain-levels" schedule for ``n`` characters; see the module docstring."""
+
+    def __init__(self, skeleton, n, varying_rotations, varying_translations, in_q, in_t, model_matrices,
+                 hamilton, qq10_to_r9, qq_to_r9, doubling_steps):
+        super().__init__(skeleton, n, varying_rotations, varying_translations, in_q, in_t, model_matrices,
+                         hamilton, qq_to_r9, doubling_steps)
+        J, Cn, C1, T = self.J, self.Cn, self.C1, self.T
+        C = self.chain
+        parents = skeleton.parents.astype(np.intp)
+        depth = skeleton.depth[C]
+        bfs = np.argsort(depth, kind="stable").astype(np.intp)  # BFS position -> chain position
+        joints = C[bfs]  # BFS position -> joint
+        pos = np.full(J, -1, dtype=np.intp)
+        pos[joints] = np.arange(Cn)
+        par = np.where(parents[joints] >= 0, pos[np.maximum(parents[joints], 0)], -1)
+        d = depth[bfs]
+        self._bfs_c = bfs  # chain position of each BFS position
+        self._joints = joints
+        self._r0 = int(np.searchsorted(d, d[0], "right")) if Cn else 0  # the chain's roots lead
+        if Cn and np.any(par[self._r0:] < 0):
+            raise ValueError("rigid-chain-levels: a chain root below the first level")
+        self._ql = np.zeros((4, Cn, n))
+        self._qm = np.zeros((4, Cn, n))
+        self._lv = []
+        dmax = int(d.max(initial=0)) if Cn else 0
+        for lvl in range(int(d[0]) + 1 if Cn else 1, dmax + 1):
+            a, b = int(np.searchsorted(d, lvl)), int(np.searchsorted(d, lvl, "right"))
+            if b == a:
+                continue
+            nl = b - a
+            self._lv.append((par[a:b].copy(), np.empty((4, nl, n)), np.empty((4, 4, nl, n)),
+                             self._ql[None, :, a:b], self._qm[:, a:b].reshape(4, nl * n)))
+        self._qmf = self._qm.reshape(4, Cn * n)
+        self._qa = np.empty((10, Cn * n))
+        self._qb = np.empty((10, Cn * n))
+        self._r10 = qq10_to_r9
+        self._R9b = np.empty((9, Cn * n))
+        self._R9b_v = self._R9b.reshape(3, 3, Cn, n).transpose(3, 0, 1, 2)  # (n, 3, 3, Cn) view
+        # A: rows (character, i), columns (k, c) for c in BFS order, then the sentinel (the
+        # identity: constant terms) and one column per varying root translation
+        self._A4 = np.zeros((n, 3, 3, C1))
+        self._A4[:, [0, 1, 2], [0, 1, 2], Cn] = 1.0
+        self._A_chain = self._A4[..., :Cn]
+        self._A2 = self._A4.reshape(3 * n, 3 * C1)
+        self._A_t = self._A4[:, :, 0, Cn + 1:]  # (n, 3, T) view
+        self._in_t_roots = self.roots_t
+        self._prod = self._out.reshape(3 * n, 4 * J)  # the product's rows of 4 (see RigidChain)
+        self._big_b: np.ndarray | None = None
+        del T
+
+    def refresh_static(self) -> None:
+        super().refresh_static()
+        C1, Cn = self.C1, self.Cn
+        order = np.arange(C1, dtype=np.intp)
+        order[:Cn] = self._bfs_c  # column (k, BFS position b) <- the map's row (k, chain position)
+        rows = (np.arange(3)[:, None] * C1 + order[None, :]).reshape(-1)
+        self._big_b = np.ascontiguousarray(self._big[rows])
+
+    def run(self, direct: bool = False, translations: np.ndarray | None = None) -> np.ndarray:
+        """Model matrices from ``in_q`` / ``in_t``; ``direct`` is ignored (inputs are read
+        from ``in_q``); ``translations`` (n, 3, T), if given, are this frame's varying root
+        translations."""
+        if self._big_b is None:
+            self.refresh_static()
+        ql, qm = self._ql, self._qm
+        np.take(self.in_q.transpose(0, 2, 1), self._joints, axis=1, out=ql, mode="clip")
+        r0 = self._r0
+        qm[:, :r0] = ql[:, :r0]
+        mul, mm = np.multiply, np.matmul
+        H = self._h16[:4]
+        for par, g, outer, ql_lv, qm_out in self._lv:
+            qm.take(par, axis=1, out=g, mode="clip")
+            mul(g[:, None], ql_lv, out=outer)
+            mm(H, outer.reshape(16, -1), out=qm_out)
+        qmf, qa, qb = self._qmf, self._qa, self._qb
+        qmf.take(_PAIR_A, axis=0, out=qa, mode="clip")
+        qmf.take(_PAIR_B, axis=0, out=qb, mode="clip")
+        qa *= qb
+        mm(self._r10, qa, out=self._R9b)
+        self._A_chain[...] = self._R9b_v
+        if self.T:
+            if translations is None:
+                translations = self.in_t[:, :, self._in_t_roots].transpose(1, 0, 2)
+            self._A_t[...] = translations
+        np.dot(self._A2, self._big_b, out=self._prod)
+        self._rows.take(self._src, axis=0, out=self._mm_rows, mode="clip")  # into model_matrices, in order
+        return self.model_matrices
