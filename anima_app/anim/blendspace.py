@@ -155,60 +155,69 @@ class Blend2DDirectional:
         """A function ``ev(p)`` writing the weights of ``p`` (N, 2) into ``out`` (N, P), any
         strides (for example a slice of a bigger table), and |p| into ``r_out`` (N,).
 
-        All buffers and views are made here, once; a call is about twenty numpy calls.
+        All buffers and views are made here, once; a call is about twenty numpy calls. The
+        work is laid out characters-last (features, N): every elementwise call and every
+        minimum / maximum / sum over children then runs along long contiguous rows (a
+        reduction over a short trailing axis costs several times more).
         """
         Q = self._Q
         c = self.center
         others = self.others
         F = 2 * Q + 2
-        f = np.zeros((N, F))
-        f[:, 2 * Q + 1] = 1.0
-        theta, abs_theta, r = f[:, :Q], f[:, Q : 2 * Q], f[:, 2 * Q]
-        dc = np.empty((N, 2 * Q))
-        dc_dot, dc_cross = dc[:, :Q], dc[:, Q:]
+        f = np.zeros((F, N))
+        f[2 * Q + 1] = 1.0
+        theta, abs_theta, r = f[:Q], f[Q : 2 * Q], f[2 * Q]
+        DT = np.ascontiguousarray(self._D.T)  # (2Q, 2)
+        dc = np.empty((2 * Q, N))
+        dc_dot, dc_cross = dc[:Q], dc[Q:]
+        pT = np.empty((2, N))
         n_pairs = max(len(self._pairs), 1)
         K = self._K.copy()
         K[2 * Q + 1] -= EPS  # influences below EPS are zero: folded into the constant term
-        lin = np.empty((N, n_pairs))
-        lin3 = lin.reshape(N, max(Q - 1, 1), Q)
-        g = np.empty((N, Q))
-        m4 = self._m / 4.0
-        center = out[:, c]
+        KT = np.ascontiguousarray(K.T)  # (pairs, F)
+        lin = np.empty((n_pairs, N))
+        lin3 = lin.reshape(max(Q - 1, 1), Q, N)
+        g = np.empty((Q, N))
+        m4 = (self._m / 4.0)[:, None]
+        m = self._m[:, None]
+        wT = np.empty((self.P, N))
+        center = wT[c]
         tail = bool(np.all(others == np.arange(c + 1, c + 1 + Q))) if c == 0 else False
-        h = out[:, 1:] if tail else np.empty((N, Q))
-        ssum = np.empty((N, 1))
-        D = self._D
+        h = wT[1:] if tail else np.empty((Q, N))
+        ssum = np.empty(N)
         has_pairs = bool(self._pairs)
         mul, add, div, mn, mx = np.multiply, np.add, np.divide, np.minimum, np.maximum
-        mn_red, mx_red, add_red = np.minimum.reduce, np.maximum.reduce, np.add.reduce
+        mx_red, add_red = np.maximum.reduce, np.add.reduce
         one_eps = 1.0 - EPS
-        r_b = r[:, None]
+        outT = out.T
 
         def ev(p: np.ndarray) -> np.ndarray:
-            np.matmul(p, D, out=dc)
+            pT[...] = p.T
+            np.matmul(DT, pT, out=dc)
             np.arctan2(dc_cross, dc_dot, out=theta)
             np.absolute(theta, out=abs_theta)
-            np.hypot(p[:, 0], p[:, 1], out=r)
+            np.hypot(pT[0], pT[1], out=r)
             # influence of child i against the origin child: 4 r / (|p_i| (theta_i^2 + 4))
             mul(theta, theta, out=g)
             mul(g, m4, out=g)
-            add(g, self._m, out=g)
-            div(r_b, g, out=g)
-            mx_red(g, axis=1, out=center)
+            add(g, m, out=g)
+            div(r, g, out=g)
+            mx_red(g, axis=0, out=center)
             np.subtract(one_eps, center, out=center)  # the origin child's: 1 - max_i g_i
             mx(center, 0.0, out=center)
             if has_pairs:
-                np.matmul(f, K, out=lin)
-                mn_red(lin3, axis=1, out=h)
-                mn(h, g, out=h)
+                np.matmul(KT, f, out=lin)
+                mn(lin3[0], g, out=h)
+                for k in range(1, Q - 1):
+                    mn(h, lin3[k], out=h)
             else:
                 h[...] = g
             mn(h, one_eps, out=h)
             mx(h, 0.0, out=h)
             if not tail:
-                out[:, others] = h
-            add_red(out, axis=1, keepdims=True, out=ssum)
-            div(out, ssum, out=out)
+                wT[others] = h
+            add_red(wT, axis=0, out=ssum)
+            div(wT, ssum, out=outT)
             if r_out is not None:
                 r_out[...] = r
             return out
