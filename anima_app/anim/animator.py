@@ -43,6 +43,7 @@ from .local_to_model import LocalToModelJob
 from .pose import Pose
 
 VECTOR_SM_FROM = 32  # characters: from here the state machine runs vectorised (see docs/performance.md)
+SAMPLE_CHUNK = 64  # samples gathered and evaluated per block (see _sample)
 LEAN_UNTIL = 8  # characters: below this the frame runs in anim.lean (Python control, fused sampling)
 SPEED_EPS = 1e-4  # m/s added to both speeds of a speed-matched rate (rate 1 when standing)
 _OP_CODE = {"greater": 0, "less": 1, "true": 2, "set": 2, "false": 3}
@@ -887,9 +888,14 @@ class AnimatorGroup:
         np.power(x[:, None], self._pw_exp, out=pw)  # 1, s, s^2, s^3
         pw *= w[:, None]
         C = self.bank.n_cols
-        g = self.bank.coef.take(row, axis=0, out=self._work("g", M, (4, C)), mode="clip")
         Y = self._work("Y", M, (C,))
-        np.matmul(pw[:, None, :], g, out=Y[:, None, :])
+        coef = self.bank.coef
+        ch = SAMPLE_CHUNK
+        g = self._work("g", min(M, ch), (4, C))
+        for a in range(0, M, ch):  # in blocks, so that the gathered rows are still in cache when used
+            b = min(a + ch, M)
+            coef.take(row[a:b], axis=0, out=g[: b - a], mode="clip")
+            np.matmul(pw[a:b, None, :], g[: b - a], out=Y[a:b, None, :])
         return Y
 
     def _weigh(self, Y: np.ndarray, q: np.ndarray, w: np.ndarray) -> None:

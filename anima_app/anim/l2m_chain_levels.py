@@ -56,12 +56,15 @@ class RigidChainLevels(RigidChain):
         self._qm = np.zeros((4, Cn, n))
         self._lv = []
         dmax = int(d.max(initial=0)) if Cn else 0
-        for lvl in range(int(d[0]) + 1 if Cn else 1, dmax + 1):
-            a, b = int(np.searchsorted(d, lvl)), int(np.searchsorted(d, lvl, "right"))
-            if b == a:
-                continue
+        bounds = [(int(np.searchsorted(d, lvl)), int(np.searchsorted(d, lvl, "right")))
+                  for lvl in range(int(d[0]) + 1 if Cn else 1, dmax + 1)]
+        bounds = [(a, b) for a, b in bounds if b > a]
+        widest = max((b - a for a, b in bounds), default=0)
+        g_buf, o_buf = np.empty(4 * widest * n), np.empty(16 * widest * n)  # shared: stay in cache
+        for a, b in bounds:
             nl = b - a
-            self._lv.append((par[a:b].copy(), np.empty((4, nl, n)), np.empty((4, 4, nl, n)),
+            self._lv.append((par[a:b].copy(), g_buf[: 4 * nl * n].reshape(4, nl, n),
+                             o_buf[: 16 * nl * n].reshape(4, 4, nl, n),
                              self._ql[None, :, a:b], self._qm[:, a:b].reshape(4, nl * n)))
         self._qmf = self._qm.reshape(4, Cn * n)
         self._qa = np.empty((10, Cn * n))
