@@ -30,10 +30,16 @@ Schedules, all exact to rounding (the same products, possibly associated differe
   the moving joints and their ancestors only, then every static subtree and every model
   translation in one constant matrix product (``anim.l2m_chain``). Fewest calls of all.
 
-``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``)
-"rigid-chain" below ``AUTO_CHAIN_UNTIL`` characters when the varying joints are given,
-else "rigid" below ``AUTO_LEVELS_FROM`` characters, and "rigid-levels" from there; otherwise
-"doubling" and "levels" likewise (measured crossovers, see docs/performance.md).
+- ``"rigid-chain-levels"`` (the same inputs): the same split laid out for many characters:
+  the chain composed level by level, one BLAS product of all characters' chain rotation
+  rows with the constant map, one gather of 4-wide rows into ``model_matrices``
+  (``anim.l2m_chain_levels``).
+
+``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``) when the
+varying joints are given (translations on roots only), "rigid-chain" below
+``AUTO_CHAIN_UNTIL`` characters and "rigid-chain-levels" from there; else "rigid" below
+``AUTO_LEVELS_FROM`` characters and "rigid-levels" from there; otherwise "doubling" and
+"levels" likewise (measured crossovers, see docs/performance.md).
 
 Local rotations must be unit quaternions: rotation blocks are built as one matrix product of
 the quaternion outer product q q^T with a constant map, using x^2 + y^2 + z^2 + w^2 = 1.
@@ -48,7 +54,7 @@ from .l2m_chain_levels import RigidChainLevels
 from .skeleton import Skeleton
 
 AUTO_LEVELS_FROM = 24
-AUTO_CHAIN_UNTIL = 8  # rigid-chain below this many characters (its constant map grows with n)
+AUTO_CHAIN_UNTIL = 8  # rigid-chain below this many characters, rigid-chain-levels from there
 
 
 def _quat_outer_to_matrix() -> np.ndarray:
