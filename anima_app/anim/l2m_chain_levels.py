@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .l2m_chain import _PAIR_A, _PAIR_B, RigidChain
+from .l2m_chain import RigidChain
 
 
 class RigidChainLevels(RigidChain):
@@ -68,7 +68,6 @@ class RigidChainLevels(RigidChain):
                              self._ql[None, :, a:b], self._qm[:, a:b].reshape(4, nl * n)))
         self._qmf = self._qm.reshape(4, Cn * n)
         self._qa = np.empty((10, Cn * n))
-        self._qb = np.empty((10, Cn * n))
         self._r10 = qq10_to_r9
         self._R9b = np.empty((9, Cn * n))
         self._R9b_v = self._R9b.reshape(3, 3, Cn, n).transpose(3, 0, 1, 2)  # (n, 3, 3, Cn) view
@@ -108,10 +107,13 @@ class RigidChainLevels(RigidChain):
             qm.take(par, axis=1, out=g, mode="clip")
             mul(g[:, None], ql_lv, out=outer)
             mm(H, outer.reshape(16, -1), out=qm_out)
-        qmf, qa, qb = self._qmf, self._qa, self._qb
-        qmf.take(_PAIR_A, axis=0, out=qa, mode="clip")
-        qmf.take(_PAIR_B, axis=0, out=qb, mode="clip")
-        qa *= qb
+        # the 10 products q_a q_b (a <= b, the order of local_to_model's _PAIR_A/_PAIR_B and
+        # of QQ10_TO_R9), four multiplies straight into one buffer
+        q, qa = self._qmf, self._qa
+        mul(q, q, out=qa[0:4])
+        mul(q[0], q[1:4], out=qa[4:7])
+        mul(q[1], q[2:4], out=qa[7:9])
+        mul(q[2], q[3], out=qa[9])
         mm(self._r10, qa, out=self._R9b)
         self._A_chain[...] = self._R9b_v
         if self.T:
