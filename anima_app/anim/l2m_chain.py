@@ -45,6 +45,8 @@ def chain_eligible(skeleton: Skeleton, varying_translations) -> bool:
 class RigidChain:
     """The "rigid-chain" schedule for ``n`` characters; see the module docstring."""
 
+    _DOUBLING = True  # build the doubling schedule's buffers (a subclass composing otherwise: False)
+
     def __init__(self, skeleton: Skeleton, n: int, varying_rotations, varying_translations, in_q, in_t,
                  model_matrices, hamilton, qq_to_r9, doubling_steps):
         J = skeleton.num_joints
@@ -103,23 +105,23 @@ class RigidChain:
         # paths): vec(q[:, p] q^T)[(a, b), x] = q[a, p(x)] * q[b, x] times a (16, 16) map that
         # writes the Hamilton product four times over, so that the output already is the
         # "q[b, x] for every a" operand of the next step.
-        steps = doubling_steps(p, depth)
         self._h16 = np.ascontiguousarray(np.tile(hamilton, (4, 1)))
-        ib_in = np.ascontiguousarray(np.broadcast_to(pos_in[None, :, :], (4, 4, X)).reshape(-1))
-        self._steps = []
-        for k, ps in enumerate(steps):
-            pos = pos_in if k == 0 else pos_cm
-            self._steps.append(np.ascontiguousarray(np.broadcast_to(pos[:, None, ps], (4, 4, X)).reshape(-1)))
-        pos = pos_in if not steps else pos_cm
-        self._ib_in = ib_in
-        self._fin = np.ascontiguousarray(np.broadcast_to(pos[:, None, :], (4, 4, X)).reshape(-1))
         self._direct_t = self.direct_q.transpose(1, 0, 2)  # (4, n, R) view, for gathering from in_q
-        self._q16a = np.zeros(16 * X)
-        self._q16b = np.zeros(16 * X)
-        self._ga = np.empty(16 * X)
-        self._gb = np.empty(16 * X)
         self._r16 = qq_to_r9
-        self._R9 = np.empty((9, X))
+        if self._DOUBLING:
+            steps = doubling_steps(p, depth)
+            self._ib_in = np.ascontiguousarray(np.broadcast_to(pos_in[None, :, :], (4, 4, X)).reshape(-1))
+            self._steps = []
+            for k, ps in enumerate(steps):
+                pos = pos_in if k == 0 else pos_cm
+                self._steps.append(np.ascontiguousarray(np.broadcast_to(pos[:, None, ps], (4, 4, X)).reshape(-1)))
+            pos = pos_in if not steps else pos_cm
+            self._fin = np.ascontiguousarray(np.broadcast_to(pos[:, None, :], (4, 4, X)).reshape(-1))
+            self._q16a = np.zeros(16 * X)
+            self._q16b = np.zeros(16 * X)
+            self._ga = np.empty(16 * X)
+            self._gb = np.empty(16 * X)
+            self._R9 = np.empty((9, X))
         K = 3 * C1
         self.K, self.T = K, T
         # root translations go to R9[(i, 0), zero column]: flat indices (n, 3, T) and sources
@@ -129,10 +131,11 @@ class RigidChain:
         self._t_src_idx = (np.arange(3)[None, :, None] * (n * J) + np.arange(n)[:, None, None] * J
                            + vt[None, None, :]).reshape(-1)
         self._t_all = in_t.reshape(-1)
-        self._A = np.zeros((n, 3, K))
-        self._A_R = self._A.reshape(n, 3, 3, C1)
-        self._R9_nc = self._R9.reshape(3, 3, n, C1).transpose(2, 0, 1, 3)  # (n, 3, 3, C1) view
-        self._R9_flat3 = self._R9.reshape(3, K) if n == 1 else None
+        if self._DOUBLING:
+            self._A = np.zeros((n, 3, K))
+            self._A_R = self._A.reshape(n, 3, 3, C1)
+            self._R9_nc = self._R9.reshape(3, 3, n, C1).transpose(2, 0, 1, 3)  # (n, 3, 3, C1) view
+            self._R9_flat3 = self._R9.reshape(3, K) if n == 1 else None
         # the product's rows of 4 (plus one constant [0, 0, 0, 1] row), gathered into
         # ``model_matrices`` in its order: a take of 32-byte rows, several times faster
         # than a strided transposing assignment

@@ -33,6 +33,8 @@ from .l2m_chain import RigidChain
 class RigidChainLevels(RigidChain):
     """The "rigid-chain-levels" schedule for ``n`` characters; see the module docstring."""
 
+    _DOUBLING = False
+
     def __init__(self, skeleton, n, varying_rotations, varying_translations, in_q, in_t, model_matrices,
                  hamilton, qq10_to_r9, qq_to_r9, doubling_steps):
         super().__init__(skeleton, n, varying_rotations, varying_translations, in_q, in_t, model_matrices,
