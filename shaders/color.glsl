@@ -4,9 +4,14 @@
 
 vec3 linear_to_srgb(vec3 c) {
     c = clamp(c, 0.0, 1.0);
-    vec3 lo = c * 12.92;
-    vec3 hi = 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055;
-    return mix(hi, lo, vec3(lessThanEqual(c, vec3(0.0031308))));
+    // a fit of the sRGB curve from three square roots instead of a pow (a software
+    // rasteriser pays for a pow's log and exp on every pixel), with the exact linear toe:
+    // within 0.25/255 of the exact curve everywhere
+    vec3 s1 = sqrt(c);
+    vec3 s2 = sqrt(s1);
+    vec3 s3 = sqrt(s2);
+    vec3 hi = 0.662002687 * s1 + 0.684122060 * s2 - 0.323583601 * s3 - 0.0225411470 * c;
+    return mix(hi, c * 12.92, vec3(lessThanEqual(c, vec3(0.0031308))));
 }
 
 // Hue-preserving highlight shoulder: values below KNEE pass unchanged; above it the

@@ -174,7 +174,9 @@ def test_walking_character_keeps_its_feet_contact_shadow(gl_ctx):
 
 def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_result(gl_ctx):
     """Three townsfolk, one 20 m away (outside the near cascade): the near cascade draws only
-    the two that reach it, and both atlases still equal a full copy with all drawn."""
+    the two that reach it and equals a full copy with all drawn; the whole-scene cascade draws
+    only the far one (the near two's shadows fall wholly where cascade 0 is sampled), and the
+    lit image is the same as with every character drawn into both cascades."""
     from anima_app.anim.skinning import pose_model
     from anima_app.assets.gltf import load_gltf
     from anima_app.commands.shot_character import ground_plane
@@ -208,11 +210,25 @@ def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_re
             sa._cascade = 0
             assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, False]   # near cascade: 2
             sa._cascade = 1
-            assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, True]    # the whole scene
-            assert np.array_equal(_depth(sa.texture), _depth(b.renderer.shadows.texture)), f"frame {k}"
-            assert np.array_equal(img_a, img_b)
+            assert sa.instances_in_cascade(fa[0]).tolist() == [False, False, True]  # the whole scene
+            da, db = _depth(sa.texture), _depth(b.renderer.shadows.texture)
+            n = da.shape[0]
+            assert np.array_equal(da[:, :n], db[:, :n]), f"frame {k}: near cascade"
+            assert not np.array_equal(da[:, n:], db[:, n:]), "the near two are not in cascade 1"
+            assert np.array_equal(img_a, img_b), f"frame {k}: the lit image changed"
         assert sa.full_copies == 1
         for c in chars:
             c.release()
         for g in grounds:
             g.release()
+
+
+def test_the_cascade_hand_over_band_matches_the_shader():
+    """ShadowMaps leaves casters out of cascade 1 by shadows.glsl's hand-over band: one value."""
+    import re
+
+    from anima_app.render import shadow
+
+    src = (ROOT / "shaders" / "shadows.glsl").read_text()
+    m = re.search(r"const float CASCADE_BLEND = ([0-9.]+);", src)
+    assert m and float(m.group(1)) == shadow.CASCADE_BLEND

@@ -57,6 +57,9 @@ class ShadowSettings:
             raise ValueError("near_split must be > 0")
 
 
+CASCADE_BLEND = 0.08   # shadows.glsl's hand-over band (uv of cascade 0) from cascade 0 to 1
+
+
 def light_basis(direction) -> np.ndarray:
     """Rotation (4x4) from world to light space: the light looks down its -Z along ``direction``."""
     f = np.asarray(direction, dtype=np.float64)
@@ -143,6 +146,7 @@ class ShadowMaps:
         self._reach: list[np.ndarray] | None = None  # per cascade: which caster spheres reach it
         self._slices: dict[int, slice] = {}          # id(caster) -> its spheres in _reach
         self._cascade = 0                            # the cascade being drawn
+        self.skip_covered = True   # leave casters whose shadow lies wholly in cascade 0 out of cascade 1
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -245,7 +249,7 @@ class ShadowMaps:
         viewport) that hold the casters' depth: the light-space squares around their bounding
         spheres, widened by ``caster_pad`` and 2 texels, overlapping ones merged. ``None`` when
         a caster has no bounds."""
-        spheres = []
+        spheres, culls = [], []
         self._reach, self._slices = None, {}
         k = 0
         for d in casters:
@@ -257,6 +261,7 @@ class ShadowMaps:
             if not (np.isfinite(c).all() and np.isfinite(r).all()) or c.shape[0] != r.shape[0]:
                 return None
             spheres.append((c, r))
+            culls.append(np.full(c.shape[0], bool(getattr(d, "culls_by_cascade", False))))
             self._slices[id(d)] = slice(k, k + c.shape[0])
             k += c.shape[0]
         if not spheres:
@@ -273,6 +278,17 @@ class ShadowMaps:
             hi = np.ceil((uv + half) * n).astype(np.int64) + 2
             lo, hi = np.clip(lo, 0, n), np.clip(hi, 0, n)
             keep = (hi > lo).all(axis=1)
+            if cascade.index == 1:
+                # A caster's shadow falls along the light: at its own light-space x, y. Where
+                # that square lies wholly inside cascade 0, clear of the hand-over band (and
+                # of the lookups' normal offset), every fragment it can shadow samples
+                # cascade 0 (shadows.glsl), so cascade 1 need not draw it: the lit image is
+                # the same, texel for texel.
+                if self.skip_covered:
+                    keep &= ~(np.concatenate(culls) & inner0)
+            else:
+                margin = CASCADE_BLEND + (2.0 + 2.0 * self.settings.normal_offset) / n
+                inner0 = ((uv - half) >= margin).all(axis=1) & ((uv + half) <= 1.0 - margin).all(axis=1)
             reach.append(keep)
             out.append(_merge_rects(np.concatenate([lo[keep], hi[keep]], axis=1)))
         self._reach = reach

@@ -335,6 +335,7 @@ class CharacterFrame:
     """The skinned characters of one frame, a :class:`DynamicDrawable` for ``FrameView.characters``."""
 
     casts_shadow = True
+    culls_by_cascade = True   # draw_shadow draws only shadows.instances_in_cascade(self)
 
     def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True,
                  bounds: tuple[np.ndarray, np.ndarray] | None = None):
