@@ -300,3 +300,69 @@ def test_instances_outside_the_view_are_culled_from_the_lit_pass_only(gl_ctx, co
     assert cr.frame(views)[0].batches[0].runs[0].count == 3          # no camera: no culling
     cr.release()
     r.release()
+
+
+@pytest.mark.parametrize("name", ["cowboy", "townswoman"])
+def test_levels_of_detail_move_no_vertex_further_than_their_cube(name, chars):
+    """Each level has fewer triangles than the one before, draws only vertices of the mesh,
+    and every triangle of a level is a triangle of the full mesh with each corner moved to a
+    vertex less than the cube's diagonal away (rest pose) in the same primitive."""
+    from anima_app.render.skinned import lod_representatives
+
+    model = load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")
+    gpu = chars["lbs"].upload(model)
+    pts = gpu._rest_points
+    prim = np.zeros(pts.shape[0], int)
+    for k, (v0, v1) in enumerate(gpu.vertex_ranges):
+        prim[v0:v1] = k
+    counts = [gpu.triangle_count]
+    for level, cell in enumerate(gpu.lod_cells, start=1):
+        rep = lod_representatives(pts, gpu.vertex_ranges, cell)
+        assert np.all(prim[rep] == prim)
+        assert np.linalg.norm(pts[rep] - pts, axis=1).max() < np.sqrt(3.0) * cell
+        ibo, groups, count = gpu.lod(level)
+        idx = np.frombuffer(ibo.read(), np.uint32)[:count].astype(int).reshape(-1, 3)
+        assert np.all(rep[idx] == idx), "a level draws only vertices that stand for their cube"
+        assert (idx[:, 0] != idx[:, 1]).all() and (idx[:, 1] != idx[:, 2]).all() and (idx[:, 0] != idx[:, 2]).all()
+        assert sum(g.count for g in groups) == count
+        counts.append(idx.shape[0])
+    assert all(a > b for a, b in zip(counts, counts[1:])), counts
+    assert counts[2] < 0.5 * counts[0]   # level 2 (a 32nd of the height) halves the triangles at least
+
+
+def test_far_instances_and_the_whole_scene_cascade_use_coarser_levels(gl_ctx, cowboy):
+    """Lit pass: an instance 40 m away is drawn at a coarser level than one 3 m away; the
+    image with levels of detail differs from the full meshes' only in a few edge pixels."""
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.camera import CameraView
+    from anima_app.render.frame import Environment, FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    joints = _posed(cowboy, "Walk")
+    places = ((0.0, 0.0), (-3.0, -35.0), (4.0, -40.0))
+    views = [View(world_matrix(20.0, (x, 0.0, z)), joints, cowboy) for x, z in places]
+    cam = CameraView.look([0, 1.6, 3.0], [0, 1.0, -10.0], fov_y_deg=50, aspect=2.0, near=0.1, far=300)
+    size = (320, 160)
+    with HeadlessRenderer(size, 0, ctx=gl_ctx) as hr:
+        g = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+        cr = CharacterRenderer(hr.renderer)
+        frame = cr.frame(views, camera=cam, pixel_height=size[1])
+        levels = {run.row: run.lod for run in frame[0].batches[0].runs for _ in range(run.count)}
+        runs = frame[0].batches[0].runs
+        assert runs[0].lod == 0 and runs[0].count == 1          # the near one: full mesh
+        assert runs[-1].lod >= 2, levels                         # the far ones: coarser
+        env = Environment()
+        img = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0, characters=frame))
+        gpu = frame[0].batches[0].gpu
+        c1, c2 = gpu.lod_cells[:2]   # the coarsest level whose cube fits the texel / pixel size
+        assert gpu.lod_level(np.array([1.0, 1.0, 1.0, 2.0]),
+                             np.array([0.99 * c1, 1.01 * c1, 1.01 * c2, 1.01 * c2])).tolist() \
+            == [0, 1, 2, 1]   # (a twice larger instance has twice larger cubes)
+        cr.lod = False
+        full = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0,
+                                   characters=cr.frame(views, camera=cam, pixel_height=size[1])))
+        cr.release()
+        g.release()
+    diff = np.abs(img.astype(int) - full.astype(int)).max(axis=2)
+    assert (diff > 0).any(), "the far instances should be drawn with fewer triangles"
+    assert (diff > 40).mean() < 0.002, "levels of detail should change only a few edge pixels"

@@ -91,14 +91,16 @@ class CharacterDrawer:
         self._skinned = None
         self._capsule = None
 
-    def drawables(self, session, alpha: float) -> list:
+    def drawables(self, session, alpha: float, camera=None, pixel_height: int | None = None) -> list:
+        """With the frame's ``camera`` (and the target's ``pixel_height``), characters out of
+        view are left out of the lit pass and far ones drawn at a coarser level of detail."""
         views = session.character_views(alpha)
         if views:
             if self._skinned is None:
                 from ..render.skinned import CharacterRenderer
 
                 self._skinned = CharacterRenderer(self.renderer)
-            return self._skinned.frame(views)
+            return self._skinned.frame(views, camera=camera, pixel_height=pixel_height)
         from ..game.camera import FIRST_PERSON
         from ..render.renderer import MeshInstance
 

@@ -238,7 +238,7 @@ class GameApp:
             pose = self.session.camera_pose(alpha)
             near, far = clip_planes(pose.eye, self.scene.bounds)
             cam = pose.view(target.aspect, near, far)
-            kw = {"characters": self.drawer.drawables(self.session, alpha)}
+            kw = {"characters": self.drawer.drawables(self.session, alpha, cam, target.size[1])}
             if self.debug_on:
                 lines = self._debug_lines()
                 if lines is not None:

@@ -270,6 +270,7 @@ class ShadowMaps:
         radii = np.concatenate([r for _, r in spheres]) * (1.0 + self.settings.caster_pad)
         n = self.settings.size
         out, reach = [], []
+        inner0 = np.zeros(centres.shape[0], bool)   # wholly inside cascade 0 (set by cascade 0)
         for cascade in self.cascades:
             vp = cascade.light_vp
             uv = (centres @ vp[:2, :3].T + vp[:2, 3]) * 0.5 + 0.5            # ortho: w == 1
@@ -302,6 +303,11 @@ class ShadowMaps:
         if self._reach is None or sl is None:
             return None
         return self._reach[self._cascade][sl]
+
+    def cascade_texel_ws(self) -> float:
+        """World size of one texel of the cascade being drawn (casters pick their level of
+        detail by it)."""
+        return float(self.cascades[self._cascade].texel_ws)
 
     def _render_dynamic(self, casters) -> None:
         ctx = self.ctx

@@ -47,6 +47,7 @@ uploads only the palettes (kilobytes instead of megabytes).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import moderngl
@@ -61,6 +62,10 @@ VERTEX_ATTRS = ("in_position", "in_normal", "in_color", "in_uv", "in_joints", "i
 PALETTE_UNIT = 3
 TEXTURE_UNIT = 4
 HIDDEN_WEIGHT = 0.5   # a vertex whose weight on hidden joints exceeds this is left out
+# levels of detail: level k merges the vertices in each cube of (the rest pose's largest
+# extent / LOD_DIVISIONS[k - 1]) into one; an instance is drawn at the coarsest level whose
+# cube is no larger than a texel of the shadow cascade, or a pixel of the lit pass, there
+LOD_DIVISIONS = (64, 32, 16)
 _GL_SRGB8_ALPHA8 = 0x8C43
 
 
@@ -219,7 +224,13 @@ class SkinnedModel:
         self._hidden: dict[tuple, tuple[moderngl.Buffer | None, list[DrawGroup]]] = {}
         sk = model.skeleton
         self.joint_count = len(sk.names)
+        self._rest_points: np.ndarray | None = None
         self.reach = self._reach()
+        self._lods: dict[int, tuple[moderngl.Buffer | None, list[DrawGroup], int]] = {}
+        ext = self._rest_points.max(axis=0) - self._rest_points.min(axis=0) if self._rest_points is not None \
+            else np.zeros(3)
+        # model units; none without a rest pose (nothing to merge)
+        self.lod_cells = [float(ext.max()) / d for d in LOD_DIVISIONS] if float(ext.max()) > 0 else []
 
     def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World-space spheres (centres (N, 3), radii (N,)) holding each posed instance: the
@@ -238,6 +249,7 @@ class SkinnedModel:
             return 0.0
         rest = pose_model(self.model, None, 0.0)
         pts = np.concatenate([posed_positions(self.model, p, rest) for p in self.primitives])
+        self._rest_points = pts   # (V, 3) in vertex-buffer order (the levels of detail use them)
         jp = rest[self.entry_joint, :3, 3]
         best = np.full(pts.shape[0], np.inf)
         for k in range(0, jp.shape[0], 16):   # at upload: bounded memory, not per frame
@@ -245,10 +257,39 @@ class SkinnedModel:
             best = np.minimum(best, d)
         return float(best.max()) * 1.05
 
-    def _grouped(self, keep) -> tuple[list[DrawGroup], np.ndarray]:
+    def lod(self, level: int) -> tuple[moderngl.Buffer | None, list[DrawGroup], int]:
+        """Index buffer, draw groups and index count of level of detail ``level`` (>= 1),
+        made on first use: in each primitive, the vertices in one cube of
+        ``lod_cells[level - 1]`` (rest pose) become the one nearest their mean; triangles
+        that collapse or repeat are dropped. Every vertex moves by less than the cube's
+        diagonal; the vertex buffer is the same."""
+        hit = self._lods.get(level)
+        if hit is not None:
+            return hit
+        rep = lod_representatives(self._rest_points, self.vertex_ranges, self.lod_cells[level - 1])
+        tris = []
+        for t in self._tris:
+            r = rep[t]
+            r = r[(r[:, 0] != r[:, 1]) & (r[:, 1] != r[:, 2]) & (r[:, 0] != r[:, 2])]
+            _, first = np.unique(np.sort(r, axis=1), axis=0, return_index=True)
+            tris.append(r[np.sort(first)])   # one of each, in its own winding
+        groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris], tris)
+        ibo = self._owner.ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
+        hit = self._lods[level] = (ibo, groups, int(order.size))
+        return hit
+
+    def lod_level(self, scale: np.ndarray, size_ws: np.ndarray) -> np.ndarray:
+        """Per instance, the coarsest level whose cube (times the instance's ``scale``) is no
+        larger than ``size_ws`` (a texel or a pixel there, world units); 0: the full mesh."""
+        level = np.zeros(np.shape(scale), np.intp)
+        for k, cell in enumerate(self.lod_cells, start=1):
+            level[cell * np.asarray(scale) <= size_ws] = k
+        return level
+
+    def _grouped(self, keep, tris=None) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array)."""
         by_key: dict[tuple, list[np.ndarray]] = {}
-        for t, key, k in zip(self._tris, self._tri_keys, keep):
+        for t, key, k in zip(self._tris if tris is None else tris, self._tri_keys, keep):
             if k.any():
                 by_key.setdefault(key, []).append(t[k])
         groups, parts, first = [], [], 0
@@ -301,12 +342,34 @@ class SkinnedModel:
             if ibo is not None:
                 ibo.release()
         self._hidden.clear()
+        for ibo, _, _ in self._lods.values():
+            if ibo is not None:
+                ibo.release()
+        self._lods.clear()
         for t in self.textures.values():
             t.release()
         for b in (self.vbo, self.ibo):
             if b is not None:
                 b.release()
         self.vbo = self.ibo = None
+
+
+def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
+    """For every vertex, the vertex that stands for it at cube size ``cell``: in each
+    primitive (``ranges``: its [v0, v1) in ``points``) and each cube of the grid, the vertex
+    nearest the mean of the cube's vertices."""
+    prim = np.zeros(points.shape[0], np.int64)
+    for k, (v0, v1) in enumerate(ranges):
+        prim[v0:v1] = k
+    key = np.column_stack((prim, np.floor(points / cell).astype(np.int64)))
+    _, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    count = np.bincount(inv)
+    mean = np.stack([np.bincount(inv, points[:, d]) for d in range(3)], axis=1) / count[:, None]
+    dist = np.linalg.norm(points - mean[inv], axis=1)
+    order = np.lexsort((dist, inv))
+    starts = np.concatenate(([0], np.flatnonzero(np.diff(inv[order])) + 1))
+    return order[starts][inv]
 
 
 def _size(fmt: str) -> int:
@@ -321,6 +384,7 @@ class _Run:
     row: int
     count: int
     hidden: tuple[int, ...]
+    lod: int = 0   # level of detail (0: the full mesh)
 
 
 @dataclass
@@ -329,6 +393,7 @@ class _Batch:
     row: int
     count: int
     runs: list[_Run]
+    scale: np.ndarray | None = None   # (count,) each instance's largest axis scale
 
 
 class CharacterFrame:
@@ -360,18 +425,23 @@ class CharacterFrame:
         o.bind_palette(prog)
         pick = getattr(shadows, "instances_in_cascade", None)
         mask = pick(self) if pick is not None else None
+        texel = getattr(shadows, "cascade_texel_ws", None)
+        texel = texel() if texel is not None and o.lod else None
         for b in self.batches:
             if b.gpu.ibo is None:
                 continue
-            if mask is None:
-                runs = [(0, b.count)]
-            else:
-                m = np.concatenate(([False], mask[b.row:b.row + b.count], [False]))
+            reach = np.ones(b.count, bool) if mask is None else mask[b.row:b.row + b.count]
+            level = b.gpu.lod_level(b.scale, texel) if texel is not None and b.scale is not None \
+                else np.zeros(b.count, np.intp)
+            for lv in np.unique(level[reach]).tolist():
+                ibo, count = (b.gpu.ibo, b.gpu.shadow_count) if lv == 0 else b.gpu.lod(lv)[::2]
+                if ibo is None:
+                    continue
+                m = np.concatenate(([False], reach & (level == lv), [False]))
                 edges = np.flatnonzero(m[1:] != m[:-1])
-                runs = [(int(a), int(e - a)) for a, e in zip(edges[::2], edges[1::2])]
-            for start, count in runs:
-                prog["u_row_base"].value = b.row + start
-                b.gpu.vao(prog).render(moderngl.TRIANGLES, vertices=b.gpu.shadow_count, instances=count)
+                for start, end in zip(edges[::2].tolist(), edges[1::2].tolist()):
+                    prog["u_row_base"].value = b.row + start
+                    b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=count, instances=end - start)
 
     def draw_color(self, pass_ctx) -> None:
         o = self.owner
@@ -382,6 +452,8 @@ class CharacterFrame:
             for run in b.runs:
                 if run.hidden:
                     ibo, groups = b.gpu.hidden_draw(run.hidden)
+                elif run.lod:
+                    ibo, groups, _ = b.gpu.lod(run.lod)
                 else:
                     ibo, groups = b.gpu.ibo, b.gpu.groups
                 if ibo is None:
@@ -420,6 +492,7 @@ class CharacterRenderer:
         self.ctx: moderngl.Context = renderer.ctx
         self.shaders = renderer.shaders
         self.skinning = skinning
+        self.lod = True   # draw far instances and shadows at coarser levels of detail (SkinnedModel.lod)
         self._defines = {"SKIN_DQS": 1} if skinning == "dqs" else {}
         self.shadow_program = self.shaders.program("skinned_shadow.vert", "shadow.frag", defines=self._defines)
         self._models: dict[int, SkinnedModel] = {}
@@ -474,11 +547,15 @@ class CharacterRenderer:
 
     # -- per frame -------------------------------------------------------------------------
 
-    def frame(self, views, casts_shadow: bool = True, camera=None) -> list[CharacterFrame]:
+    def frame(self, views, casts_shadow: bool = True, camera=None, pixel_height: int | None = None
+              ) -> list[CharacterFrame]:
         """Write all palettes of this frame (one texture write) and return the drawable.
 
         With ``camera`` (a ``CameraView``), instances whose bounding sphere lies outside its
-        view frustum are left out of the lit pass (they still cast shadows).
+        view frustum are left out of the lit pass (they still cast shadows). With the
+        target's ``pixel_height`` too, each is drawn at the coarsest level of detail whose
+        cube is no larger than a pixel at its nearest point (``SkinnedModel.lod``), unless
+        it has hidden joints. The shadow passes pick levels by their cascade's texel.
         """
         import time
 
@@ -509,16 +586,23 @@ class CharacterRenderer:
             # visible instances first: without hidden joints (one run), then one run per
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
-            order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i]))
+            scale = np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)
+            level = np.zeros(len(group), np.intp)
+            if self.lod and sph is not None and camera is not None and pixel_height:
+                near = np.maximum(np.linalg.norm(sph[0] - camera.eye, axis=1) - sph[1], camera.near)
+                pixel = 2.0 * near * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height)
+                level = gpu.lod_level(scale, pixel)
+                level[[bool(h) for h in hidden]] = 0
+            order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i], level[i]))
             if spheres is not None:
                 spheres.append((sph[0][order], sph[1][order]))   # sphere k: palette row k
             plans.append((gpu, world[order], joints[order], [hidden[i] for i in order],
-                          int(visible.sum()), rows))
+                          int(visible.sum()), rows, scale[order], level[order]))
             rows += len(group)
             width = max(width, 3 * gpu.palette_size)
         data = self._ensure_palette(rows, max(width, 3))
         batches = []
-        for gpu, world, joints, hidden, n_visible, row0 in plans:
+        for gpu, world, joints, hidden, n_visible, row0, scale, level in plans:
             n = world.shape[0]
             if gpu.palette_size:
                 pal = palettes_lbs(world, joints, gpu.entry_joint, gpu.entry_bind)
@@ -527,11 +611,11 @@ class CharacterRenderer:
                 data[row0:row0 + n, :3 * gpu.palette_size] = pal.reshape(n, 3 * gpu.palette_size, 4)
             runs: list[_Run] = []
             for i in range(n_visible):
-                if runs and runs[-1].hidden == hidden[i]:
+                if runs and runs[-1].hidden == hidden[i] and runs[-1].lod == level[i]:
                     runs[-1].count += 1
                 else:
-                    runs.append(_Run(row0 + i, 1, hidden[i]))
-            batches.append(_Batch(gpu, row0, n, runs))
+                    runs.append(_Run(row0 + i, 1, hidden[i], int(level[i])))
+            batches.append(_Batch(gpu, row0, n, runs, scale))
         self._palette.write(data[:rows].tobytes(), viewport=(0, 0, data.shape[1], rows))
         self.last_update_s = time.perf_counter() - t0
         bounds = None
