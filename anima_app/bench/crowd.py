@@ -79,6 +79,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", default="gpu", choices=("gpu", "cpu", "rigid"),
                         help="gpu: skinning in the vertex shader (default); cpu: numpy skinning + upload; "
                              "rigid: no animation, the posed meshes drawn as static ones (the baseline)")
+    parser.add_argument("--lod", action="store_true",
+                        help="draw far instances at coarser levels of detail, as the game does (off by default: "
+                             "full meshes, as in the Panda3D comparison)")
     parser.add_argument("--png", default=None, help="save the last frame of the largest crowd here")
 
 
@@ -258,7 +261,7 @@ def run(args: argparse.Namespace) -> dict:
     duration = clip.duration if clip is not None and clip.duration > 0 else 1.0
     env = Environment()
     figures: dict = {"character": str(path), "clip": clip.name if clip else None, "size": f"{size[0]}x{size[1]}",
-                     "shadows": bool(args.shadows), "mode": args.mode, "skinning": args.skinning,
+                     "shadows": bool(args.shadows), "lod": bool(args.lod), "mode": args.mode, "skinning": args.skinning,
                      "frames": args.frames}
     rows = []
     with HeadlessRenderer(size, samples) as hr:
@@ -266,6 +269,7 @@ def run(args: argparse.Namespace) -> dict:
         figures["samples"] = hr.target.samples or 1
         ground = hr.renderer.upload_static([ground_plane(250.0)])
         chars = CharacterRenderer(hr.renderer, args.skinning)
+        chars.lod = bool(args.lod)
         gpu_model = chars.upload(model)
         figures["vertices"] = gpu_model.vertex_count
         figures["triangles"] = gpu_model.triangle_count
@@ -294,7 +298,8 @@ def run(args: argparse.Namespace) -> dict:
                 if cpu is not None:
                     cpu.update(worlds, joints)
                     return [cpu]
-                return chars.frame([_View(worlds[i], joints[i], model) for i in range(n)], camera=camera)
+                return chars.frame([_View(worlds[i], joints[i], model) for i in range(n)], camera=camera,
+                                   pixel_height=size[1])
 
             def render(drawables, camera=camera):
                 fv = FrameView(camera=camera, environment=env, static=ground, ground_height=0.0,
