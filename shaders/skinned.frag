@@ -10,6 +10,8 @@ in vec3 v_pos_ws;
 in vec3 v_normal_ws;
 in vec3 v_color;
 in vec2 v_uv;
+in vec3 v_shadow0;
+in vec3 v_shadow1;
 
 #ifdef BASE_TEXTURE
 uniform sampler2D u_base_texture;
@@ -31,7 +33,13 @@ void main() {
 #ifdef BASE_TEXTURE
     albedo *= texture(u_base_texture, v_uv).rgb;
 #endif
-    vec3 c = shade_surface(albedo, n, v_pos_ws);
+#ifdef FLAT_NORMALS
+    vec3 sc0, sc1;   // the normal is the fragment's own: so are the lookup points
+    shadow_lookup_points(v_pos_ws, n, sc0, sc1);
+    vec3 c = shade_surface(albedo, n, sc0, sc1);
+#else
+    vec3 c = shade_surface(albedo, n, v_shadow0, v_shadow1);
+#endif
     c = apply_fog(c, length(to_eye));
     f_color = vec4(encode_output(c), 1.0);
 }

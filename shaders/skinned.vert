@@ -4,6 +4,9 @@
 // the scene) or, with transform feedback, captures the skinned vertices (tests).
 
 #include "skinning.glsl"
+#include "environment.glsl"
+#define SHADOW_VERTEX_STAGE
+#include "shadows.glsl"
 
 uniform mat4 u_view_proj;
 
@@ -18,6 +21,8 @@ out vec3 v_pos_ws;
 out vec3 v_normal_ws;
 out vec3 v_color;
 out vec2 v_uv;
+out vec3 v_shadow0;   // shadow lookup points (shadows.glsl)
+out vec3 v_shadow1;
 
 void main() {
     vec3 p, n;
@@ -26,5 +31,11 @@ void main() {
     v_normal_ws = n;
     v_color = in_color;
     v_uv = in_uv;
+    float len = length(n);
+    vec3 nu = len > 1e-12 ? n / len : vec3(0.0);   // (a model without normals: no offset here)
+    if (dot(nu, u_eye - p) < 0.0) {
+        nu = -nu;
+    }
+    shadow_lookup_points(p, nu, v_shadow0, v_shadow1);
     gl_Position = u_view_proj * vec4(p, 1.0);
 }

@@ -1,6 +1,10 @@
 #version 330 core
 // Static (and rigidly moved) meshes: world = u_model * position.
 
+#include "environment.glsl"
+#define SHADOW_VERTEX_STAGE
+#include "shadows.glsl"
+
 uniform mat4 u_view_proj;
 uniform mat4 u_model;
 uniform mat3 u_normal_matrix;   // inverse transpose of u_model's 3x3
@@ -12,11 +16,18 @@ in vec3 in_color;               // linear RGB
 out vec3 v_pos_ws;
 out vec3 v_normal_ws;
 out vec3 v_color;
+out vec3 v_shadow0;   // shadow lookup points (shadows.glsl)
+out vec3 v_shadow1;
 
 void main() {
     vec4 p = u_model * vec4(in_position, 1.0);
     v_pos_ws = p.xyz;
     v_normal_ws = u_normal_matrix * in_normal;
     v_color = in_color;
+    vec3 n = normalize(v_normal_ws);
+    if (dot(n, u_eye - p.xyz) < 0.0) {
+        n = -n;   // as lit.frag: the side the viewer sees (the same for all of a flat face)
+    }
+    shadow_lookup_points(p.xyz, n, v_shadow0, v_shadow1);
     gl_Position = u_view_proj * p;
 }
