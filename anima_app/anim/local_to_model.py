@@ -30,10 +30,16 @@ Schedules, all exact to rounding (the same products, possibly associated differe
   the moving joints and their ancestors only, then every static subtree and every model
   translation in one constant matrix product (``anim.l2m_chain``). Fewest calls of all.
 
-``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``)
-"rigid-chain" below ``AUTO_CHAIN_UNTIL`` characters when the varying joints are given,
-else "rigid" below ``AUTO_LEVELS_FROM`` characters, and "rigid-levels" from there; otherwise
-"doubling" and "levels" likewise (measured crossovers, see docs/performance.md).
+- ``"rigid-chain-levels"`` (the same inputs): the same split laid out for many characters:
+  the chain composed level by level, one BLAS product of all characters' chain rotation
+  rows with the constant map, one gather of 4-wide rows into ``model_matrices``
+  (``anim.l2m_chain_levels``).
+
+``"auto"``: for rigid skeletons (the caller says every scale is 1, ``rigid=True``) when the
+varying joints are given (translations on roots only), "rigid-chain" below
+``AUTO_CHAIN_UNTIL`` characters and "rigid-chain-levels" from there; else "rigid" below
+``AUTO_LEVELS_FROM`` characters and "rigid-levels" from there; otherwise "doubling" and
+"levels" likewise (measured crossovers, see docs/performance.md).
 
 Local rotations must be unit quaternions: rotation blocks are built as one matrix product of
 the quaternion outer product q q^T with a constant map, using x^2 + y^2 + z^2 + w^2 = 1.
@@ -44,10 +50,11 @@ from __future__ import annotations
 import numpy as np
 
 from .l2m_chain import RigidChain, chain_eligible
+from .l2m_chain_levels import RigidChainLevels
 from .skeleton import Skeleton
 
 AUTO_LEVELS_FROM = 24
-AUTO_CHAIN_UNTIL = 8  # rigid-chain below this many characters (its constant map grows with n)
+AUTO_CHAIN_UNTIL = 8  # rigid-chain below this many characters, rigid-chain-levels from there
 
 
 def _quat_outer_to_matrix() -> np.ndarray:
@@ -115,14 +122,14 @@ class LocalToModelJob:
         known = varying_rotations is not None and varying_translations is not None
         if method == "auto":
             few = n < AUTO_LEVELS_FROM
-            if rigid and known and n < AUTO_CHAIN_UNTIL and chain_eligible(skeleton, varying_translations):
-                method = "rigid-chain"
+            if rigid and known and chain_eligible(skeleton, varying_translations):
+                method = "rigid-chain" if n < AUTO_CHAIN_UNTIL else "rigid-chain-levels"
             else:
                 method = ("rigid" if few else "rigid-levels") if rigid else ("doubling" if few else "levels")
-        if method not in ("doubling", "levels", "rigid", "rigid-levels", "rigid-chain"):
+        if method not in ("doubling", "levels", "rigid", "rigid-levels", "rigid-chain", "rigid-chain-levels"):
             raise ValueError(f"unknown local->model method {method!r}")
-        if method == "rigid-chain" and not known:
-            raise ValueError("the rigid-chain method needs varying_rotations and varying_translations")
+        if method.startswith("rigid-chain") and not known:
+            raise ValueError(f"the {method} method needs varying_rotations and varying_translations")
         self.method = method
         self.skeleton = skeleton
         self.n = n
@@ -152,6 +159,11 @@ class LocalToModelJob:
         if method == "rigid-chain":
             self._chain = RigidChain(skeleton, n, varying_rotations, varying_translations, self.in_q, self.in_t,
                                      self.model_matrices, HAMILTON, QQ_TO_R9, _doubling_steps)
+            return
+        if method == "rigid-chain-levels":
+            self._chain = RigidChainLevels(skeleton, n, varying_rotations, varying_translations, self.in_q,
+                                           self.in_t, self.model_matrices, HAMILTON, QQ10_TO_R9, QQ_TO_R9,
+                                           _doubling_steps)
             return
         if method == "rigid-levels":
             self._init_rigid_levels(skeleton, n)
@@ -293,7 +305,7 @@ class LocalToModelJob:
 
     def refresh_static(self) -> None:
         """For "rigid-chain": re-read the non-varying joints' local values (taken at the first run)."""
-        if self.method == "rigid-chain":
+        if self.method.startswith("rigid-chain"):
             self._chain.refresh_static()
 
     # -- the job -----------------------------------------------------------------------
@@ -305,7 +317,7 @@ class LocalToModelJob:
             return self._run_rigid()
         if self.method == "rigid-levels":
             return self._run_rigid_levels()
-        if self.method == "rigid-chain":
+        if self.method.startswith("rigid-chain"):
             return self._chain.run(direct, translations)
         np.multiply(self._qq_a, self._qq_b, out=self._qq)
         np.matmul(QQ_TO_34, self._qq16, out=self._local12)
