@@ -66,9 +66,9 @@ def test_stairs_every_step_stance_sole_on_the_step(scene, method):
         every = np.concatenate([np.asarray(v) for v in by_step.values()])
         assert np.mean(np.abs(every) <= 0.015) >= 0.95, within
         assert sum(w < 0.9 for w in within.values()) <= 1, within
-        strict = all(w <= 0.015 for w in worst.values())
-        if not strict:  # known: docs/foot-ik.md, "what is left"
-            pytest.xfail(f"a locked foot whose toes come over the next riser after it locked: worst {worst}")
+        # every stance frame on every step (a held foot the hips leave behind turns about its
+        # toes instead of being dragged over the next riser: FootIK._heel_off)
+        assert all(w <= 0.015 for w in worst.values()), worst
 
 
 def test_rows_batch_by_model_and_methods_change_at_run_time(scene):

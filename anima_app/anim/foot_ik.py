@@ -56,6 +56,8 @@ UP = np.array([0.0, 1.0, 0.0])
 FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
+TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
+HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
@@ -336,6 +338,8 @@ class FootIK:
         self.f_foot_len = tile(rig.foot_length)
         self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
+        self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
+                                        axis=-1)  # ... and its side (+X), foot local (F, 3, 2)
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -350,6 +354,7 @@ class FootIK:
         self.lock_xz = np.zeros((F, 2))
         self.lock_g = np.zeros((F, 3))
         self.lock_h = np.zeros((F, 2))
+        self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
         self.unlock_t = np.full(F, np.inf)
         self.goal_ws = np.zeros((n, 2, 3))
         self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
@@ -357,6 +362,7 @@ class FootIK:
         self.hips_offset = np.zeros(n)
         self.reached = np.ones((n, 2), dtype=bool)
         self.stepping = np.zeros((n, 2), dtype=bool)  # full: a foot stepping from where it let go
+        self._toe_keep = None  # full: (feet, turn) of the held feet turned about their toes (heel-off)
         self.casts = 0
         self.cast_seconds = 0.0
 
@@ -450,6 +456,11 @@ class FootIK:
         R_ft = self._weighted_rotation(Rm[:, 2], goal_rot, rw)
         to_toe = R_ft @ Rm[:, 2].transpose(0, 2, 1)  # the foot's delta carries the toes
         R_to = to_toe @ Rm[:, 3]
+        keep_toes = getattr(self, "_toe_keep", None) if self.method == "full" else None
+        if keep_toes is not None:  # heel-off: the toes keep their turn from before the foot's pivot
+            out, R_piv = keep_toes
+            R_piv_m = Rf_w.transpose(0, 2, 1) @ R_piv @ Rf_w
+            R_to = np.where(out[:, None, None], R_piv_m.transpose(0, 2, 1) @ R_to, R_to)
         toe_n = ank_n + _mv(to_toe, toe - ank)
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
@@ -713,7 +724,12 @@ class FootIK:
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
-        reuse = stay & p.f_reuse & ~turned
+        # ... or whose toes have moved about its ankle (a heel coming up carries the sole
+        #     forward: its front may come over the next step's riser)
+        rel = hd[:, [0, 2]]
+        d_rel = rel - self.lock_rel
+        moved = np.add.reduce(d_rel * d_rel, axis=1) > TOE_MOVE ** 2
+        reuse = stay & p.f_reuse & ~turned & ~moved
         need = ~reuse
         # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
         #    turned with the foot's heading (a locked foot keeps the heading it locked with)
@@ -728,6 +744,11 @@ class FootIK:
         q_yaw = q2[:F]
         lift = p.f_raise
         o2 = np.concatenate((a, toe))
+        if stay.any():  # a held foot looks where it is held, not where the animation has it
+            o2[:F, 0] = np.where(stay, self.lock_xz[:, 0], o2[:F, 0])
+            o2[:F, 2] = np.where(stay, self.lock_xz[:, 1], o2[:F, 2])
+            o2[F:, 0] = np.where(stay, self.lock_xz[:, 0] + rel[:, 0], o2[F:, 0])
+            o2[F:, 2] = np.where(stay, self.lock_xz[:, 1] + rel[:, 1], o2[F:, 2])
         o2[:, 1] += p.f2_raise
         oa, ot = o2[:F], o2[F:]
         t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
@@ -788,11 +809,14 @@ class FootIK:
         sy = sole[:, 1]
         # the ends of the sole over the boxes' far edges: behind the heel (ankle box) and at
         # the toe tip (toes box), so that a pitched foot does not dig an end in
-        fy = _mv(r_goal, self.f_fwd_foot)[:, 1]
+        # (and its sides: a foot rolled by the animation digs an edge in by half its width)
+        fs = r_goal @ self.f_fwd_side_foot  # (F, 3, 2): the character's forward and side, turned with the foot
+        fy, wy = fs[:, 1, 0], np.abs(fs[:, 1, 1])
         back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
         tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
-        support = np.fmax(np.fmax(g3[:, 0] - np.minimum(sy[:, 0], back), g3[:, 1] - np.minimum(sy[:, 1], tip)),
-                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]))
+        support = np.fmax(np.fmax(g3[:, 0] - np.minimum(sy[:, 0], back) + wy * p.f_ankle_half[:, 0],
+                                  g3[:, 1] - np.minimum(sy[:, 1], tip) + wy * p.f_toes_half[:, 0]),
+                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wy * p.f_ankle_half[:, 0])
         flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
@@ -830,6 +854,7 @@ class FootIK:
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
         self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
+        self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
@@ -855,6 +880,8 @@ class FootIK:
         inside = horiz2 < reach * reach
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
+        # (room: how far the hips could still rise before a foot is out of reach)
+        room_up = -np.maximum.reduce(np.where(p.f_overext, drop, -np.inf).reshape(-1, 2), axis=1)
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
         drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
@@ -894,9 +921,23 @@ class FootIK:
         hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt
         hv = hv + _clip(want - hv, -acc, acc)
+        # rising, no faster than stops at hipsMaxAccel where the legs' reach ends (an eased
+        # follower coming back from a pop overshoots, and would lift the hips out of reach)
+        ceiling = base + room_up
+        hv = np.where(hv > 0.0, np.minimum(hv, np.sqrt(2.0 * p.hipsMaxAccel * np.maximum(ceiling - prev_h, 0.0))), hv)
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
+        # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
+        #     reach turns about its toes, the heel coming up, rather than being dragged after
+        #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
+        self._toe_keep = None
+        pivot = held_now & p.f_overext
+        if pivot.any():
+            goals, rots = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+            hh = self.hips_y.copy()
+            self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
+            self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
         if p.f_hints.all():  # (the other branch only where some character has no hints)
             poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
         else:
@@ -916,6 +957,56 @@ class FootIK:
                 dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, np.ones(F), hh, poles
+
+    def _heel_off(self, fr, goals, rots, hips_f, reach, h, pivot, p, dt):
+        """Held feet (``pivot``) whose ankle goal is out of ``reach`` of the hip (after the
+        hips offset ``hips_f``) turn about their toes joint, about the foot's side axis, by
+        the smallest angle that brings the ankle back within reach (at most HEEL_OFF_MAX):
+        the ankle and heel rise, the toes stay where they are planted (``_apply`` keeps the
+        toes' rotation, ``_toe_keep``). Where even that is out of reach the hips come down."""
+        hip = fr.hip + UP * hips_f[:, None]
+        dg = goals - hip
+        out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
+        if not out.any():
+            return goals, rots
+        delta = rots @ fr.Rf_anim.transpose(0, 2, 1)  # the foot's goal turn from the animated foot
+        pt = goals + _mv(delta, fr.toe - fr.a)  # the toes joint at the goal: the pivot
+        side = np.zeros_like(h)
+        side[:, 0], side[:, 2] = -h[:, 2], h[:, 0]  # h x up
+        d = goals - pt
+        ds = np.add.reduce(d * side, axis=1)
+        cen = pt + side * ds[:, None]
+        dp = d - side * ds[:, None]
+        rho = np.sqrt(np.add.reduce(dp * dp, axis=1))
+        e1 = dp / np.maximum(rho, 1e-12)[:, None]
+        e2 = fm.cross(side, e1)
+        hc = hip - cen
+        ca, cb = np.add.reduce(hc * e1, axis=1), np.add.reduce(hc * e2, axis=1)
+        k = (np.add.reduce(hc * hc, axis=1) + rho * rho - reach * reach) / np.maximum(2.0 * rho, 1e-12)
+        r = np.hypot(ca, cb)
+        base = np.arctan2(cb, ca)
+        off = np.arccos(_clip(k / np.maximum(r, 1e-12), -1.0, 1.0))
+        t1 = np.angle(np.exp(1j * (base + off)))  # the two turns that reach, wrapped to (-pi, pi]
+        t2 = np.angle(np.exp(1j * (base - off)))
+        th = np.where(np.abs(t1) < np.abs(t2), t1, t2)
+        out &= rho > 1e-6
+        stuck = out & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
+        th = np.where(out, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
+        new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
+        R = fm.axis_angle_matrix(side, th)
+        self._toe_keep = (out, R)
+        goals = np.where(out[:, None], new_goal, goals)
+        if stuck.any():  # the hips come no higher than the turned foot can be reached from
+            dx, dz = goals[:, 0] - hip[:, 0], goals[:, 2] - hip[:, 2]
+            room = np.sqrt(np.maximum(reach * reach - dx * dx - dz * dz, 0.0))
+            top = np.where(stuck, goals[:, 1] + room - hip[:, 1] + hips_f, np.inf)
+            top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
+            lower = top < self.hips_y
+            if lower.any():  # (the follower's speed becomes the move it made: no second jolt)
+                was = self.hips_y - self.hips_v * dt
+                self.hips_v = np.where(lower, (top - was) / dt, self.hips_v)
+                self.hips_y = np.where(lower, top, self.hips_y)
+        return goals, R @ rots
 
     # ---- knee poles (model space) --------------------------------------------------------
     def _knee_plane_poles(self, fr):
