@@ -64,6 +64,54 @@ class FootCaster:
         a = np.array(rows, dtype=np.float64).reshape(K, 8)
         return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
 
+    def box_rows(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list,
+                 idx=None, retry=None):
+        """Downward box casts for the rows ``idx`` (None: all K) of centers (K, 3) and
+        rotations (K, 4); the others are misses, not cast. ``retry`` (K options, K lifts) casts
+        a row that starts inside something (time of impact <= 0) again from its lift lower
+        with the retry options; its time of impact is then counted from the first origin
+        (inf where it is still inside). Returns (K, 8): toi (inf = miss), witness, normal,
+        collider (the world's element index, -1 for a miss), NaN where missed."""
+        K = len(shapes)
+        cast = self.qp.cast_shape
+        index_of = self.world._index_of
+        cl = centers.tolist()
+        ql = rotations.tolist()
+        rows = [_MISS] * K
+        n = 0
+        for i in (range(K) if idx is None else idx):
+            q = ql[i]
+            h = cast((cl[i], q), _DOWN, shapes[i], options[i], filters[i])
+            n += 1
+            if h is None:
+                continue
+            hit = h[1]
+            t = hit.time_of_impact
+            if t <= 0.0 and retry is not None:
+                lift = retry[1][i]
+                x, y, z = cl[i]
+                h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
+                n += 1
+                if h is None:
+                    continue
+                hit = h[1]
+                t = hit.time_of_impact
+                t = (math.inf if t <= 0.0 else t) + lift
+            rows[i] = (t, *hit.witness1.to_tuple(), *hit.normal1.to_tuple(), index_of.get(h[0], -2))
+        self.casts += n
+        return np.array(rows, dtype=np.float64).reshape(K, 8)
+
+    def down_tois(self, origins: np.ndarray, max_dists, filters: list) -> np.ndarray:
+        """Solid rays straight down: time of impact (K,), inf where missed (no normals)."""
+        cast = self.qp.cast_ray
+        Ray = rp.Ray
+        toi = []
+        for o, m, f in zip(origins.tolist(), list(max_dists), filters):
+            hit = cast(Ray(o, _DOWN), m, True, f)
+            toi.append(math.inf if hit is None else hit[1])
+        self.casts += len(toi)
+        return np.array(toi, dtype=np.float64)
+
     def rays(self, origins: np.ndarray, directions: np.ndarray, max_dists, filters: list):
         """Ray casts (solid). Returns (toi (K,), normal (K, 3)); inf / NaN where missed."""
         K = len(filters)

@@ -251,6 +251,7 @@ class _Params:
         self.f2_opts_half = self.f_opts_half * 2
         self.f2_filter = self.f_filter * 2
         self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
+        self.f_raise_l, self.f2_raise_l = self.f_raise.tolist(), self.f2_raise.tolist()
         self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
 
 
@@ -564,45 +565,13 @@ class FootIK:
         starts inside something is cast again from its foot's raise lower with half the
         reach (raisedCasts). ``two``: 2F rows, the ankles then the toes (one call for both).
         """
-        F = len(shapes)
-        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise) if two else
-                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise))
-        idx = np.nonzero(need)[0]
-        if len(idx) < F:
-            toi = np.full(F, np.inf)
-            wit = np.full((F, 3), np.nan)
-            nrm = np.full((F, 3), np.nan)
-            col = np.full(F, -1.0)
-            if not len(idx):
-                return toi, wit, nrm, col
+        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
+                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        il = idx.tolist()
-        if len(il) == F:
-            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, o_full, filt)
-        else:
-            T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
-                                              [o_full[i] for i in il], [filt[i] for i in il])
-        if retry:
-            pen = np.nonzero(T <= 0.0)[0]
-            if len(pen):
-                j = idx[pen]
-                jl = j.tolist()
-                o2 = origins[j].copy()
-                o2[:, 1] -= lift[j]
-                T2, W2, N2, C2 = self.caster.boxes(o2, quats[j], [shapes[x] for x in jl],
-                                                   [o_half[x] for x in jl], [filt[x] for x in jl])
-                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + lift[j]  # still inside: no ground
-                Wt[pen] = W2
-                Nr[pen] = N2
-                Co[pen] = C2
+        idx = None if need.all() else np.flatnonzero(need).tolist()
+        a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
-        if len(il) == F:  # every foot cast: the caster's arrays are the answer
-            return T, Wt, Nr, Co
-        toi[idx] = T
-        wit[idx] = Wt
-        nrm[idx] = Nr
-        col[idx] = Co
-        return toi, wit, nrm, col
+        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
 
     # ---- raycast (Linhart 2020) ----------------------------------------------------------
     def _raycast(self, fr, c, p):
@@ -895,8 +864,7 @@ class FootIK:
             m = np.nonzero(moving)[0]
             org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
-            ta, _ = self.caster.rays(org, np.broadcast_to(-UP, org.shape), (1.5 * p.max_step[m]).tolist(),
-                                     [p.f_filter[2 * i] for i in m.tolist()])
+            ta = self.caster.down_tois(org, (1.5 * p.max_step[m]).tolist(), [p.f_filter[2 * i] for i in m.tolist()])
             self.cast_seconds += time.perf_counter() - t0
             ga = org[:, 1] - ta + (flat - fr.root_f).reshape(-1, 2)[m].max(axis=1)  # an ankle standing there
             hm = hip.reshape(-1, 2, 3)[m]

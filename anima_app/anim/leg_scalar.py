@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-SCALAR_MAX_FEET = 4  # up to 2 characters (measured: ~95 us a foot here against ~600 us for the batched solve)
+SCALAR_MAX_FEET = 12  # up to 6 characters (measured: ~40 us a foot here against ~450-600 us for the batched solve)
 
 
 def _norm(x, y, z, fallback=None):
