@@ -48,6 +48,7 @@ from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
+from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
@@ -245,6 +246,12 @@ class _Params:
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
         self._foot_rate = (None, None)
+        self._hips_rate = (None, None)
+        # lists for the scalar hips (anim/hips_scalar.py)
+        self.hips_offset_l, self.max_step_l = self.hips_offset.tolist(), self.max_step.tolist()
+        self.f_overext_l = self.f_overext.tolist()
+        self.hipsLookAhead_l, self.hipsMaxAccel_l = self.hipsLookAhead.tolist(), self.hipsMaxAccel.tolist()
+        self.pelvisDamper_l = self.pelvisDamper.tolist()
         # two feet's rows in one cast call: the ankles, then the toes
         self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
         self.f2_opts_full = self.f_opts_full * 2
@@ -254,6 +261,12 @@ class _Params:
         self.f_raise_l, self.f2_raise_l = self.f_raise.tolist(), self.f2_raise.tolist()
         self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
 
+
+    def hips_rate(self, dt: float) -> list:
+        """hipsIKSpeed's lerp factor per character for a step of dt, as a list (cached)."""
+        if self._hips_rate[0] != dt:
+            self._hips_rate = (dt, np.asarray(_rate(self.hips_speed, dt), dtype=np.float64).tolist())
+        return self._hips_rate[1]
 
     def foot_rate(self, dt: float):
         """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
@@ -837,12 +850,49 @@ class FootIK:
         #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
+        reach = p.f_reach * (self.f_l0 + self.f_l1)
+        if self.n <= HIPS_SCALAR_MAX:
+            hh = self._hips_few(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
+        else:
+            hh = self._hips_batched(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
+        # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
+        #     reach turns about its toes, the heel coming up, rather than being dragged after
+        #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
+        self._toe_keep = None
+        pivot = held_now & p.f_overext
+        if pivot.any():
+            goals, rots = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+            hh = self.hips_y.copy()
+            self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
+            self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
+        if p.f_hints.all():  # (the other branch only where some character has no hints)
+            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        else:
+            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        if self.debug is not None:
+            dbg = self.debug
+            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
+            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
+                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
+                hit = tt < math.inf
+                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
+            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
+            hit = tM < math.inf
+            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
+            if self._ahead is not None:
+                org, ta = self._ahead
+                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
+            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
+        return goals, rots, np.ones(F), hh, poles
+
+    def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
+        """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
+        the hips offset of each character (N,); updates the follower's state."""
         base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
         base_f = np.repeat(base, 2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
         grounded = np.minimum(goals[:, 1], flat + offs)
-        reach = p.f_reach * (self.f_l0 + self.f_l1)
         dx, dz = goals[:, 0] - hip[:, 0], goals[:, 2] - hip[:, 2]
         horiz2 = dx * dx + dz * dz
         room = np.sqrt(np.maximum(reach * reach - horiz2, 0.0))
@@ -896,35 +946,38 @@ class FootIK:
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
-        # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
-        #     reach turns about its toes, the heel coming up, rather than being dragged after
-        #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
-        self._toe_keep = None
-        pivot = held_now & p.f_overext
-        if pivot.any():
-            goals, rots = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
-            hh = self.hips_y.copy()
-            self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
-            self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
-        if p.f_hints.all():  # (the other branch only where some character has no hints)
-            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        return hh
+
+    def _hips_few(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
+        """``_hips_batched`` on Python floats (anim/hips_scalar.py), for a few characters."""
+        fresh = fresh_n.tolist()
+        hip = fr.hip.tolist()
+        reach_l = reach.tolist()
+        flat_l = flat.tolist()
+        root = fr.root.tolist()
+        root_xz = fr.root_xz.tolist()
+        base, drop, room_up, hip_y, origins = hips_reach(
+            offs.tolist(), p.hips_offset_l, hip, goals.tolist(), flat_l, reach_l, p.f_overext_l, root_xz,
+            self.prev_root_xz.tolist(), fresh, p.hipsLookAhead_l, root, p.max_step_l, dt)
+        self.prev_root_xz[:] = fr.root_xz
+        cast = [i for i, o in enumerate(origins) if o is not None]
+        if cast:
+            org = np.array([origins[i] for i in cast], dtype=np.float64)
+            t0 = time.perf_counter()
+            ta = self.caster.down_tois(org, [1.5 * p.max_step_l[i] for i in cast], [p.f_filter[2 * i] for i in cast])
+            self.cast_seconds += time.perf_counter() - t0
+            hips_ahead(drop, origins, ta.tolist(), hip, hip_y, flat_l, root, reach_l)
+            self._ahead = (org, ta)
         else:
-            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
-        if self.debug is not None:
-            dbg = self.debug
-            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
-            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
-                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
-                hit = tt < math.inf
-                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
-            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
-            hit = tM < math.inf
-            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
-            if self._ahead is not None:
-                org, ta = self._ahead
-                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
-            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
-        return goals, rots, np.ones(F), hh, poles
+            self._ahead = None
+        fk_h = fr.hips_ws_y - fr.root
+        hh, hv = hips_follow(base, drop, room_up, fk_h.tolist(), self.prev_fk_h.tolist(), self.hips_y.tolist(),
+                             self.hips_v.tolist(), fresh, p.pelvisDamper_l, step_dy.tolist(),
+                             p.hips_rate(dt), p.hipsMaxAccel_l, dt, FK_HIPS_FREE)
+        self.prev_fk_h[:] = fk_h
+        self.hips_v[:] = hv
+        self.hips_y[:] = hh
+        return self.hips_y.copy()
 
     def _heel_off(self, fr, goals, rots, hips_f, reach, h, pivot, p, dt):
         """Held feet (``pivot``) whose ankle goal is out of ``reach`` of the hip (after the
