@@ -366,7 +366,7 @@ class FootIK:
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
         self.lock_xz = np.zeros((F, 2))
-        self.lock_g = np.zeros((F, 3))
+        self.lock_g = np.zeros((F, 5))  # ground under heel, toes, mid, the heel's back edge, the toe tip
         self.lock_h = np.zeros((F, 2))
         self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
         self.unlock_t = np.full(F, np.inf)
@@ -776,7 +776,17 @@ class FootIK:
         # a locked foot's ground is what it found when it locked (static world: exact)
         # toes over a drop too deep to be one surface with the heel's (the pitch was
         # rejected) hang: the foot rests on the ankle's ground and the mid cast
-        g3 = _stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
+        # the ground under the boxes' far edges (behind the heel, past the toes) where the plane
+        # of the contact rises toward them (an end of the sole over a slope or a bend would dig
+        # in), never above the box's bottom at impact (nothing is inside the box then)
+        hang = both & ~ok & (rise < 0.0)
+        lowest = o2[:, 1] - t2 - p.f2_half_up
+        slope_a = np.where(hA & (nA[:, 1] > 0.5), -(nA[:, 0] * hx + nA[:, 2] * hz) / np.where(hA, nA[:, 1], 1.0), 0.0)
+        slope_t = np.where(hT & (nT[:, 1] > 0.5), -(nT[:, 0] * hx + nT[:, 2] * hz) / np.where(hT, nT[:, 1], 1.0), 0.0)
+        g_back = np.minimum(gA + np.maximum(-slope_a, 0.0) * p.f_ankle_half[:, 2], lowest[:F])
+        g_t = np.where(hang, np.nan, gT)
+        g_tip = np.minimum(g_t + np.maximum(slope_t, 0.0) * p.f_toes_half[:, 2], lowest[F:])
+        g3 = _stack((gA, g_t, gM, g_back, g_tip), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
@@ -796,9 +806,10 @@ class FootIK:
         fy, wy = fs[:, 1, 0], np.abs(fs[:, 1, 1])
         back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
         tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
-        support = np.fmax(np.fmax(g3[:, 0] - np.minimum(sy[:, 0], back) + wy * p.f_ankle_half[:, 0],
-                                  g3[:, 1] - np.minimum(sy[:, 1], tip) + wy * p.f_toes_half[:, 0]),
-                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wy * p.f_ankle_half[:, 0])
+        wa, wt = wy * p.f_ankle_half[:, 0], wy * p.f_toes_half[:, 0]
+        support = np.fmax(np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 3] - back) + wa,
+                                  np.fmax(g3[:, 1] - sy[:, 1], g3[:, 4] - tip) + wt),
+                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wa)
         flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
@@ -807,10 +818,13 @@ class FootIK:
         prev_y = np.where(fresh, target, self.y_s)
         y = prev_y + (target - prev_y) * s
         live = a + UP * y[:, None]
+        # (never below the ground: an animated foot that sinks into its own floor, as the
+        #  clips' feet do by a centimetre at heel strike, is held on the ground)
+        live[:, 1] = np.where(found, np.fmax(live[:, 1], support), live[:, 1])
         # 8. a locked foot stands on its ground where it locked, the animation's last lift
         #    fading out with the curve; a foot that lets go blends back to the live goal over
         #    unlockBlendTime
-        lifted = a[:, 1] - flat
+        lifted = np.maximum(a[:, 1] - flat, 0.0)  # the animation's own lift (not its sinking)
         fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
         held = np.empty((F, 3))
         held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
