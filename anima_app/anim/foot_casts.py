@@ -5,7 +5,9 @@ cost (a cast that misses everything in the air costs 3.7 us); the general
 ``PhysicsWorld.box_cast`` wrapper adds 3-4 us more on top (checks, caches by key, result
 objects). ``FootCaster`` calls ``QueryPipeline.cast_shape`` / ``cast_ray_and_get_normal``
 directly with prebuilt shapes, options and filters, from plain tuples, and writes plain
-lists. The biggest saving is not casting at all: see ``castReuse`` in foot_ik.py.
+lists: ``box_rows`` casts only the rows asked for (the others are misses without a call) and
+makes the overlap retry in the same loop, one array out per call. The biggest saving is not
+casting at all: see ``castReuse`` in foot_ik.py.
 """
 
 from __future__ import annotations
@@ -47,22 +49,6 @@ class FootCaster:
 
     def filter(self, mask: int | None):
         return self.world.query_filter(mask)
-
-    def boxes(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list):
-        """Downward box casts. centers (K, 3), rotations (K, 4) xyzw; shapes, options,
-        filters: K prebuilt objects. Returns (toi (K,) inf = miss, witness (K, 3), normal (K, 3),
-        collider (K,) int: the world's element index of what was hit, -1 for a miss) as arrays;
-        NaN where missed."""
-        K = len(shapes)
-        cast = self.qp.cast_shape
-        hits = [cast((c, q), _DOWN, s, o, f)
-                for c, q, s, o, f in zip(centers.tolist(), rotations.tolist(), shapes, options, filters)]
-        self.casts += K
-        index_of = self.world._index_of
-        rows = [(h[1].time_of_impact, *h[1].witness1.to_tuple(), *h[1].normal1.to_tuple(), index_of.get(h[0], -2))
-                if h is not None else _MISS for h in hits]
-        a = np.array(rows, dtype=np.float64).reshape(K, 8)
-        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
 
     def box_rows(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list,
                  idx=None, retry=None):

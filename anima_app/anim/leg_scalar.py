@@ -1,7 +1,7 @@
 """The foot IK's two-bone leg solve for a few feet, in Python floats.
 
 ``FootIK._apply`` solves the legs batched in numpy (``legs_numpy`` there); for the small
-groups the game makes (1-4 characters, 2-8 feet) a numpy call on a (F, 3) array costs 1-4 us
+groups the game makes (1-6 characters, 2-12 feet) a numpy call on a (F, 3) array costs 1-4 us
 whatever F, and the leg solve is some seventy of them, while the same arithmetic on Python
 floats costs about a sixth of that per foot. ``solve_legs`` is that arithmetic, formula for
 formula the batched one (the same operations in the same order; the 3x3 products are
