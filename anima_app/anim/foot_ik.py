@@ -376,7 +376,7 @@ class FootIK:
         self.hips_offset = np.zeros(n)
         self.reached = np.ones((n, 2), dtype=bool)
         self.stepping = np.zeros((n, 2), dtype=bool)  # full: a foot stepping from where it let go
-        self._toe_keep = None  # full: (feet, turn) of the held feet turned about their toes (heel-off)
+        self._toe_keep = None  # full: (feet, turns) of the held feet turned about their toes (heel-off)
         self.casts = 0
         self.cast_seconds = 0.0
 
@@ -472,9 +472,10 @@ class FootIK:
         R_to = to_toe @ Rm[:, 3]
         keep_toes = getattr(self, "_toe_keep", None) if self.method == "full" else None
         if keep_toes is not None:  # heel-off: the toes keep their turn from before the foot's pivot
-            out, R_piv = keep_toes
-            R_piv_m = Rf_w.transpose(0, 2, 1) @ R_piv @ Rf_w
-            R_to = np.where(out[:, None, None], R_piv_m.transpose(0, 2, 1) @ R_to, R_to)
+            ix, R_piv = keep_toes
+            Rw = Rf_w[ix]
+            R_to = R_to.copy()
+            R_to[ix] = (Rw.transpose(0, 2, 1) @ R_piv @ Rw).transpose(0, 2, 1) @ R_to[ix]
         toe_n = ank_n + _mv(to_toe, toe - ank)
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
@@ -1004,44 +1005,51 @@ class FootIK:
         out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
         if not out.any():
             return goals, rots
-        delta = rots @ fr.Rf_anim.transpose(0, 2, 1)  # the foot's goal turn from the animated foot
-        pt = goals + _mv(delta, fr.toe - fr.a)  # the toes joint at the goal: the pivot
-        side = np.zeros_like(h)
-        side[:, 0], side[:, 2] = -h[:, 2], h[:, 0]  # h x up
-        d = goals - pt
+        ix = np.flatnonzero(out)  # (the few feet out of reach: the rest on them alone)
+        g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
+        delta = rt @ fr.Rf_anim[ix].transpose(0, 2, 1)  # the foot's goal turn from the animated foot
+        pt = g + _mv(delta, fr.toe[ix] - fr.a[ix])  # the toes joint at the goal: the pivot
+        side = np.zeros((len(ix), 3))
+        side[:, 0], side[:, 2] = -h[ix, 2], h[ix, 0]  # h x up
+        d = g - pt
         ds = np.add.reduce(d * side, axis=1)
         cen = pt + side * ds[:, None]
         dp = d - side * ds[:, None]
         rho = np.sqrt(np.add.reduce(dp * dp, axis=1))
         e1 = dp / np.maximum(rho, 1e-12)[:, None]
         e2 = fm.cross(side, e1)
-        hc = hip - cen
+        hc = hp - cen
         ca, cb = np.add.reduce(hc * e1, axis=1), np.add.reduce(hc * e2, axis=1)
-        k = (np.add.reduce(hc * hc, axis=1) + rho * rho - reach * reach) / np.maximum(2.0 * rho, 1e-12)
+        k = (np.add.reduce(hc * hc, axis=1) + rho * rho - rc * rc) / np.maximum(2.0 * rho, 1e-12)
         r = np.hypot(ca, cb)
         base = np.arctan2(cb, ca)
         off = np.arccos(_clip(k / np.maximum(r, 1e-12), -1.0, 1.0))
         t1 = np.angle(np.exp(1j * (base + off)))  # the two turns that reach, wrapped to (-pi, pi]
         t2 = np.angle(np.exp(1j * (base - off)))
         th = np.where(np.abs(t1) < np.abs(t2), t1, t2)
-        out &= rho > 1e-6
-        stuck = out & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
-        th = np.where(out, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
+        turn = rho > 1e-6
+        stuck = turn & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
+        th = np.where(turn, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
         new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
         R = fm.axis_angle_matrix(side, th)
-        self._toe_keep = (out, R)
-        goals = np.where(out[:, None], new_goal, goals)
+        self._toe_keep = (ix, R)
+        goals = goals.copy()
+        goals[ix] = np.where(turn[:, None], new_goal, g)
+        rots = rots.copy()
+        rots[ix] = R @ rt
         if stuck.any():  # the hips come no higher than the turned foot can be reached from
-            dx, dz = goals[:, 0] - hip[:, 0], goals[:, 2] - hip[:, 2]
-            room = np.sqrt(np.maximum(reach * reach - dx * dx - dz * dz, 0.0))
-            top = np.where(stuck, goals[:, 1] + room - hip[:, 1] + hips_f, np.inf)
+            gs = goals[ix]
+            dx, dz = gs[:, 0] - hp[:, 0], gs[:, 2] - hp[:, 2]
+            room = np.sqrt(np.maximum(rc * rc - dx * dx - dz * dz, 0.0))
+            top = np.full(self.F, np.inf)
+            top[ix] = np.where(stuck, gs[:, 1] + room - hp[:, 1] + hips_f[ix], np.inf)
             top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
             lower = top < self.hips_y
             if lower.any():  # (the follower's speed becomes the move it made: no second jolt)
                 was = self.hips_y - self.hips_v * dt
                 self.hips_v = np.where(lower, (top - was) / dt, self.hips_v)
                 self.hips_y = np.where(lower, top, self.hips_y)
-        return goals, R @ rots
+        return goals, rots
 
     # ---- knee poles (model space) --------------------------------------------------------
     def _knee_plane_poles(self, fr):
