@@ -23,7 +23,8 @@ Methods (one per group; ``FootIKSystem`` routes characters with different method
 - ``full``: the thesis plus the switches of ``settings.beyond``: knee hints, foot roll,
   pelvis damper, no overextension, stance locking, raised casts with an overlap retry, the
   stance rotation weight (1 - curve: planted feet fit the ground; the SPEC's weight = curve
-  does the opposite), cast reuse for locked feet, adaptive smoothing.
+  does the opposite), cast reuse for locked feet, adaptive smoothing; with noOverextension
+  also heel-off (a held foot out of the legs' reach turns about its toes).
 
 Everything is batched: arrays have a leading character axis (feet: 2 per character, left
 first); the casts are the only per-foot calls. Per-character state (smoothed values, locks,
