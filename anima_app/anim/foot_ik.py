@@ -23,7 +23,8 @@ Methods (one per group; ``FootIKSystem`` routes characters with different method
 - ``full``: the thesis plus the switches of ``settings.beyond``: knee hints, foot roll,
   pelvis damper, no overextension, stance locking, raised casts with an overlap retry, the
   stance rotation weight (1 - curve: planted feet fit the ground; the SPEC's weight = curve
-  does the opposite), cast reuse for locked feet, adaptive smoothing.
+  does the opposite), cast reuse for locked feet, adaptive smoothing; with noOverextension
+  also heel-off (a held foot out of the legs' reach turns about its toes).
 
 Everything is batched: arrays have a leading character axis (feet: 2 per character, left
 first); the casts are the only per-foot calls. Per-character state (smoothed values, locks,
@@ -48,6 +49,7 @@ from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
+from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
@@ -56,6 +58,8 @@ UP = np.array([0.0, 1.0, 0.0])
 FWD = np.array([0.0, 0.0, 1.0])
 I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
+TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
+HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
@@ -243,14 +247,27 @@ class _Params:
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
         self._foot_rate = (None, None)
+        self._hips_rate = (None, None)
+        # lists for the scalar hips (anim/hips_scalar.py)
+        self.hips_offset_l, self.max_step_l = self.hips_offset.tolist(), self.max_step.tolist()
+        self.f_overext_l = self.f_overext.tolist()
+        self.hipsLookAhead_l, self.hipsMaxAccel_l = self.hipsLookAhead.tolist(), self.hipsMaxAccel.tolist()
+        self.pelvisDamper_l = self.pelvisDamper.tolist()
         # two feet's rows in one cast call: the ankles, then the toes
         self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
         self.f2_opts_full = self.f_opts_full * 2
         self.f2_opts_half = self.f_opts_half * 2
         self.f2_filter = self.f_filter * 2
         self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
+        self.f_raise_l, self.f2_raise_l = self.f_raise.tolist(), self.f2_raise.tolist()
         self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
 
+
+    def hips_rate(self, dt: float) -> list:
+        """hipsIKSpeed's lerp factor per character for a step of dt, as a list (cached)."""
+        if self._hips_rate[0] != dt:
+            self._hips_rate = (dt, np.asarray(_rate(self.hips_speed, dt), dtype=np.float64).tolist())
+        return self._hips_rate[1]
 
     def foot_rate(self, dt: float):
         """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
@@ -336,6 +353,8 @@ class FootIK:
         self.f_foot_len = tile(rig.foot_length)
         self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
+        self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
+                                        axis=-1)  # ... and its side (+X), foot local (F, 3, 2)
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -348,8 +367,9 @@ class FootIK:
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
         self.lock_xz = np.zeros((F, 2))
-        self.lock_g = np.zeros((F, 3))
+        self.lock_g = np.zeros((F, 5))  # ground under heel, toes, mid, the heel's back edge, the toe tip
         self.lock_h = np.zeros((F, 2))
+        self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
         self.unlock_t = np.full(F, np.inf)
         self.goal_ws = np.zeros((n, 2, 3))
         self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
@@ -357,6 +377,7 @@ class FootIK:
         self.hips_offset = np.zeros(n)
         self.reached = np.ones((n, 2), dtype=bool)
         self.stepping = np.zeros((n, 2), dtype=bool)  # full: a foot stepping from where it let go
+        self._toe_keep = None  # full: (feet, turns) of the held feet turned about their toes (heel-off)
         self.casts = 0
         self.cast_seconds = 0.0
 
@@ -450,6 +471,12 @@ class FootIK:
         R_ft = self._weighted_rotation(Rm[:, 2], goal_rot, rw)
         to_toe = R_ft @ Rm[:, 2].transpose(0, 2, 1)  # the foot's delta carries the toes
         R_to = to_toe @ Rm[:, 3]
+        keep_toes = getattr(self, "_toe_keep", None) if self.method == "full" else None
+        if keep_toes is not None:  # heel-off: the toes keep their turn from before the foot's pivot
+            ix, R_piv = keep_toes
+            Rw = Rf_w[ix]
+            R_to = R_to.copy()
+            R_to[ix] = (Rw.transpose(0, 2, 1) @ R_piv @ Rw).transpose(0, 2, 1) @ R_to[ix]
         toe_n = ank_n + _mv(to_toe, toe - ank)
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
@@ -553,45 +580,13 @@ class FootIK:
         starts inside something is cast again from its foot's raise lower with half the
         reach (raisedCasts). ``two``: 2F rows, the ankles then the toes (one call for both).
         """
-        F = len(shapes)
-        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise) if two else
-                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise))
-        idx = np.nonzero(need)[0]
-        if len(idx) < F:
-            toi = np.full(F, np.inf)
-            wit = np.full((F, 3), np.nan)
-            nrm = np.full((F, 3), np.nan)
-            col = np.full(F, -1.0)
-            if not len(idx):
-                return toi, wit, nrm, col
+        o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
+                                      (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        il = idx.tolist()
-        if len(il) == F:
-            T, Wt, Nr, Co = self.caster.boxes(origins, quats, shapes, o_full, filt)
-        else:
-            T, Wt, Nr, Co = self.caster.boxes(origins[idx], quats[idx], [shapes[i] for i in il],
-                                              [o_full[i] for i in il], [filt[i] for i in il])
-        if retry:
-            pen = np.nonzero(T <= 0.0)[0]
-            if len(pen):
-                j = idx[pen]
-                jl = j.tolist()
-                o2 = origins[j].copy()
-                o2[:, 1] -= lift[j]
-                T2, W2, N2, C2 = self.caster.boxes(o2, quats[j], [shapes[x] for x in jl],
-                                                   [o_half[x] for x in jl], [filt[x] for x in jl])
-                T[pen] = np.where(T2 <= 0.0, np.inf, T2) + lift[j]  # still inside: no ground
-                Wt[pen] = W2
-                Nr[pen] = N2
-                Co[pen] = C2
+        idx = None if need.all() else np.flatnonzero(need).tolist()
+        a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
-        if len(il) == F:  # every foot cast: the caster's arrays are the answer
-            return T, Wt, Nr, Co
-        toi[idx] = T
-        wit[idx] = Wt
-        nrm[idx] = Nr
-        col[idx] = Co
-        return toi, wit, nrm, col
+        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
 
     # ---- raycast (Linhart 2020) ----------------------------------------------------------
     def _raycast(self, fr, c, p):
@@ -713,7 +708,12 @@ class FootIK:
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
-        reuse = stay & p.f_reuse & ~turned
+        # ... or whose toes have moved about its ankle (a heel coming up carries the sole
+        #     forward: its front may come over the next step's riser)
+        rel = hd[:, [0, 2]]
+        d_rel = rel - self.lock_rel
+        moved = np.add.reduce(d_rel * d_rel, axis=1) > TOE_MOVE ** 2
+        reuse = stay & p.f_reuse & ~turned & ~moved
         need = ~reuse
         # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
         #    turned with the foot's heading (a locked foot keeps the heading it locked with)
@@ -728,6 +728,11 @@ class FootIK:
         q_yaw = q2[:F]
         lift = p.f_raise
         o2 = np.concatenate((a, toe))
+        if stay.any():  # a held foot looks where it is held, not where the animation has it
+            o2[:F, 0] = np.where(stay, self.lock_xz[:, 0], o2[:F, 0])
+            o2[:F, 2] = np.where(stay, self.lock_xz[:, 1], o2[:F, 2])
+            o2[F:, 0] = np.where(stay, self.lock_xz[:, 0] + rel[:, 0], o2[F:, 0])
+            o2[F:, 2] = np.where(stay, self.lock_xz[:, 1] + rel[:, 1], o2[F:, 2])
         o2[:, 1] += p.f2_raise
         oa, ot = o2[:F], o2[F:]
         t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
@@ -773,7 +778,17 @@ class FootIK:
         # a locked foot's ground is what it found when it locked (static world: exact)
         # toes over a drop too deep to be one surface with the heel's (the pitch was
         # rejected) hang: the foot rests on the ankle's ground and the mid cast
-        g3 = _stack((gA, np.where(both & ~ok & (rise < 0.0), np.nan, gT), gM), axis=-1)
+        # the ground under the boxes' far edges (behind the heel, past the toes) where the plane
+        # of the contact rises toward them (an end of the sole over a slope or a bend would dig
+        # in), never above the box's bottom at impact (nothing is inside the box then)
+        hang = both & ~ok & (rise < 0.0)
+        lowest = o2[:, 1] - t2 - p.f2_half_up
+        slope_a = np.where(hA & (nA[:, 1] > 0.5), -(nA[:, 0] * hx + nA[:, 2] * hz) / np.where(hA, nA[:, 1], 1.0), 0.0)
+        slope_t = np.where(hT & (nT[:, 1] > 0.5), -(nT[:, 0] * hx + nT[:, 2] * hz) / np.where(hT, nT[:, 1], 1.0), 0.0)
+        g_back = np.minimum(gA + np.maximum(-slope_a, 0.0) * p.f_ankle_half[:, 2], lowest[:F])
+        g_t = np.where(hang, np.nan, gT)
+        g_tip = np.minimum(g_t + np.maximum(slope_t, 0.0) * p.f_toes_half[:, 2], lowest[F:])
+        g3 = _stack((gA, g_t, gM, g_back, g_tip), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
@@ -788,11 +803,15 @@ class FootIK:
         sy = sole[:, 1]
         # the ends of the sole over the boxes' far edges: behind the heel (ankle box) and at
         # the toe tip (toes box), so that a pitched foot does not dig an end in
-        fy = _mv(r_goal, self.f_fwd_foot)[:, 1]
+        # (and its sides: a foot rolled by the animation digs an edge in by half its width)
+        fs = r_goal @ self.f_fwd_side_foot  # (F, 3, 2): the character's forward and side, turned with the foot
+        fy, wy = fs[:, 1, 0], np.abs(fs[:, 1, 1])
         back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
         tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
-        support = np.fmax(np.fmax(g3[:, 0] - np.minimum(sy[:, 0], back), g3[:, 1] - np.minimum(sy[:, 1], tip)),
-                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]))
+        wa, wt = wy * p.f_ankle_half[:, 0], wy * p.f_toes_half[:, 0]
+        support = np.fmax(np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 3] - back) + wa,
+                                  np.fmax(g3[:, 1] - sy[:, 1], g3[:, 4] - tip) + wt),
+                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wa)
         flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
@@ -801,10 +820,13 @@ class FootIK:
         prev_y = np.where(fresh, target, self.y_s)
         y = prev_y + (target - prev_y) * s
         live = a + UP * y[:, None]
+        # (never below the ground: an animated foot that sinks into its own floor, as the
+        #  clips' feet do by a centimetre at heel strike, is held on the ground)
+        live[:, 1] = np.where(found, np.fmax(live[:, 1], support), live[:, 1])
         # 8. a locked foot stands on its ground where it locked, the animation's last lift
         #    fading out with the curve; a foot that lets go blends back to the live goal over
         #    unlockBlendTime
-        lifted = a[:, 1] - flat
+        lifted = np.maximum(a[:, 1] - flat, 0.0)  # the animation's own lift (not its sinking)
         fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
         held = np.empty((F, 3))
         held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
@@ -830,6 +852,7 @@ class FootIK:
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
         self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
+        self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
@@ -843,18 +866,57 @@ class FootIK:
         #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
+        reach = p.f_reach * (self.f_l0 + self.f_l1)
+        if self.n <= HIPS_SCALAR_MAX:
+            hh = self._hips_few(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
+        else:
+            hh = self._hips_batched(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
+        # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
+        #     reach turns about its toes, the heel coming up, rather than being dragged after
+        #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
+        self._toe_keep = None
+        pivot = held_now & p.f_overext
+        if pivot.any():
+            goals, rots = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+            hh = self.hips_y.copy()
+            self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
+            self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
+        if p.f_hints.all():  # (the other branch only where some character has no hints)
+            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        else:
+            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        if self.debug is not None:
+            dbg = self.debug
+            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
+            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
+                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
+                hit = tt < math.inf
+                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
+            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
+            hit = tM < math.inf
+            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
+            if self._ahead is not None:
+                org, ta = self._ahead
+                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
+            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
+        return goals, rots, np.ones(F), hh, poles
+
+    def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
+        """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
+        the hips offset of each character (N,); updates the follower's state."""
         base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
         base_f = np.repeat(base, 2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
         grounded = np.minimum(goals[:, 1], flat + offs)
-        reach = p.f_reach * (self.f_l0 + self.f_l1)
         dx, dz = goals[:, 0] - hip[:, 0], goals[:, 2] - hip[:, 2]
         horiz2 = dx * dx + dz * dz
         room = np.sqrt(np.maximum(reach * reach - horiz2, 0.0))
         inside = horiz2 < reach * reach
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
+        # (room: how far the hips could still rise before a foot is out of reach)
+        room_up = -np.maximum.reduce(np.where(p.f_overext, drop, -np.inf).reshape(-1, 2), axis=1)
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
         drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
@@ -868,8 +930,7 @@ class FootIK:
             m = np.nonzero(moving)[0]
             org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
-            ta, _ = self.caster.rays(org, np.broadcast_to(-UP, org.shape), (1.5 * p.max_step[m]).tolist(),
-                                     [p.f_filter[2 * i] for i in m.tolist()])
+            ta = self.caster.down_tois(org, (1.5 * p.max_step[m]).tolist(), [p.f_filter[2 * i] for i in m.tolist()])
             self.cast_seconds += time.perf_counter() - t0
             ga = org[:, 1] - ta + (flat - fr.root_f).reshape(-1, 2)[m].max(axis=1)  # an ankle standing there
             hm = hip.reshape(-1, 2, 3)[m]
@@ -894,28 +955,102 @@ class FootIK:
         hv = np.where(fresh_n, want, self.hips_v)
         acc = p.hipsMaxAccel * dt
         hv = hv + _clip(want - hv, -acc, acc)
+        # rising, no faster than stops at hipsMaxAccel where the legs' reach ends (an eased
+        # follower coming back from a pop overshoots, and would lift the hips out of reach)
+        ceiling = base + room_up
+        hv = np.where(hv > 0.0, np.minimum(hv, np.sqrt(2.0 * p.hipsMaxAccel * np.maximum(ceiling - prev_h, 0.0))), hv)
         hh = prev_h + hv * dt
         self.hips_v[:] = hv
         self.hips_y[:] = hh
-        if p.f_hints.all():  # (the other branch only where some character has no hints)
-            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        return hh
+
+    def _hips_few(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
+        """``_hips_batched`` on Python floats (anim/hips_scalar.py), for a few characters."""
+        fresh = fresh_n.tolist()
+        hip = fr.hip.tolist()
+        reach_l = reach.tolist()
+        flat_l = flat.tolist()
+        root = fr.root.tolist()
+        root_xz = fr.root_xz.tolist()
+        base, drop, room_up, hip_y, origins = hips_reach(
+            offs.tolist(), p.hips_offset_l, hip, goals.tolist(), flat_l, reach_l, p.f_overext_l, root_xz,
+            self.prev_root_xz.tolist(), fresh, p.hipsLookAhead_l, root, p.max_step_l, dt)
+        self.prev_root_xz[:] = fr.root_xz
+        cast = [i for i, o in enumerate(origins) if o is not None]
+        if cast:
+            org = np.array([origins[i] for i in cast], dtype=np.float64)
+            t0 = time.perf_counter()
+            ta = self.caster.down_tois(org, [1.5 * p.max_step_l[i] for i in cast], [p.f_filter[2 * i] for i in cast])
+            self.cast_seconds += time.perf_counter() - t0
+            hips_ahead(drop, origins, ta.tolist(), hip, hip_y, flat_l, root, reach_l)
+            self._ahead = (org, ta)
         else:
-            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
-        if self.debug is not None:
-            dbg = self.debug
-            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
-            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
-                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
-                hit = tt < math.inf
-                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
-            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
-            hit = tM < math.inf
-            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
-            if self._ahead is not None:
-                org, ta = self._ahead
-                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
-            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
-        return goals, rots, np.ones(F), hh, poles
+            self._ahead = None
+        fk_h = fr.hips_ws_y - fr.root
+        hh, hv = hips_follow(base, drop, room_up, fk_h.tolist(), self.prev_fk_h.tolist(), self.hips_y.tolist(),
+                             self.hips_v.tolist(), fresh, p.pelvisDamper_l, step_dy.tolist(),
+                             p.hips_rate(dt), p.hipsMaxAccel_l, dt, FK_HIPS_FREE)
+        self.prev_fk_h[:] = fk_h
+        self.hips_v[:] = hv
+        self.hips_y[:] = hh
+        return self.hips_y.copy()
+
+    def _heel_off(self, fr, goals, rots, hips_f, reach, h, pivot, p, dt):
+        """Held feet (``pivot``) whose ankle goal is out of ``reach`` of the hip (after the
+        hips offset ``hips_f``) turn about their toes joint, about the foot's side axis, by
+        the smallest angle that brings the ankle back within reach (at most HEEL_OFF_MAX):
+        the ankle and heel rise, the toes stay where they are planted (``_apply`` keeps the
+        toes' rotation, ``_toe_keep``). Where even that is out of reach the hips come down."""
+        hip = fr.hip + UP * hips_f[:, None]
+        dg = goals - hip
+        out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
+        if not out.any():
+            return goals, rots
+        ix = np.flatnonzero(out)  # (the few feet out of reach: the rest on them alone)
+        g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
+        delta = rt @ fr.Rf_anim[ix].transpose(0, 2, 1)  # the foot's goal turn from the animated foot
+        pt = g + _mv(delta, fr.toe[ix] - fr.a[ix])  # the toes joint at the goal: the pivot
+        side = np.zeros((len(ix), 3))
+        side[:, 0], side[:, 2] = -h[ix, 2], h[ix, 0]  # h x up
+        d = g - pt
+        ds = np.add.reduce(d * side, axis=1)
+        cen = pt + side * ds[:, None]
+        dp = d - side * ds[:, None]
+        rho = np.sqrt(np.add.reduce(dp * dp, axis=1))
+        e1 = dp / np.maximum(rho, 1e-12)[:, None]
+        e2 = fm.cross(side, e1)
+        hc = hp - cen
+        ca, cb = np.add.reduce(hc * e1, axis=1), np.add.reduce(hc * e2, axis=1)
+        k = (np.add.reduce(hc * hc, axis=1) + rho * rho - rc * rc) / np.maximum(2.0 * rho, 1e-12)
+        r = np.hypot(ca, cb)
+        base = np.arctan2(cb, ca)
+        off = np.arccos(_clip(k / np.maximum(r, 1e-12), -1.0, 1.0))
+        t1 = np.angle(np.exp(1j * (base + off)))  # the two turns that reach, wrapped to (-pi, pi]
+        t2 = np.angle(np.exp(1j * (base - off)))
+        th = np.where(np.abs(t1) < np.abs(t2), t1, t2)
+        turn = rho > 1e-6
+        stuck = turn & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
+        th = np.where(turn, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
+        new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
+        R = fm.axis_angle_matrix(side, th)
+        self._toe_keep = (ix, R)
+        goals = goals.copy()
+        goals[ix] = np.where(turn[:, None], new_goal, g)
+        rots = rots.copy()
+        rots[ix] = R @ rt
+        if stuck.any():  # the hips come no higher than the turned foot can be reached from
+            gs = goals[ix]
+            dx, dz = gs[:, 0] - hp[:, 0], gs[:, 2] - hp[:, 2]
+            room = np.sqrt(np.maximum(rc * rc - dx * dx - dz * dz, 0.0))
+            top = np.full(self.F, np.inf)
+            top[ix] = np.where(stuck, gs[:, 1] + room - hp[:, 1] + hips_f[ix], np.inf)
+            top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
+            lower = top < self.hips_y
+            if lower.any():  # (the follower's speed becomes the move it made: no second jolt)
+                was = self.hips_y - self.hips_v * dt
+                self.hips_v = np.where(lower, (top - was) / dt, self.hips_v)
+                self.hips_y = np.where(lower, top, self.hips_y)
+        return goals, rots
 
     # ---- knee poles (model space) --------------------------------------------------------
     def _knee_plane_poles(self, fr):
