@@ -112,7 +112,9 @@ def _measure(world, walkers, n: int, steps: int) -> dict:
     probes0, redone0, rays0 = ctl.probes, ctl.redone, ctl.rays
     travelled = 0.0
     # the bare rapier call on the same inputs (no events, no probes, no state arrays), timed
-    # in the same step just before the controller's move, so both see the same caches
+    # in the same step just after the controller's move: the move itself is timed first, on
+    # the caches the rest of the step left (a bare call just before it warmed them and made
+    # the move look 1.3 to 2 times cheaper than it is); the bare call gets the warm ones
     move_shape, qp, shape, cy, filt = ctl.rapier.move_shape, world.query_pipeline, ctl.shape, ctl.center_y, ctl.filter
     rot = (0.0, 0.0, 0.0, 1.0)
     for i in range(steps):
@@ -124,12 +126,12 @@ def _measure(world, walkers, n: int, steps: int) -> dict:
         # the same gravity-step rule as the controller's, so rapier gets the same input
         trl = [(dx, 0.0 if g and -0.01 < dy < 0.0 else dy, dz) for (dx, dy, dz), g in zip(trl, grounded)]
         t0 = time.perf_counter()
+        ctl.move(bodies, tr, DT)
+        per_move[i] = (time.perf_counter() - t0) / n
+        t0 = time.perf_counter()
         for pose, d in zip(poses, trl):
             move_shape(DT, None, None, qp, shape, pose, d, filt)
         bare[i] = (time.perf_counter() - t0) / n
-        t0 = time.perf_counter()
-        ctl.move(bodies, tr, DT)
-        per_move[i] = (time.perf_counter() - t0) / n
         bodies.land()
         travelled += float(np.linalg.norm(bodies.position - start, axis=1).sum())
     moves = steps * n
