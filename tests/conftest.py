@@ -116,3 +116,19 @@ def gl(gl_ctx):
     gl_ctx.scissor = None
     gl_ctx.disable(gl_ctx.BLEND | gl_ctx.CULL_FACE)
     gl_ctx.gc()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """The test scene's definition (loaded once per test module)."""
+    from anima_app.scene import load_scene
+
+    return load_scene("scenes/test_scene.json")
+
+
+@pytest.fixture(scope="module")
+def world(scene):
+    """A physics world of the test scene, one per test module (a module may add colliders)."""
+    from anima_app.physics.world import PhysicsWorld
+
+    return PhysicsWorld.from_scene(scene)

@@ -16,22 +16,10 @@ from anima_app.game.aim import ArmAim, barrel_errors, camera_target, revolvers_o
 from anima_app.game.animation import CharacterAnimation
 from anima_app.game.camera import CameraMode
 from anima_app.game.session import GameSession
-from anima_app.physics.world import PhysicsWorld
 from anima_app.resources import scene_path
-from anima_app.scene import load_scene
 from tests.scripting import Script
 
 DT = 1.0 / 60.0
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 @pytest.fixture(scope="module")

@@ -20,21 +20,9 @@ from anima_app.game.camera import (
     look_direction,
 )
 from anima_app.game.session import GameSession
-from anima_app.physics.world import PhysicsWorld
-from anima_app.scene import load_scene
 from tests.scripting import Script
 
 CAM = CameraSettings()
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 def segment_clear(world, a, b, radius: float) -> bool:

@@ -10,21 +10,9 @@ import pytest
 from anima_app.game.animation import player_animation
 from anima_app.game.camera import FIRST_PERSON, FOOT_VIEW, THIRD_PERSON, CameraPose, look_direction
 from anima_app.game.session import CharacterView, GameSession
-from anima_app.physics.world import PhysicsWorld
-from anima_app.scene import load_scene
 from tests.scripting import Script
 
 SIZE = (320, 180)
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from footik_support import ROOT, world
+from footik_support import world
 
 from anima_app.anim.grounding import ground_under, sole_gap
 from anima_app.anim.leg_rig import LegRig, SoleModel
@@ -14,15 +14,6 @@ from anima_app.errors import JobError, SettingsError
 from anima_app.game.animation import CharacterAnimation
 from anima_app.game.session import GameSession
 from anima_app.input import InputState
-
-SCENE = ROOT / "scenes" / "test_scene.json"
-
-
-@pytest.fixture(scope="module")
-def scene():
-    from anima_app.scene import load_scene
-
-    return load_scene(SCENE)
 
 
 @pytest.mark.parametrize("method", ["full", "none"])

@@ -11,22 +11,11 @@ import pytest
 from anima_app.game.player import AnimatorParams, MovementSettings, turn_toward, wrap_angle
 from anima_app.game.session import GameSession, GameSettings
 from anima_app.input import InputScript, Recorder
-from anima_app.physics.world import PhysicsWorld
-from anima_app.scene import StairsElement, load_scene
+from anima_app.scene import StairsElement
 from anima_app.scene.layout import heading
 from tests.scripting import Script
 
 WALK = MovementSettings().walk_speed
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 def play(scene, world, script: Script | InputScript, steps: int, start, yaw_deg: float, settings=None):

@@ -11,7 +11,6 @@ import pytest
 import trimesh
 
 from anima_app.mathx.transform import look_at, perspective
-from anima_app.physics.world import PhysicsWorld
 from anima_app.scene import (
     BoxElement,
     HeightfieldElement,
@@ -19,23 +18,12 @@ from anima_app.scene import (
     StairsElement,
     build_render_meshes,
     element_mesh,
-    load_scene,
     scene_bounds,
 )
 from anima_app.scene.layout import heading
 
 MM = 1e-3
 FOOT = (0.05, 0.02, 0.12)  # half extents of a foot-sized cast box
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 def down_hit(world, x, z, top=10.0, mask=None):

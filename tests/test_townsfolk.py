@@ -14,25 +14,13 @@ from anima_app.assets.gltf import load_gltf
 from anima_app.errors import SceneError
 from anima_app.game.npc import ARRIVE, CAST, Townsfolk, TownsfolkSpec, add_townsfolk, default_cast
 from anima_app.game.session import GameSession
-from anima_app.physics.world import PhysicsWorld
 from anima_app.resources import scene_path
-from anima_app.scene import load_scene
 from tests.scripting import Script
 
 SECONDS = 55.0
 # the capsule's footprint: its axis and 16 points on a circle of its radius and skin (an edge it rests on)
 RING = [(0.0, 0.0)] + [(0.33 * np.cos(a), 0.33 * np.sin(a)) for a in np.arange(16) * np.pi / 8]
 DT = 1.0 / 60.0
-
-
-@pytest.fixture(scope="module")
-def scene():
-    return load_scene("scenes/test_scene.json")
-
-
-@pytest.fixture(scope="module")
-def world(scene):
-    return PhysicsWorld.from_scene(scene)
 
 
 @pytest.fixture(scope="module")

@@ -232,13 +232,16 @@ class SkinnedModel:
         # model units; none without a rest pose (nothing to merge)
         self.lod_cells = [float(ext.max()) / d for d in LOD_DIVISIONS] if float(ext.max()) > 0 else []
 
-    def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray,
+                         scale: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """World-space spheres (centres (N, 3), radii (N,)) holding each posed instance: the
-        palette joints' box plus how far the mesh reaches beyond its joints (at rest)."""
+        palette joints' box plus how far the mesh reaches beyond its joints (at rest).
+        ``scale``: the instances' ``instance_scale(world)``, if the caller has it."""
         pj = np.einsum("nij,npj->npi", world[:, :3, :], joints_ms[:, self.entry_joint][..., 3])
         centre = 0.5 * (pj.min(axis=1) + pj.max(axis=1))
         r = np.linalg.norm(pj - centre[:, None], axis=2).max(axis=1)
-        scale = np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)   # largest column norm
+        if scale is None:
+            scale = instance_scale(world)
         return centre, r + self.reach * scale
 
     def _reach(self) -> float:
@@ -352,6 +355,11 @@ class SkinnedModel:
             if b is not None:
                 b.release()
         self.vbo = self.ibo = None
+
+
+def instance_scale(world: np.ndarray) -> np.ndarray:
+    """(N,) each model matrix's largest axis scale (the largest column norm of its 3x3)."""
+    return np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)
 
 
 def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
@@ -575,8 +583,9 @@ class CharacterRenderer:
             gpu = self.upload(group[0].model)
             world = np.stack([np.asarray(v.world, np.float64) for v in group])
             joints = np.stack([np.asarray(v.joints_ms) for v in group])
+            scale = instance_scale(world)
             if gpu.palette_size:
-                sph = gpu.bounding_spheres(world, joints)
+                sph = gpu.bounding_spheres(world, joints, scale)
             else:
                 sph, spheres = None, None   # (no joints: no bounds; the shadows copy all)
             if planes is not None and sph is not None:
@@ -586,7 +595,6 @@ class CharacterRenderer:
             # visible instances first: without hidden joints (one run), then one run per
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
-            scale = np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)
             level = np.zeros(len(group), np.intp)
             if self.lod and sph is not None and camera is not None and pixel_height:
                 near = np.maximum(np.linalg.norm(sph[0] - camera.eye, axis=1) - sph[1], camera.near)
