@@ -92,6 +92,78 @@ class RigidChainLevels(RigidChain):
         order[:Cn] = self._bfs_c  # column (k, BFS position b) <- the map's row (k, chain position)
         rows = (np.arange(3)[:, None] * C1 + order[None, :]).reshape(-1)
         self._big_b = np.ascontiguousarray(self._big[rows])
+        self._split_map()
+
+    def _split_map(self) -> None:
+        """Split the constant map into blocks: the map is about 6 % non-zero (a hand's joints
+        depend on the rows of the hand's ancestors only), so the dense product wastes most of
+        its multiply-adds. Joints are grouped by limb (bottom-up along the chain: a joint's
+        group is merged into its chain parent's when the merged block costs less than the two
+        blocks and one more pair of calls), and each group is one product of the columns of A
+        it needs (one gather) with its own dense block. Joints whose map has only constant
+        terms (no moving ancestor) are constant rows. Results are the same sums of the same
+        non-zero terms (the dropped terms are exact zeros)."""
+        big = self._big_b
+        n, J, C1, Cn = self.n, self.J, self.C1, self.Cn
+        sent = {k * C1 + Cn for k in range(3)}
+        nz = [np.nonzero(np.any(big[:, 4 * j : 4 * j + 4] != 0.0, axis=1))[0] for j in range(J)]
+        const = [j for j in range(J) if set(nz[j].tolist()) <= sent]
+        parents = self.skeleton.parents
+        cpos = self.cpos
+        # each moving joint's group starts at its nearest chain joint (itself or its anchor)
+        key = {}
+        for j in range(J):
+            if j in const:
+                continue
+            a = j
+            while cpos[a] < 0:
+                a = int(parents[a])
+            key[j] = a
+        groups: dict[int, list[int]] = {}
+        for j, a in key.items():
+            groups.setdefault(a, []).append(j)
+        call = 72000.0 / (3 * n)  # two calls (~3 us) in multiply-adds per output row
+
+        def cost(js):
+            k = np.unique(np.concatenate([nz[j] for j in js]))
+            return k.size * 4 * len(js)
+
+        depth = self.skeleton.depth
+        for a in sorted(groups, key=lambda c: -int(depth[c])):  # deepest chain joints first
+            p = int(parents[a])
+            while p >= 0 and p not in groups:
+                p = int(parents[p])
+            if p < 0 or a not in groups:
+                continue
+            ga, gp = groups[a], groups[p]
+            if cost(ga + gp) <= cost(ga) + cost(gp) + call:
+                groups[p] = gp + ga
+                del groups[a]
+        blocks = [sorted(js) for js in groups.values()]
+        n_rows = sum(3 * n * len(js) for js in blocks) + 3 * len(const) + 1
+        rows_buf = np.zeros((n_rows, 4))
+        rows_buf[-1, 3] = 1.0
+        src = np.empty((n, J, 4), dtype=np.intp)
+        src[:, :, 3] = n_rows - 1
+        self._blocks = []
+        off = 0
+        for js in blocks:
+            Jg = len(js)
+            kk = np.unique(np.concatenate([nz[j] for j in js])).astype(np.intp)
+            cols = (4 * np.asarray(js)[:, None] + np.arange(4)[None, :]).reshape(-1)
+            bg = np.ascontiguousarray(big[np.ix_(kk, cols)])
+            out = rows_buf[off : off + 3 * n * Jg].reshape(3 * n, 4 * Jg)
+            self._blocks.append((kk, np.empty((3 * n, kk.size)), bg, out))
+            u = np.arange(Jg)
+            src[:, js, :3] = (off + (np.arange(n)[:, None, None] * 3 + np.arange(3)[None, None, :]) * Jg
+                              + u[None, :, None])
+            off += 3 * n * Jg
+        for ci, j in enumerate(const):
+            for i in range(3):
+                rows_buf[off + 3 * ci + i] = big[i * C1 + Cn, 4 * j : 4 * j + 4]
+            src[:, j, :3] = off + 3 * ci + np.arange(3)
+        self._rows_b = rows_buf
+        self._src_b = src.reshape(-1)
 
     def run(self, direct: bool = False, translations: np.ndarray | None = None) -> np.ndarray:
         """Model matrices from ``in_q`` / ``in_t``; ``direct`` is ignored (inputs are read
@@ -122,6 +194,9 @@ class RigidChainLevels(RigidChain):
             if translations is None:
                 translations = self.in_t[:, :, self._in_t_roots].transpose(1, 0, 2)
             self._A_t[...] = translations
-        np.dot(self._A2, self._big_b, out=self._prod)
-        self._rows.take(self._src, axis=0, out=self._mm_rows, mode="clip")  # into model_matrices, in order
+        A2, take, dot = self._A2, np.take, np.dot
+        for kk, Ag, bg, out in self._blocks:
+            take(A2, kk, axis=1, out=Ag, mode="clip")
+            dot(Ag, bg, out=out)
+        self._rows_b.take(self._src_b, axis=0, out=self._mm_rows, mode="clip")  # into model_matrices, in order
         return self.model_matrices

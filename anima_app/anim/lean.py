@@ -78,6 +78,15 @@ class LeanFrame:
             diag = (np.arange(M)[:, None] * (4 * M) + 4 * np.arange(M)[:, None] + np.arange(4)).reshape(-1)
             self._Pidx[M] = np.concatenate((diag, 4 * M * M + np.arange(M)))
         self._sqb = np.ones((N, self._R4 + 1))
+        # one character: samples laid out columns-first (bank column, sample), see _solo_blend
+        self._solo = N == 1
+        if self._solo:
+            C = g.bank.n_cols
+            nrest = C - 4 * R
+            self._FT = np.empty((R + nrest, L))  # per (joint or non-rotation column, layer) mask factor
+            self._solo_bufs: dict[int, tuple] = {}
+            self._nb = np.empty((2, R))  # the blend's squared norms, then norms
+        self._F_seen = None
         self._n4b = np.empty((N, self._R4))
         self._cap = 0
         self._grow(max(8, N * L * 2 * W))
@@ -120,7 +129,17 @@ class LeanFrame:
             "n_fading": g._n_fading,
         }
         self.mirror = m
+        if self._solo:
+            self._refresh_FT()
         return m
+
+    def _refresh_FT(self) -> None:
+        """The group's mask factors (N * L, n_cols), per rotation joint and per other column,
+        transposed for the single-character blend (after a change of the layer weights)."""
+        g = self.g
+        R = g._R
+        self._FT[:R] = g._F_flat[:, :R].T
+        self._FT[R:] = g._F_flat[:, 4 * R :].T
 
     def _flush_tables(self, m) -> None:
         """Write this frame's tree weights into the group's W_table (the general code reads it)."""
@@ -211,6 +230,8 @@ class LeanFrame:
             g._ramp_layers(dt)
             m["ramp"] = g.ramp.ravel().tolist()
             m["lw"] = g.layer_weights.ravel().tolist()
+            if self._solo:
+                self._refresh_FT()
         # 3: the state machine
         fired = g._sm_python_lists(states, tau, m["fade"] if m["n_fading"] else None, m["inter"], params)
         if fired:
@@ -264,6 +285,9 @@ class LeanFrame:
             self.mirror = None  # a character without samples: let the general frame handle it
             g._blend()
             g._l2m.run()
+            return True
+        if self._solo and self._direct is not None and M <= BLOCK_DIAG_UNTIL:
+            self._solo_blend(M, rows, vals, ws, nls)
             return True
         # 5: sample (one gather, one product), normalise each sample's rotations (no
         # broadcasting: the squared norms come out already repeated over the 4 components),
@@ -332,6 +356,70 @@ class LeanFrame:
         else:
             g._l2m.run(direct=True)
         return True
+
+    def _solo_blend(self, M: int, rows: list, vals: list, ws: list, nls: list) -> None:
+        """Steps 5 and 6 for one character, samples laid out columns-first: Yt (n_cols, M), so
+        that every call runs on a contiguous block (a sample-major (M, n_cols) layout makes the
+        rotation-only calls strided 2-D views, 3-4 times slower at this size):
+
+        - Yt = G^T P^T: the gathered rows times the block-diagonal powers, one product;
+        - per (joint, sample) squared norms: a reduction over the leading component axis;
+        - mask factors per (joint or column, sample): one gather along the layer axis of the
+          transposed factors, divided by the norms, times the samples (the rotation part by a
+          broadcast over the leading component axis);
+        - the weighted sum over samples: one product with the weight vector;
+        - the blend normalised the same way, straight into local->model's input."""
+        g = self.g
+        bufs = self._solo_bufs.get(M)
+        if bufs is None:
+            bufs = self._solo_alloc(M)
+        ib, G, Yt, sq, nrm, FW, Yq4, FWq, nrm2 = bufs
+        ib[:] = rows + nls
+        g.bank.coef.take(ib[:M], axis=0, out=G, mode="clip")
+        self._Pflat[M].put(self._Pidx[M], vals + ws)
+        np.dot(G.reshape(4 * M, -1).T, self._P[M].T, out=Yt)
+        np.multiply(Yq4, Yq4, out=sq)
+        np.add.reduce(sq, axis=0, out=nrm, initial=1e-300)  # |q|^2 + 1e-300: a degenerate sample gives 0
+        np.sqrt(nrm, out=nrm)
+        self._FT.take(ib[M:], axis=1, out=FW, mode="clip")
+        np.divide(FWq, nrm2, out=FWq)
+        np.multiply(Yq4, FWq.reshape(-1), out=Yq4)
+        R4 = self._R4
+        np.multiply(Yt[R4:], FW[g._R :], out=Yt[R4:])
+        B = g._blended[0]
+        np.dot(Yt, self._Pw[M], out=B)
+        Bq = B[:R4].reshape(4, -1)
+        nb = self._nb
+        sqb = self._sqb1
+        np.multiply(Bq, Bq, out=sqb)
+        np.add.reduce(sqb, axis=0, out=nb[0], initial=1e-300)
+        np.sqrt(nb[0], out=nb[0])
+        dq = self._direct.reshape(4, -1)
+        np.divide(Bq, nb[0], out=dq)
+        self._q_flat.put(self._q_idx, dq)  # the local pose
+        if self._t_idx is not None:
+            t = B[self._t_cols]
+            self._t_flat.put(self._t_idx, t)
+            g._l2m.run(direct=True, translations=t)
+        else:
+            g._l2m.run(direct=True)
+
+    def _solo_alloc(self, M: int) -> tuple:
+        g = self.g
+        R = g._R
+        C = g.bank.n_cols
+        ib = np.empty(2 * M, dtype=np.intp)
+        G = np.empty((M, 4, C))
+        Yt = np.empty((C, M))
+        sq = np.empty((4, R * M))
+        nrm = np.empty(R * M)
+        FW = np.empty((self._FT.shape[0], M))
+        Yq4 = Yt[: 4 * R].reshape(4, R * M)
+        FWq = FW[:R]
+        nrm2 = nrm.reshape(R, M)
+        self._sqb1 = np.empty((4, R))
+        bufs = self._solo_bufs[M] = (ib, G, Yt, sq, nrm, FW, Yq4, FWq, nrm2)
+        return bufs
 
     def _grow(self, M: int) -> None:
         g = self.g
