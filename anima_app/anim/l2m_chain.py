@@ -117,10 +117,28 @@ class RigidChain:
                 self._steps.append(np.ascontiguousarray(np.broadcast_to(pos[:, None, ps], (4, 4, X)).reshape(-1)))
             pos = pos_in if not steps else pos_cm
             self._fin = np.ascontiguousarray(np.broadcast_to(pos[:, None, :], (4, 4, X)).reshape(-1))
-            self._q16a = np.zeros(16 * X)
-            self._q16b = np.zeros(16 * X)
+            self._q16a = np.zeros(32 * X)
+            self._q16b = np.zeros(32 * X)
             self._ga = np.empty(16 * X)
             self._gb = np.empty(16 * X)
+            # fewer calls: the first step gathers both of its operands in one take, and the
+            # last step's product also writes the final outer product's other operand
+            # (q[a, x] for every b: each Hamilton row repeated four times), so the final
+            # gather goes; the same products and sums
+            if steps:
+                self._first = np.concatenate((self._steps[0], self._ib_in))
+                self._gab = np.empty(32 * X)
+                h_last = np.ascontiguousarray(np.vstack((self._h16, np.repeat(hamilton, 4, axis=0))))
+                hs = [self._h16] * (len(steps) - 1) + [h_last]
+                ga16 = self._ga.reshape(16, X)
+                bufs = (self._q16a, self._q16b)
+                plan = []
+                for k, h in enumerate(hs):  # (source, gather, operand, product map, output), views made once
+                    prev = bufs[(k + 1) % 2]
+                    out = bufs[k % 2][: h.shape[0] * X].reshape(-1, X)
+                    plan.append((prev, self._steps[k], prev[: 16 * X], h, out))
+                last = bufs[(len(hs) - 1) % 2]
+                self._plan = (self._gab[: 16 * X], self._gab[16 * X :], ga16, plan, last[16 * X :], last[: 16 * X])
             self._R9 = np.empty((9, X))
         K = 3 * C1
         self.K, self.T = K, T
@@ -229,6 +247,21 @@ class RigidChain:
         src = self._qin
         ga, X = self._ga, self.X
         mul, dot = np.multiply, np.dot
+        if self._steps:
+            g0, g1, ga16, plan, fa, fb = self._plan
+            src.take(self._first, out=self._gab, mode="clip")
+            mul(g0, g1, out=ga)
+            first = True
+            for prev, idx, operand, h, out in plan:
+                if first:
+                    first = False
+                else:
+                    prev.take(idx, out=ga, mode="clip")
+                    mul(ga, operand, out=ga)
+                dot(h, ga16, out=out)
+            mul(fa, fb, out=ga)
+            dot(self._r16, ga16, out=self._R9)
+            return self._finish(translations)
         tiled = self._gb
         src.take(self._ib_in, out=tiled, mode="clip")
         dst, other = self._q16a, self._q16b
@@ -240,8 +273,12 @@ class RigidChain:
             dst, other = other, dst
         src.take(self._fin, out=ga, mode="clip")
         mul(ga, tiled, out=ga)
-        R9 = self._R9
-        dot(self._r16, ga.reshape(16, X), out=R9)
+        dot(self._r16, ga.reshape(16, X), out=self._R9)
+        return self._finish(translations)
+
+    def _finish(self, translations) -> np.ndarray:
+        """The chain's rotation matrices (``_R9``) -> every joint's model matrix."""
+        R9, dot = self._R9, np.dot
         if self.T:
             R9.reshape(-1).put(self._t_dst, self._t_all.take(self._t_src_idx) if translations is None else translations)
         if self.n == 1:  # one row of the chain's R9 times the constant map: a single product

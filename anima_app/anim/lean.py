@@ -373,29 +373,24 @@ class LeanFrame:
         bufs = self._solo_bufs.get(M)
         if bufs is None:
             bufs = self._solo_alloc(M)
-        ib, G, Yt, sq, nrm, FW, Yq4, FWq, nrm2 = bufs
+        ib, rb, nb, G, G4, PT, Yt, Yq4, Y_rest, sq, nrm, FW, FWq, FWq1, F_rest, nrm2, wv = bufs
         ib[:] = rows + nls
-        g.bank.coef.take(ib[:M], axis=0, out=G, mode="clip")
+        g.bank.coef.take(rb, axis=0, out=G, mode="clip")
         self._Pflat[M].put(self._Pidx[M], vals + ws)
-        np.dot(G.reshape(4 * M, -1).T, self._P[M].T, out=Yt)
+        np.dot(G4, PT, out=Yt)
         np.multiply(Yq4, Yq4, out=sq)
         np.add.reduce(sq, axis=0, out=nrm, initial=1e-300)  # |q|^2 + 1e-300: a degenerate sample gives 0
         np.sqrt(nrm, out=nrm)
-        self._FT.take(ib[M:], axis=1, out=FW, mode="clip")
+        self._FT.take(nb, axis=1, out=FW, mode="clip")
         np.divide(FWq, nrm2, out=FWq)
-        np.multiply(Yq4, FWq.reshape(-1), out=Yq4)
-        R4 = self._R4
-        np.multiply(Yt[R4:], FW[g._R :], out=Yt[R4:])
-        B = g._blended[0]
-        np.dot(Yt, self._Pw[M], out=B)
-        Bq = B[:R4].reshape(4, -1)
-        nb = self._nb
-        sqb = self._sqb1
+        np.multiply(Yq4, FWq1, out=Yq4)
+        np.multiply(Y_rest, F_rest, out=Y_rest)
+        B, Bq, sqb, nB, dq = self._solo_out
+        np.dot(Yt, wv, out=B)
         np.multiply(Bq, Bq, out=sqb)
-        np.add.reduce(sqb, axis=0, out=nb[0], initial=1e-300)
-        np.sqrt(nb[0], out=nb[0])
-        dq = self._direct.reshape(4, -1)
-        np.divide(Bq, nb[0], out=dq)
+        np.add.reduce(sqb, axis=0, out=nB, initial=1e-300)
+        np.sqrt(nB, out=nB)
+        np.divide(Bq, nB, out=dq)
         self._q_flat.put(self._q_idx, dq)  # the local pose
         if self._t_idx is not None:
             t = B[self._t_cols]
@@ -405,20 +400,24 @@ class LeanFrame:
             g._l2m.run(direct=True)
 
     def _solo_alloc(self, M: int) -> tuple:
+        """Buffers and views of the single-character blend for M samples (made once per M)."""
         g = self.g
         R = g._R
         C = g.bank.n_cols
-        ib = np.empty(2 * M, dtype=np.intp)
+        ib = np.empty(2 * M, dtype=np.intp)  # rows, then layer slots
         G = np.empty((M, 4, C))
         Yt = np.empty((C, M))
         sq = np.empty((4, R * M))
         nrm = np.empty(R * M)
         FW = np.empty((self._FT.shape[0], M))
-        Yq4 = Yt[: 4 * R].reshape(4, R * M)
-        FWq = FW[:R]
-        nrm2 = nrm.reshape(R, M)
-        self._sqb1 = np.empty((4, R))
-        bufs = self._solo_bufs[M] = (ib, G, Yt, sq, nrm, FW, Yq4, FWq, nrm2)
+        if not hasattr(self, "_solo_out"):
+            B = g._blended[0]
+            Bq = B[: 4 * R].reshape(4, R)
+            self._solo_out = (B, Bq, np.empty((4, R)), np.empty(R), self._direct.reshape(4, R))
+        bufs = self._solo_bufs[M] = (
+            ib, ib[:M], ib[M:], G, G.reshape(4 * M, C).T, self._P[M].T, Yt, Yt[: 4 * R].reshape(4, R * M),
+            Yt[4 * R :], sq, nrm, FW, FW[:R], FW[:R].reshape(-1), FW[R:], nrm.reshape(R, M), self._Pw[M],
+        )
         return bufs
 
     def _grow(self, M: int) -> None:
