@@ -267,6 +267,8 @@ class Blend2DDirectional:
                     v = (ath if use_abs else th) * a + r * b + k0
                     if v < h:
                         h = v
+                        if h <= 0.0:  # the weight is clamped to 0 whatever the other terms: exact
+                            break
                 if h > one_eps:
                     h = one_eps
                 out[slot] = h if h > 0.0 else 0.0

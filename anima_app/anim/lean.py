@@ -45,10 +45,12 @@ class LeanFrame:
         for s in g._trees:
             b = g._tree_bufs[s.index]
             tab = b["tab"].tolist()  # rows: cycle length [, nominal velocity x, z]
+            nt = len(tab[0])
+            tab3 = [tuple(row) + (0.0,) * (3 - nt) for row in tab]
             ev = s.blend.scalar_weights() if s.kind == "blend1d" else s.blend.scalar_evaluator()
             cols = [int(c) for c in s.param_cols]
             self.trees.append((
-                s.index, s.kind == "blend1d", ev, cols[0], cols[-1], s.match, tab, len(tab[0]),
+                s.index, s.kind == "blend1d", ev, cols[0], cols[-1], s.match, tab3, nt,
                 float(s.min_rate), float(s.max_rate), float(s.speed), s.speed_col,
             ))
         self.speed_states = [(s.index, s.speed_col, float(s.const_v)) for s in g._speed_states]
@@ -82,10 +84,12 @@ class LeanFrame:
         self._solo = N == 1
         if self._solo:
             C = g.bank.n_cols
-            nrest = C - 4 * R
-            self._FT = np.empty((R + nrest, L))  # per (joint or non-rotation column, layer) mask factor
+            self._FT = np.empty((C, L))  # the mask factors per (bank column, layer)
             self._solo_bufs: dict[int, tuple] = {}
-            self._nb = np.empty((2, R))  # the blend's squared norms, then norms
+            # (4, 5) map: four squared components (and a constant 1 row) -> the joint's squared
+            # norm + 1e-300, repeated over the 4 component rows (no broadcasting call)
+            self._sum4 = np.ones((4, 5))
+            self._sum4[:, 4] = 1e-300
         self._F_seen = None
         self._n4b = np.empty((N, self._R4))
         self._cap = 0
@@ -134,12 +138,9 @@ class LeanFrame:
         return m
 
     def _refresh_FT(self) -> None:
-        """The group's mask factors (N * L, n_cols), per rotation joint and per other column,
-        transposed for the single-character blend (after a change of the layer weights)."""
-        g = self.g
-        R = g._R
-        self._FT[:R] = g._F_flat[:, :R].T
-        self._FT[R:] = g._F_flat[:, 4 * R :].T
+        """The group's mask factors (N * L, n_cols) transposed for the single-character blend
+        (after a change of the layer weights)."""
+        self._FT[...] = self.g._F_flat.T
 
     def _flush_tables(self, m) -> None:
         """Write this frame's tree weights into the group's W_table (the general code reads it)."""
@@ -172,12 +173,11 @@ class LeanFrame:
                 else:
                     w, r = ev(p[c0], p[c1])
                 res0 = res1 = res2 = 0.0
-                for wi, row in zip(w, tab):
-                    res0 += wi * row[0]
-                    if nt > 1:
-                        res1 += wi * row[1]
-                        if nt > 2:
-                            res2 += wi * row[2]
+                for wi, (t0, t1, t2) in zip(w, tab):  # rows padded with zeros to 3 columns
+                    if wi:  # most children weigh exactly 0: skipping them is exact
+                        res0 += wi * t0
+                        res1 += wi * t1
+                        res2 += wi * t2
                 if match:
                     rate = (hypot(res1, res2) if nt == 3 else abs(res1)) + eps
                     rate = (r + eps) / rate
@@ -373,22 +373,23 @@ class LeanFrame:
         bufs = self._solo_bufs.get(M)
         if bufs is None:
             bufs = self._solo_alloc(M)
-        ib, rb, nb, G, G4, PT, Yt, Yq4, Y_rest, sq, nrm, FW, FWq, FWq1, F_rest, nrm2, wv = bufs
+        ib, rb, nb, G, G4, PT, Yt, Yq4, sq5, sq, n4, FW, FWq, wv = bufs
         ib[:] = rows + nls
         g.bank.coef.take(rb, axis=0, out=G, mode="clip")
         self._Pflat[M].put(self._Pidx[M], vals + ws)
         np.dot(G4, PT, out=Yt)
         np.multiply(Yq4, Yq4, out=sq)
-        np.add.reduce(sq, axis=0, out=nrm, initial=1e-300)  # |q|^2 + 1e-300: a degenerate sample gives 0
-        np.sqrt(nrm, out=nrm)
+        dot = np.dot
+        sum4 = self._sum4
+        dot(sum4, sq5, out=n4)  # |q|^2 + 1e-300 (a degenerate sample gives 0, never NaN), 4 times
+        np.sqrt(n4, out=n4)
         self._FT.take(nb, axis=1, out=FW, mode="clip")
-        np.divide(FWq, nrm2, out=FWq)
-        np.multiply(Yq4, FWq1, out=Yq4)
-        np.multiply(Y_rest, F_rest, out=Y_rest)
-        B, Bq, sqb, nB, dq = self._solo_out
-        np.dot(Yt, wv, out=B)
+        np.divide(FWq, n4, out=FWq)
+        np.multiply(Yt, FW, out=Yt)
+        B, Bq, sqb5, sqb, nB, dq = self._solo_out
+        dot(Yt, wv, out=B)
         np.multiply(Bq, Bq, out=sqb)
-        np.add.reduce(sqb, axis=0, out=nB, initial=1e-300)
+        dot(sum4, sqb5, out=nB)
         np.sqrt(nB, out=nB)
         np.divide(Bq, nB, out=dq)
         self._q_flat.put(self._q_idx, dq)  # the local pose
@@ -407,16 +408,16 @@ class LeanFrame:
         ib = np.empty(2 * M, dtype=np.intp)  # rows, then layer slots
         G = np.empty((M, 4, C))
         Yt = np.empty((C, M))
-        sq = np.empty((4, R * M))
-        nrm = np.empty(R * M)
-        FW = np.empty((self._FT.shape[0], M))
+        sq5 = np.ones((5, R * M))  # the squares and a constant row
+        FW = np.empty((C, M))
         if not hasattr(self, "_solo_out"):
             B = g._blended[0]
-            Bq = B[: 4 * R].reshape(4, R)
-            self._solo_out = (B, Bq, np.empty((4, R)), np.empty(R), self._direct.reshape(4, R))
+            sqb5 = np.ones((5, R))
+            self._solo_out = (B, B[: 4 * R].reshape(4, R), sqb5, sqb5[:4], np.empty((4, R)),
+                              self._direct.reshape(4, R))
         bufs = self._solo_bufs[M] = (
             ib, ib[:M], ib[M:], G, G.reshape(4 * M, C).T, self._P[M].T, Yt, Yt[: 4 * R].reshape(4, R * M),
-            Yt[4 * R :], sq, nrm, FW, FW[:R], FW[:R].reshape(-1), FW[R:], nrm.reshape(R, M), self._Pw[M],
+            sq5, sq5[:4], np.empty((4, R * M)), FW, FW[: 4 * R].reshape(4, R * M), self._Pw[M],
         )
         return bufs
 
