@@ -71,7 +71,13 @@ class RigidChainLevels(RigidChain):
         self._qmf = self._qm.reshape(4, Cn * n)
         self._qa = np.empty((10, Cn * n))
         self._r10 = qq10_to_r9
-        self._R9b = np.empty((9, Cn * n))
+        # the blocks' operands are gathered from one flat source: the chain's rotation
+        # matrices R9b (9, Cn n), this frame's root translations (n, 3, T), a 1 and a 0
+        n9 = 9 * Cn * n
+        self._src_flat = np.zeros(n9 + 3 * n * T + 2)
+        self._src_flat[-2] = 1.0
+        self._R9b = self._src_flat[:n9].reshape(9, Cn * n)
+        self._src_t = self._src_flat[n9 : n9 + 3 * n * T].reshape(n, 3, T)
         self._R9b_v = self._R9b.reshape(3, 3, Cn, n).transpose(3, 0, 1, 2)  # (n, 3, 3, Cn) view
         # A: rows (character, i), columns (k, c) for c in BFS order, then the sentinel (the
         # identity: constant terms) and one column per varying root translation
@@ -153,7 +159,8 @@ class RigidChainLevels(RigidChain):
             cols = (4 * np.asarray(js)[:, None] + np.arange(4)[None, :]).reshape(-1)
             bg = np.ascontiguousarray(big[np.ix_(kk, cols)])
             out = rows_buf[off : off + 3 * n * Jg].reshape(3 * n, 4 * Jg)
-            self._blocks.append((kk, np.empty((3 * n, kk.size)), bg, out))
+            Ag = np.empty((3 * n, kk.size))
+            self._blocks.append((self._operand_index(kk), Ag.reshape(-1), Ag, bg, out))
             u = np.arange(Jg)
             src[:, js, :3] = (off + (np.arange(n)[:, None, None] * 3 + np.arange(3)[None, None, :]) * Jg
                               + u[None, :, None])
@@ -164,6 +171,28 @@ class RigidChainLevels(RigidChain):
             src[:, j, :3] = off + 3 * ci + np.arange(3)
         self._rows_b = rows_buf
         self._src_b = src.reshape(-1)
+
+    def _operand_index(self, kk: np.ndarray) -> np.ndarray:
+        """Flat indices into ``_src_flat`` of a block's operand (3 n, |kk|): row (character,
+        i), column kk[u] = (k, c) of the map's rows (c: BFS chain position, the sentinel, or
+        a root translation's zero column)."""
+        n, C1, Cn, T = self.n, self.C1, self.Cn, self.T
+        n9 = 9 * Cn * n
+        one, zero = self._src_flat.size - 2, self._src_flat.size - 1
+        idx = np.empty((n, 3, kk.size), dtype=np.intp)
+        ch = np.arange(n)
+        for u, col in enumerate(kk):
+            k, c = divmod(int(col), C1)
+            for i in range(3):
+                if c < Cn:
+                    idx[:, i, u] = ((i * 3 + k) * Cn + c) * n + ch
+                elif c == Cn:
+                    idx[:, i, u] = one if i == k else zero
+                elif k == 0:
+                    idx[:, i, u] = n9 + (ch * 3 + i) * T + (c - Cn - 1)
+                else:
+                    idx[:, i, u] = zero
+        return idx.reshape(-1)
 
     def run(self, direct: bool = False, translations: np.ndarray | None = None) -> np.ndarray:
         """Model matrices from ``in_q`` / ``in_t``; ``direct`` is ignored (inputs are read
@@ -189,14 +218,13 @@ class RigidChainLevels(RigidChain):
         mul(q[1], q[2:4], out=qa[7:9])
         mul(q[2], q[3], out=qa[9])
         mm(self._r10, qa, out=self._R9b)
-        self._A_chain[...] = self._R9b_v
         if self.T:
             if translations is None:
                 translations = self.in_t[:, :, self._in_t_roots].transpose(1, 0, 2)
-            self._A_t[...] = translations
-        A2, take, dot = self._A2, np.take, np.dot
-        for kk, Ag, bg, out in self._blocks:
-            take(A2, kk, axis=1, out=Ag, mode="clip")
+            self._src_t[...] = translations
+        src, dot = self._src_flat, np.dot
+        for idx, Ag_flat, Ag, bg, out in self._blocks:
+            src.take(idx, out=Ag_flat, mode="clip")
             dot(Ag, bg, out=out)
         self._rows_b.take(self._src_b, axis=0, out=self._mm_rows, mode="clip")  # into model_matrices, in order
         return self.model_matrices
