@@ -249,26 +249,32 @@ class Blend2DDirectional:
                 assert len(nz) <= 1  # one angle feature per pair: theta_i or |theta_i|
                 use_abs = bool(nz and nz[0] >= Q)
                 pairs.append((use_abs, float(col[nz[0]]) if nz else 0.0, float(col[2 * Q]), float(col[2 * Q + 1])))
+            # the pair terms on theta and on |theta| apart (no per-term choice); min is order-free
+            plain = tuple((a, b, k0) for ua, a, b, k0 in pairs if not ua)
+            absd = tuple((a, b, k0) for ua, a, b, k0 in pairs if ua)
             children.append((float(D[0, i]), float(D[1, i]), float(D[0, Q + i]), float(D[1, Q + i]),
-                              m4[i], m[i], tuple(pairs), others[i]))
+                              m4[i], m[i], plain, absd, others[i]))
         children = tuple(children)
 
         def f(x: float, y: float):
             r = hypot(x, y)
             out = [0.0] * P
             gmax = -1.0
-            for d0, d1, c0, c1, mq, mi, pairs, slot in children:
+            for d0, d1, c0, c1, mq, mi, plain, absd, slot in children:
                 th = atan2(x * c0 + y * c1, x * d0 + y * d1)
                 h = r / (th * th * mq + mi)
                 if h > gmax:
                     gmax = h
-                ath = -th if th < 0.0 else th
-                for use_abs, a, b, k0 in pairs:
-                    v = (ath if use_abs else th) * a + r * b + k0
+                for a, b, k0 in plain:
+                    v = th * a + r * b + k0
                     if v < h:
                         h = v
-                        if h <= 0.0:  # the weight is clamped to 0 whatever the other terms: exact
-                            break
+                if h > 0.0 and absd:
+                    ath = -th if th < 0.0 else th
+                    for a, b, k0 in absd:
+                        v = ath * a + r * b + k0
+                        if v < h:
+                            h = v
                 if h > one_eps:
                     h = one_eps
                 out[slot] = h if h > 0.0 else 0.0
