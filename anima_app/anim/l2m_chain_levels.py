@@ -119,11 +119,13 @@ class RigidChainLevels(RigidChain):
         # each moving joint's group starts at its nearest chain joint (itself or its anchor)
         key = {}
         for j in range(J):
+            a = j
+            while a >= 0 and cpos[a] < 0:
+                a = int(parents[a])
+            if a < 0 and j not in const:  # no moving ancestor: constant terms only
+                const.append(j)
             if j in const:
                 continue
-            a = j
-            while cpos[a] < 0:
-                a = int(parents[a])
             key[j] = a
         groups: dict[int, list[int]] = {}
         for j, a in key.items():
