@@ -160,6 +160,9 @@ class RigidChain:
         self._rows = np.zeros((n * 3 * J + 1, 4))
         self._rows[-1, 3] = 1.0
         self._out = self._rows[:-1].reshape(n, 3, 4 * J)
+        self._out0 = self._out[0]
+        if self._DOUBLING:
+            self._R9_flat = self._R9.reshape(-1)
         src = np.empty((n, J, 4), dtype=np.intp)
         src[:, :, :3] = (np.arange(n)[:, None, None] * 3 * J + np.arange(3)[None, None, :] * J
                          + np.arange(J)[None, :, None])
@@ -278,11 +281,11 @@ class RigidChain:
 
     def _finish(self, translations) -> np.ndarray:
         """The chain's rotation matrices (``_R9``) -> every joint's model matrix."""
-        R9, dot = self._R9, np.dot
+        dot = np.dot
         if self.T:
-            R9.reshape(-1).put(self._t_dst, self._t_all.take(self._t_src_idx) if translations is None else translations)
+            self._R9_flat.put(self._t_dst, self._t_all.take(self._t_src_idx) if translations is None else translations)
         if self.n == 1:  # one row of the chain's R9 times the constant map: a single product
-            dot(self._R9_flat3, self._big, out=self._out[0])
+            dot(self._R9_flat3, self._big, out=self._out0)
         else:
             self._A_R[...] = self._R9_nc
             dot(self._A.reshape(3 * self.n, self.K), self._big, out=self._out.reshape(3 * self.n, 4 * self.J))

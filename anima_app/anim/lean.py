@@ -102,6 +102,7 @@ class LeanFrame:
         if job.method == "rigid-chain" and np.array_equal(job._chain.varying_rotations, g._rot_j):
             J = g.J
             self._direct = job._chain.direct_q.reshape(N, 4 * R)  # (N, 4R) view
+            self._chain_run = job._chain.run
             X1 = job._q.shape[1]
             self._q_flat = job._q.reshape(-1)
             self._q_idx = (np.arange(4)[None, :, None] * X1 + np.arange(N)[:, None, None] * J
@@ -396,9 +397,9 @@ class LeanFrame:
         if self._t_idx is not None:
             t = B[self._t_cols]
             self._t_flat.put(self._t_idx, t)
-            g._l2m.run(direct=True, translations=t)
+            self._chain_run(True, t)
         else:
-            g._l2m.run(direct=True)
+            self._chain_run(True)
 
     def _solo_alloc(self, M: int) -> tuple:
         """Buffers and views of the single-character blend for M samples (made once per M)."""
