@@ -142,6 +142,43 @@ def test_rigid_chain_matches_reference(n, method):
             assert np.abs(job.run() - ref).max() < 1e-12
 
 
+@pytest.mark.parametrize("n", [100, 300])
+def test_rigid_chain_levels_blocks_match_reference(n):
+    """Many characters: the constant map is split into per-limb blocks (a hand's joints read
+    only its ancestors' rows); the blocks' products equal the reference to 1e-12."""
+    rng = np.random.default_rng(n)
+    sk = synthetic.humanoid_skeleton()
+    J = sk.num_joints
+    roots = np.nonzero(sk.parents < 0)[0]
+    vr = np.nonzero(rng.random(J) < 0.5)[0]
+    job = LocalToModelJob(sk, n, "rigid-chain-levels", rigid=True, varying_rotations=vr, varying_translations=roots)
+    t = np.broadcast_to(rng.normal(size=(1, J, 3)), (n, J, 3)).copy()
+    r = np.broadcast_to(quat.normalize(rng.normal(size=(1, J, 4))), (n, J, 4)).copy()
+    job.set_local_trs(t, r)
+    job.run()
+    assert len(job._chain._blocks) > 1  # the split happened
+    for _ in range(2):
+        t[:, roots] = rng.normal(size=(n, roots.size, 3))
+        r[:, vr] = quat.normalize(rng.normal(size=(n, vr.size, 4)))
+        job.set_local_trs(t, r)
+        ref = local_to_model(sk, transform.compose_trs(t, r, np.ones((n, J, 3))))
+        assert np.abs(job.run() - ref).max() < 1e-12
+
+
+def test_single_character_blend_runs(bank):
+    """One character takes the columns-first blend (``_solo_blend``), which the equality
+    tests above then compare with the general frame."""
+    defn = AnimatorDef.load(scene_path("animators/player.json"))
+    g = AnimatorGroup(defn, bank, 1)
+    assert g._lean._solo and g._lean._direct is not None
+    g.set_float("speed", 1.2)
+    g.set_float("velocity_z", 1.2)
+    g.set_bool("aim_right", True)
+    for _ in range(30):
+        g.update(DT)
+    assert g._lean._solo_bufs and g.last_sample_count >= 2
+
+
 def test_rigid_chain_rejects_what_it_cannot_do():
     sk = synthetic.humanoid_skeleton()
     child = int(np.nonzero(sk.parents >= 0)[0][0])
