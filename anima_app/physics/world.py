@@ -91,6 +91,49 @@ def _unit(x: float, y: float, z: float) -> tuple[float, float, float]:
     return x / n, y / n, z / n
 
 
+def grid_collider_mesh(part: HeightfieldPart) -> tuple[np.ndarray, np.ndarray]:
+    """The ``trimesh`` collider of a height grid: the same surface as its render mesh
+    (``part.mesh()``, same vertices), with each rectangle of level cells (a cell's four
+    corners at one height, its neighbours in the rectangle at the same height) as two
+    triangles instead of two per cell.
+
+    The surface is exactly the same (the merged triangles lie in the cells' plane and their
+    edges on grid lines), but rapier's character controller pays per triangle under the
+    capsule (each of a move's shape casts and contact tests visits every triangle whose box
+    meets the capsule's): fewer triangles on the flat parts make a move over them cheaper
+    (docs/performance.md)."""
+    v, f = part.mesh()
+    H = part.heights
+    nz, nx = H.shape[0] - 1, H.shape[1] - 1
+    a, b, c, d = H[:-1, :-1], H[1:, :-1], H[:-1, 1:], H[1:, 1:]
+    level = (a == b) & (a == c) & (a == d)
+    if not level.any():
+        return v, f
+    free = level.tolist()
+    ha = a.tolist()
+    idx = np.arange((nz + 1) * (nx + 1)).reshape(nz + 1, nx + 1)
+    merged = []
+    for i in range(nz):
+        row = free[i]
+        for j in range(nx):
+            if not row[j]:
+                continue
+            h0 = ha[i][j]
+            j1 = j + 1
+            while j1 < nx and row[j1] and ha[i][j1] == h0:
+                j1 += 1
+            i1 = i + 1
+            while i1 < nz and all(free[i1][k] and ha[i1][k] == h0 for k in range(j, j1)):
+                i1 += 1
+            for r in range(i, i1):
+                free[r][j:j1] = [False] * (j1 - j)
+            p00, p10, p01, p11 = idx[i, j], idx[i1, j], idx[i, j1], idx[i1, j1]
+            merged += [(p00, p10, p01), (p10, p11, p01)]
+    # faces of part.mesh(): the cells' first triangles (row-major), then their second ones
+    keep = ~np.concatenate([level.reshape(-1), level.reshape(-1)])
+    return v, np.concatenate([f[keep], np.asarray(merged, dtype=f.dtype).reshape(-1, 3)])
+
+
 def _collider_builder(e: Element):
     """The rapier collider builder of one element (None for collider 'none')."""
     kind = e.collider
@@ -115,7 +158,10 @@ def _collider_builder(e: Element):
             raise ValueError(f"element {e.name!r}: collider 'convex' needs box or convex parts")
         return rp.Collider.convex_hull(np.ascontiguousarray(pts, dtype=np.float64))
     if kind == "trimesh":
-        v, f = element_mesh(e)
+        if len(e.parts) == 1 and isinstance(e.parts[0], HeightfieldPart):
+            v, f = grid_collider_mesh(e.parts[0])
+        else:
+            v, f = element_mesh(e)
         return rp.Collider.trimesh(np.ascontiguousarray(v), np.ascontiguousarray(f, dtype=np.uint32))
     if kind == "heightfield":
         (hf,) = e.parts
