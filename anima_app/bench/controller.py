@@ -13,8 +13,9 @@ microseconds per character move, everything included (rapier's ``move_shape``, t
 ray, the step probes and redone moves, reading and writing the state arrays). For comparison
 the same start poses and translations go through a bare rapier ``move_shape``
 (``rapier_move_shape_us``); the difference is what the wrapper adds. The target is at most
-25 us per move. Rapier's own cost depends much on what is under the capsule (a box: ~15 us,
-a staircase's compound of boxes: ~60 us, the uneven patch's triangle mesh: ~350 us).
+25 us per move. Rapier's own cost depends much on what is under the capsule (a box: ~7-9 us,
+a staircase's compound of boxes: ~12-15 us, the uneven patch's triangle mesh: ~150-200 us:
+about 1 us per triangle under the capsule for each of the move's casts and contact tests).
 """
 
 from __future__ import annotations
