@@ -105,3 +105,21 @@ def test_replay_matches_the_recorded_results(tag, offsets):
         ref = data[f"{tag}_{k}"]
         assert v.shape == ref.shape, k
         np.testing.assert_allclose(v, ref, rtol=0.0, atol=1e-9, err_msg=f"{tag}: {k}")
+
+
+@pytest.mark.parametrize("offsets", [(0,), (0, 7, 19), tuple(range(0, 45, 5))])
+def test_scalar_and_batched_paths_agree(monkeypatch, offsets):
+    """The Python-float paths for small groups (legs, hips, tilts) and the batched numpy
+    paths give the same results on the recorded frames, whatever the group size."""
+    import anima_app.anim.foot_ik as fik
+
+    data = _load()
+    rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
+    got = {}
+    for tag, limit in (("scalar", 10_000), ("batched", 0)):
+        for name in fik.SMALL_GROUP_LIMITS:
+            monkeypatch.setattr(fik, name, limit)
+        got[tag] = _replay(rec, offsets)
+    assert got["scalar"]["casts"].sum() > 0
+    for k, v in got["scalar"].items():
+        np.testing.assert_allclose(v, got["batched"][k], rtol=0.0, atol=1e-9, err_msg=k)

@@ -62,6 +62,8 @@ TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle cas
 HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
+# the group sizes up to which the Python-float paths run (tests force each way)
+SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -423,9 +425,12 @@ class FootIK:
         c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
         wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
-        if wgt is not None and not np.any(wgt > 0.0):
-            self.fresh[:] = True
-            return
+        if wgt is not None:
+            if not (wgt > 0.0).any():
+                self.fresh[:] = True
+                return
+            if (wgt >= 1.0).all():  # all at full weight: exactly as without a weight (x 1.0)
+                wgt = None
         p = self.params
         cast0 = self.caster.casts
         fr = _Frame(self, model_ms, W)
@@ -480,13 +485,16 @@ class FootIK:
         toe_n = ank_n + _mv(to_toe, toe - ank)
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
-        keep = None if wgt is None else np.repeat(wgt <= 0.0, 2)
+        zero = None if wgt is None else wgt <= 0.0
+        if zero is not None and not zero.any():  # no character at weight 0: nothing kept
+            zero = None
+        keep = None if zero is None else np.repeat(zero, 2)
         G = fr.G.copy()
         G[:, 0, :3, :3], G[:, 1, :3, :3], G[:, 2, :3, :3], G[:, 3, :3, :3] = R_up, R_lo, R_ft, R_to
         G[:, 0, :3, 3], G[:, 1, :3, 3], G[:, 2, :3, 3], G[:, 3, :3, 3] = hip, knee_n, ank_n, toe_n
         if keep is not None:
             G = np.where(keep[:, None, None, None], fr.G, G)
-            shift = np.where((wgt <= 0.0)[:, None], 0.0, shift)
+            shift = np.where(zero[:, None], 0.0, shift)
             to_toe = np.where(keep[:, None, None], I3, to_toe)
             ank_n = np.where(keep[:, None], ank, ank_n)
         if isinstance(self.body_index, slice):
@@ -511,7 +519,7 @@ class FootIK:
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
         cols = self.local_cols
         if keep is not None:
-            q = np.where((wgt <= 0.0)[:, None, None], local.rotations[:, cols], q)
+            q = np.where(zero[:, None, None], local.rotations[:, cols], q)
         local.rotations[:, cols] = q
         if self.hips_parent >= 0:
             pm = model_ms[:, self.hips_parent, :3, :3]
