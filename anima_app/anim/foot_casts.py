@@ -63,13 +63,18 @@ class FootCaster:
         index_of = self.world._index_of
         cl = centers.tolist()
         ql = rotations.tolist()
-        rows = [_MISS] * K
+        flat = []  # the rows one after the other (np.array of a flat list: half the cost of rows)
         n = 0
+        j = 0  # the next row to write
         for i in (range(K) if idx is None else idx):
+            if i > j:
+                flat += _MISS * (i - j)
+            j = i + 1
             q = ql[i]
             h = cast((cl[i], q), _DOWN, shapes[i], options[i], filters[i])
             n += 1
             if h is None:
+                flat += _MISS
                 continue
             hit = h[1]
             t = hit.time_of_impact
@@ -79,13 +84,19 @@ class FootCaster:
                 h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
                 n += 1
                 if h is None:
+                    flat += _MISS
                     continue
                 hit = h[1]
                 t = hit.time_of_impact
                 t = (math.inf if t <= 0.0 else t) + lift
-            rows[i] = (t, *hit.witness1.to_tuple(), *hit.normal1.to_tuple(), index_of.get(h[0], -2))
+            flat.append(t)
+            flat += hit.witness1.to_tuple()
+            flat += hit.normal1.to_tuple()
+            flat.append(index_of.get(h[0], -2))
+        if K > j:
+            flat += _MISS * (K - j)
         self.casts += n
-        return np.array(rows, dtype=np.float64).reshape(K, 8)
+        return np.array(flat, dtype=np.float64).reshape(K, 8)
 
     def down_tois(self, origins: np.ndarray, max_dists, filters: list) -> np.ndarray:
         """Solid rays straight down: time of impact (K,), inf where missed (no normals)."""

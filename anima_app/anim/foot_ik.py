@@ -61,6 +61,7 @@ STEP_60 = 1.0 / 60.0
 TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
 HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
+_BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 # the group sizes up to which the Python-float paths run (tests force each way)
 SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX")
@@ -248,6 +249,11 @@ class _Params:
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
+        self.all_roll, self.all_adaptive = bool(self.footRoll.all()), bool(self.adaptiveSmoothing.all())
+        self.all_stance_rot = bool(self.stanceRotation.all())
+        self.f2_half_z = np.stack([self.f_ankle_half[:, 2], self.f_toes_half[:, 2]])  # (2, F)
+        self.f_back_tip = np.stack([-self.f_ankle_half[:, 2], self.f_toes_half[:, 2]], axis=-1)  # (F, 2)
+        self.f_half_x = np.stack([self.f_ankle_half[:, 0], self.f_toes_half[:, 0]], axis=-1)  # (F, 2)
         self._foot_rate = (None, None)
         self._hips_rate = (None, None)
         # lists for the scalar hips (anim/hips_scalar.py)
@@ -357,6 +363,7 @@ class FootIK:
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
         self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
                                         axis=-1)  # ... and its side (+X), foot local (F, 3, 2)
+        self.f_sole_fs = np.concatenate([self.f_sole, self.f_fwd_side_foot], axis=-1)  # (F, 3, 4)
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -747,20 +754,23 @@ class FootIK:
         g2 = _contact_height(o2[:, 1], o2[:, 0], o2[:, 2], t2, w2, n2, p.f2_half_up)
         tA, wA, nA, cA, gA = t2[:F], w2[:F], n2[:F], c2[:F], g2[:F]
         tT, nT, cT, gT = t2[F:], n2[F:], c2[F:], g2[F:]
-        hA, hT = np.isfinite(gA), np.isfinite(gT)
+        h2 = np.isfinite(g2)
+        hA, hT = h2[:F], h2[F:]
         # 3. the ground's tilt under the foot: pitch from the two hits (rejected past
         #    maxFootLengthDifference), roll from their normals; smoothed like the position
         both = hA & hT
         rise = np.where(both, gT - gA, 0.0)
         ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
         pitch = _clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
-        nsum = np.where(hA[:, None], nA, 0.0) + np.where(hT[:, None], nT, 0.0)
+        n2z = np.where(h2[:, None], n2, 0.0)
+        nsum = n2z[:F] + n2z[F:]
         side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))),
-                        np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
+        up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
+        roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
         roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
         s = p.foot_rate(dt)
-        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0), s)
+        s_near = 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0)
+        s = s_near if p.all_adaptive else np.where(p.f_adaptive, s_near, s)
         ang = _stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
@@ -770,17 +780,16 @@ class FootIK:
         #    cast's answer is the plane's height there, and it is not cast
         om = 0.5 * (oa + ot)
         ny = np.where(hA, nA[:, 1], 1.0)
-        plane_t = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
-        plane_a = wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2])) / ny
-        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
+        o2r = o2.reshape(2, F, 3)  # the ankle's contact plane under the ankle box (0) and the toes box (1)
+        plane2 = wA[:, 1] - (nA[:, 0] * (o2r[:, :, 0] - wA[:, 0]) + nA[:, 2] * (o2r[:, :, 2] - wA[:, 2])) / ny
+        planar = (both & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
                   & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
-                  & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
+                  & np.logical_and.reduce(np.abs(plane2 - g2.reshape(2, F)) < 1e-3, axis=0))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
         # the turned box's bottom face is the sole's plane: the sole's middle rests where the
         #    centre of that face is at impact (against an edge as well as on a surface)
-        cp, cr = np.cos(ang_s[:, 0]), np.cos(ang_s[:, 1])
-        gM = np.where(tM < math.inf, om[:, 1] - np.where(tM < math.inf, tM, 0.0) - np.abs(cp * cr)
+        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(np.multiply.reduce(np.cos(ang_s), axis=1))
                       * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
@@ -791,36 +800,39 @@ class FootIK:
         # in), never above the box's bottom at impact (nothing is inside the box then)
         hang = both & ~ok & (rise < 0.0)
         lowest = o2[:, 1] - t2 - p.f2_half_up
-        slope_a = np.where(hA & (nA[:, 1] > 0.5), -(nA[:, 0] * hx + nA[:, 2] * hz) / np.where(hA, nA[:, 1], 1.0), 0.0)
-        slope_t = np.where(hT & (nT[:, 1] > 0.5), -(nT[:, 0] * hx + nT[:, 2] * hz) / np.where(hT, nT[:, 1], 1.0), 0.0)
-        g_back = np.minimum(gA + np.maximum(-slope_a, 0.0) * p.f_ankle_half[:, 2], lowest[:F])
+        h2r, n2r = h2.reshape(2, F), n2.reshape(2, F, 3)  # the ankles' rows (0) and the toes' (1)
+        slope2 = np.where(h2r & (n2r[..., 1] > 0.5), -(n2r[..., 0] * hx + n2r[..., 2] * hz)
+                          / np.where(h2r, n2r[..., 1], 1.0), 0.0)
+        # (behind the heel the slope down the heading rises: -slope; past the toes +slope)
+        g_ends = np.minimum(g2.reshape(2, F) + np.maximum(slope2 * _BACK_FRONT, 0.0) * p.f2_half_z,
+                            lowest.reshape(2, F))
+        g_back = g_ends[0]
         g_t = np.where(hang, np.nan, gT)
-        g_tip = np.minimum(g_t + np.maximum(slope_t, 0.0) * p.f_toes_half[:, 2], lowest[F:])
+        g_tip = np.where(hang, np.nan, g_ends[1])
         g3 = _stack((gA, g_t, gM, g_back, g_tip), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
-        rw = np.where(p.f_stance_rot, 1.0 - c, c)
+        rw = (1.0 - c) if p.all_stance_rot else np.where(p.f_stance_rot, 1.0 - c, c)
         aw = ang_s * rw[:, None]
-        r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ fr.Rf_anim
+        c_aw, s_aw = np.cos(aw), np.sin(aw)
+        r_goal = _tilt(h, c_aw[:, 0], s_aw[:, 0], c_aw[:, 1], s_aw[:, 1]) @ fr.Rf_anim
         # 6. the ankle height that rests the turned sole on the highest ground under it
         #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
         #    cast), against where the animated foot rests on the character's own floor
-        sole = r_goal @ self.f_sole  # (F, 3, 2)
-        sole0 = fr.Rf_anim @ self.f_sole
-        sy = sole[:, 1]
+        sole_fs = r_goal @ self.f_sole_fs  # (F, 3, 4): the heel, the ball, and fs below
+        sole0_y = fr.Rf_anim[:, 1:2] @ self.f_sole  # (F, 1, 2): the animated heel's and ball's heights
+        sy = sole_fs[:, 1, :2]
         # the ends of the sole over the boxes' far edges: behind the heel (ankle box) and at
         # the toe tip (toes box), so that a pitched foot does not dig an end in
         # (and its sides: a foot rolled by the animation digs an edge in by half its width)
-        fs = r_goal @ self.f_fwd_side_foot  # (F, 3, 2): the character's forward and side, turned with the foot
-        fy, wy = fs[:, 1, 0], np.abs(fs[:, 1, 1])
-        back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
-        tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
-        wa, wt = wy * p.f_ankle_half[:, 0], wy * p.f_toes_half[:, 0]
-        support = np.fmax(np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 3] - back) + wa,
-                                  np.fmax(g3[:, 1] - sy[:, 1], g3[:, 4] - tip) + wt),
-                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wa)
-        flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
+        # (fs: the character's forward and side, turned with the foot, sole_fs[:, :, 2:])
+        fy, wy = sole_fs[:, 1, 2], np.abs(sole_fs[:, 1, 3])
+        back_tip = sy + fy[:, None] * p.f_back_tip  # behind the heel, at the toe tip
+        w_at = wy[:, None] * p.f_half_x  # the sides: the ankle box's and the toes box's half width
+        e = np.fmax(g3[:, 0:2] - sy, g3[:, 3:5] - back_tip) + w_at
+        support = np.fmax(np.fmax(e[:, 0], e[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + w_at[:, 0])
+        flat = fr.root_f - np.minimum.reduce(sole0_y[:, 0], axis=1)
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
