@@ -358,6 +358,7 @@ class FootIK:
         self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
         self.f_l0 = tile(rig.bone_lengths[:, 0])
         self.f_l1 = tile(rig.bone_lengths[:, 1])
+        self.f_l01 = np.stack([self.f_l0, self.f_l1])[..., None]  # (2, F, 1)
         self.f_foot_len = tile(rig.foot_length)
         self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
@@ -536,7 +537,7 @@ class FootIK:
 
     def _legs_numpy(self, P, Rm, goal, poles, soften):
         """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
-        hip, knee, ank = P[:, 0], P[:, 1], P[:, 2]
+        hip = P[:, 0]
         d = goal - hip
         L = np.sqrt(np.add.reduce(d * d, axis=-1))
         u = d / np.maximum(L, 1e-12)[:, None]
@@ -564,15 +565,13 @@ class FootIK:
         ank_n = hip + u * Le[:, None]
         shin = (ank_n - knee_n) / l1[:, None]
         axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
-        thigh_o = (knee - hip) / l0[:, None]
-        shin_o = (ank - knee) / l1[:, None]
-        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
-        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
-        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
-        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
-        R_up = d_up @ Rm[:, 0]
-        R_lo = d_lo @ Rm[:, 1]
-        return R_up, R_lo, knee_n, ank_n, reached
+        # the thigh's (rows 0) and the shin's (rows 1) turns in one pass over (2, F) rows
+        bone_n = np.stack((thigh, shin))
+        bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
+        ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
+        d = fm.basis(bone_n, np.broadcast_to(axis_n, bone_n.shape)) @ fm.basis(bone_o, ax_o).transpose(0, 1, 3, 2)
+        R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
+        return R[0], R[1], knee_n, ank_n, reached
 
     @property
     def soften_f(self):
