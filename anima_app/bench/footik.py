@@ -27,8 +27,9 @@ of the mesh's footprint, :mod:`anima_app.anim.grounding`), per method:
   whatever speed, as about 0), and the largest move in one frame (``hips_step_max_cm``);
 - the distance between the knees in Idle (the smallest over the Idle frames), flat and uneven;
 - foot-IK time per character per frame (median of the solve with one character, and with
-  1, 4 and ``--batch`` characters replaying the recorded stairs frames: ``timing``), and
-  casts per foot per frame.
+  1, 2, 3, 4, 9, 32, 100 and ``--batch`` characters in one group replaying the recorded
+  stairs frames: ``timing``, wall and thread CPU; and the game's 9 characters as it groups
+  them, one FootIK per model, 1 + 2 + 3 + 3: ``game_groups``), and casts per foot per frame.
 
 It prints a table, writes ``--plot`` (PNG: the left foot's lowest sole point against the
 ground under it on the stairs route, one line per method) and with ``--json`` prints the
@@ -309,21 +310,40 @@ def _batch_timing(rig, world, settings, fk: list, n: int, frames: int) -> dict:
     W = np.zeros((n, 4, 4))
     cv, dy, wt = np.zeros((n, 2)), np.zeros(n), np.zeros(n)
     offs = (np.arange(n) * 37) % T
-    times = []
+    times, cpu = [], []
     casts = []
     for f in range(min(frames, T)):
         for k in range(n):
             m0, t0_, r0, s0, w0, c0, d0, wt0 = fk[(f + offs[k]) % T]
             mm[k], tr[k], ro[k], sc[k], W[k], cv[k], dy[k], wt[k] = m0, t0_, r0, s0, w0, c0, d0, wt0
         pose = Pose(tr, ro, sc)
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         ik.solve(mm, pose, W, cv, dy, SIM_DT, weight=wt)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.thread_time() - c0)
         casts.append(ik.casts)
-    times = np.array(times[5:]) if len(times) > 10 else np.array(times)
+    skip = 5 if len(times) > 10 else 0
+    times, cpu = np.array(times[skip:]), np.array(cpu[skip:])
     return {"n": n, "us_per_char": float(np.median(times) / n * 1e6),
             "us_per_char_p95": float(np.percentile(times, 95) / n * 1e6),
+            "cpu_us_per_char": float(np.median(cpu) / n * 1e6),
             "casts_per_foot": float(np.mean(casts) / (2 * n))}
+
+
+GAME_GROUPS = (1, 2, 3, 3)  # the game's FootIK groups (one per model): cowboy, bandits, old men, townswomen
+
+
+def _game_timing(timing: dict) -> dict:
+    """The game's 9 characters as it solves them, one FootIK per model (``GAME_GROUPS``),
+    from the per-group-size figures in ``timing``: microseconds per character per frame."""
+    per = [timing.get(str(n)) for n in GAME_GROUPS]
+    if not all(per):
+        return {}
+    total = sum(GAME_GROUPS)
+    return {"groups": list(GAME_GROUPS), "n": total,
+            "us_per_char": sum(t["us_per_char"] * t["n"] for t in per) / total,
+            "cpu_us_per_char": sum(t["cpu_us_per_char"] * t["n"] for t in per) / total}
 
 
 def plot_stairs(rows: dict[str, list[dict]], path: str, scenario: str = "stairs_straight") -> None:
@@ -435,9 +455,11 @@ def run_bench(scene_path: str, model: str, animator: str, names=None, max_second
     if batch > 0 and rec.fk:
         st = anim.settings(len(METHODS) - 1)
         figures["batch"] = _batch_timing(rig, world, st, rec.fk, batch, 300)
-        # the small groups the game makes (grouped by model: 1-4 characters) and the batch
+        # the small groups the game makes (grouped by model: 1-3 characters), the game's 9
+        # characters in one group, and the batch
         figures["timing"] = {str(n): _batch_timing(rig, world, st, rec.fk, n, 300)
-                             for n in sorted({1, 4, batch})}
+                             for n in sorted({1, 2, 3, 4, 9, 32, 100, batch})}
+        figures["game_groups"] = _game_timing(figures["timing"])
     if plot:
         plot_stairs(rec.rows, plot)
         figures["plot"] = plot
@@ -489,10 +511,16 @@ def run(args: argparse.Namespace) -> dict:
         print(f"batched foot IK (full), {b['n']} characters: {b['us_per_char']:.1f} us per character per frame, "
               f"{b['casts_per_foot']:.2f} casts per foot")
     if "timing" in fig:
-        print("foot IK (full) time, median over the recorded stairs frames (noisy under load):")
-        print(format_table(["characters", "us/char/frame", "us/frame", "casts/foot"],
-                           [[t["n"], f"{t['us_per_char']:.1f}", f"{t['us_per_char'] * t['n']:.0f}",
-                             f"{t['casts_per_foot']:.2f}"] for t in fig["timing"].values()]))
+        print("foot IK (full) time, median over the recorded stairs frames (wall: noisy under load; "
+              "thread CPU):")
+        rows_t = [[t["n"], f"{t['us_per_char']:.1f}", f"{t['cpu_us_per_char']:.1f}", f"{t['us_per_char'] * t['n']:.0f}",
+                   f"{t['casts_per_foot']:.2f}"] for t in fig["timing"].values() if t]
+        gg = fig.get("game_groups")
+        if gg:
+            rows_t.append([f"{gg['n']} as the game groups them ({'+'.join(map(str, gg['groups']))})",
+                           f"{gg['us_per_char']:.1f}", f"{gg['cpu_us_per_char']:.1f}",
+                           f"{gg['us_per_char'] * gg['n']:.0f}", ""])
+        print(format_table(["characters", "us/char/frame", "cpu us/char/frame", "us/frame", "casts/foot"], rows_t))
     sc_names = list(next(iter(M.values()))["by_scenario"])
 
     def cell(m, s):
