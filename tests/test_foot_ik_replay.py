@@ -123,3 +123,95 @@ def test_scalar_and_batched_paths_agree(monkeypatch, offsets):
     assert got["scalar"]["casts"].sum() > 0
     for k, v in got["scalar"].items():
         np.testing.assert_allclose(v, got["batched"][k], rtol=0.0, atol=1e-9, err_msg=k)
+
+
+def _replay_models(rec, parts, every=EVERY):
+    """Replay the recorded frames for characters of several models: ``parts`` is a list of
+    (model, rig, offsets); one FootIK per part, or one for all (``pooled``). The recorded
+    local rotations drive each model's skeleton with its own rest translations (the hips'
+    recorded translation kept). Returns {"separate": ..., "pooled": ...} of per-frame
+    outputs, characters in the parts' order."""
+
+    def pose_of(model, rig, k):
+        skel = model.skeleton
+        tr = np.broadcast_to(skel.rest_translations, rec["translations"][k].shape).copy()
+        tr[:, rig.hips] = rec["translations"][k][:, rig.hips]
+        pose = Pose(tr, rec["rotations"][k].copy(), rec["scales"][k].copy())
+        return pose, local_to_model(skel, pose.local_matrices().astype(np.float64))
+
+    out = {}
+    for mode in ("separate", "pooled"):
+        if mode == "separate":
+            iks = [FootIK(rig, world(), [settings("full") for _ in offs]) for _, rig, offs in parts]
+        else:
+            rigs = [rig for _, rig, offs in parts for _ in offs]
+            iks = [FootIK(rigs, world(), [settings("full") for _ in rigs])]
+        frames = []
+        for f in range(FRAMES):
+            got_mm, got_rot, got_goal, got_hips = [], [], [], []
+            inputs = []
+            for model, rig, offs in parts:
+                k = [(f + o) % FRAMES for o in offs]
+                pose, mm = pose_of(model, rig, k)
+                inputs.append((pose, mm, k))
+            if mode == "separate":
+                for ik, (pose, mm, k) in zip(iks, inputs):
+                    ik.solve(mm, pose, rec["W"][k], rec["curves"][k], rec["step_dy"][k], DT, weight=rec["weight"][k])
+                    got_goal.append(ik.goal_ws.copy())
+                    got_hips.append(ik.hips_offset.copy())
+            else:
+                k = [i for _, _, kk in inputs for i in kk]
+                mm = np.concatenate([m for _, m, _ in inputs])
+                pose = Pose(*(np.concatenate([getattr(p, a) for p, _, _ in inputs])
+                              for a in ("translations", "rotations", "scales")))
+                iks[0].solve(mm, pose, rec["W"][k], rec["curves"][k], rec["step_dy"][k], DT, weight=rec["weight"][k])
+                got_goal.append(iks[0].goal_ws.copy())
+                got_hips.append(iks[0].hips_offset.copy())
+                inputs = [(pose, mm, k)]
+            for pose, mm, _ in inputs:
+                got_mm.append(mm)
+                got_rot.append(pose.rotations)
+            if f % every == 0:
+                frames.append({"mm": np.concatenate(got_mm), "rot": np.concatenate(got_rot),
+                               "goal": np.concatenate(got_goal), "hips": np.concatenate(got_hips)})
+        out[mode] = frames
+    return out
+
+
+def test_one_foot_ik_for_two_models_equals_one_per_model(monkeypatch):
+    """A FootIK over characters of different models (the same joint layout, each with its
+    own bone lengths, axes and soles) gives each character what a FootIK of its model alone
+    gives (the small-group paths forced one way, so that the group sizes do not matter)."""
+    import anima_app.anim.foot_ik as fik
+    from anima_app.anim.leg_rig import LegRig
+    from anima_app.assets.gltf import load_gltf
+
+    for name in fik.SMALL_GROUP_LIMITS:
+        monkeypatch.setattr(fik, name, 0)
+    data = _load()
+    rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
+    cow, cow_rig, _ = cowboy()
+    old = load_gltf(Path(__file__).resolve().parent.parent / "scenes" / "characters" / "oldman.glb")
+    old_rig = LegRig.from_skeleton(old.skeleton)
+    assert not np.allclose(old_rig.bone_lengths, cow_rig.bone_lengths)  # really two rigs
+    got = _replay_models(rec, [(old, old_rig, (0, 17)), (cow, cow_rig, (5,)), (old, old_rig, (30,))])
+    assert not np.allclose(got["pooled"][5]["goal"][0], got["pooled"][5]["goal"][2])  # not all alike
+    for a, b in zip(got["separate"], got["pooled"]):
+        for k in a:
+            np.testing.assert_allclose(b[k], a[k], rtol=0.0, atol=1e-9, err_msg=k)
+
+
+def test_one_foot_ik_needs_one_joint_layout():
+    from anima_app.anim.leg_rig import LegRig
+    from anima_app.anim.skeleton import Skeleton
+    from anima_app.errors import JobError
+
+    _, rig, _ = cowboy()
+    sk = rig.skeleton
+    # the same joints with one more at the end: another layout
+    more = Skeleton(sk.names + ("Extra",), np.append(sk.parents, 0).astype(sk.parents.dtype),
+                    np.vstack([sk.rest_translations, [[0.0, 0.1, 0.0]]]),
+                    np.vstack([sk.rest_rotations, [[0.0, 0.0, 0.0, 1.0]]]), np.vstack([sk.rest_scales, [[1.0] * 3]]))
+    other = LegRig.from_skeleton(more)
+    with pytest.raises(JobError, match="joint layout"):
+        FootIK([rig, other], world(), [settings("full"), settings("full")])

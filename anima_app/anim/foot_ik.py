@@ -50,7 +50,7 @@ from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
 from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
-from .leg_rig import LegRig
+from .leg_rig import LegRig, same_layout
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
 
@@ -295,14 +295,24 @@ class FootIK:
     ``cast_seconds``.
     """
 
-    def __init__(self, rig: LegRig, world, settings, n: int | None = None, method: str | None = None):
+    def __init__(self, rig: LegRig | list[LegRig], world, settings, n: int | None = None, method: str | None = None):
         if isinstance(settings, FootIKSettings):
-            settings = [settings] * (n or 1)
+            settings = [settings] * (n or (1 if isinstance(rig, LegRig) else len(rig)))
         settings = list(settings)
         if n is None:
             n = len(settings)
         if len(settings) != n or n < 1:
             raise JobError(f"FootIK: {n} characters but {len(settings)} settings")
+        # one rig for the group, or one per character: characters of different models (their
+        # own bone lengths, knee axes, soles) share one solve where their skeletons' joint
+        # layouts are the same (the project's humanoids: one FootIK for the game's cast)
+        rigs = [rig] * n if isinstance(rig, LegRig) else list(rig)
+        if len(rigs) != n:
+            raise JobError(f"FootIK: {n} characters but {len(rigs)} rigs")
+        rig = rigs[0]
+        for r in {id(r): r for r in rigs}.values():
+            if r is not rig and not same_layout(r, rig):
+                raise JobError("FootIK: the rigs of one group must have the same joint layout (legs, hips, body)")
         if method is None:
             methods = {s.method for s in settings}
             if len(methods) != 1:
@@ -310,10 +320,12 @@ class FootIK:
             method = methods.pop()
         if method not in METHODS:
             raise JobError(f"FootIK: unknown method {method!r} (one of {', '.join(METHODS)})")
-        scale = np.linalg.norm(rig.rest_ms[np.concatenate([rig.upper, rig.lower, rig.foot, rig.toes]), :3, :3], axis=-2)
-        if np.any(np.abs(scale - 1.0) > 1e-4):
-            raise JobError("FootIK: the leg joints must not be scaled")
-        self.rig = rig
+        for r in {id(r): r for r in rigs}.values():
+            scale = np.linalg.norm(r.rest_ms[np.concatenate([r.upper, r.lower, r.foot, r.toes]), :3, :3], axis=-2)
+            if np.any(np.abs(scale - 1.0) > 1e-4):
+                raise JobError("FootIK: the leg joints must not be scaled")
+        self.rig = rig  # (the joint layout; the per-character constants come from ``rigs``)
+        self.rigs = rigs
         self.world = world
         self.settings = settings
         self.n = n
@@ -352,15 +364,18 @@ class FootIK:
         b = rig.body
         contiguous = len(b) and np.array_equal(b, np.arange(b[0], b[0] + len(b)))
         self.body_index = slice(int(b[0]), int(b[0]) + len(b)) if contiguous else b
-        tile = lambda a: np.tile(np.asarray(a, dtype=np.float64), (n,) + (1,) * (np.ndim(a) - 1))  # noqa: E731
-        self.f_mid_axis = tile(rig.mid_axis_ls)
-        self.f_knee_fwd = tile(rig.knee_fwd_ls)
-        self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
-        self.f_l0 = tile(rig.bone_lengths[:, 0])
-        self.f_l1 = tile(rig.bone_lengths[:, 1])
+        if all(r is rig for r in self.rigs):
+            tile = lambda f: np.tile(np.asarray(f(rig), dtype=np.float64), (n,) + (1,) * (np.ndim(f(rig)) - 1))  # noqa: E731
+        else:  # each character's own (left, right) rows
+            tile = lambda f: np.concatenate([np.asarray(f(r), dtype=np.float64) for r in self.rigs])  # noqa: E731
+        self.f_mid_axis = tile(lambda r: r.mid_axis_ls)
+        self.f_knee_fwd = tile(lambda r: r.knee_fwd_ls)
+        self.f_sole = tile(lambda r: np.stack([r.heel_ls, r.ball_ls], axis=-1))  # (F, 3, 2)
+        self.f_l0 = tile(lambda r: r.bone_lengths[:, 0])
+        self.f_l1 = tile(lambda r: r.bone_lengths[:, 1])
         self.f_l01 = np.stack([self.f_l0, self.f_l1])[..., None]  # (2, F, 1)
-        self.f_foot_len = tile(rig.foot_length)
-        self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
+        self.f_foot_len = tile(lambda r: r.foot_length)
+        self.f_neutral = tile(lambda r: fm.quat_to_matrix(r.foot_neutral_ms))  # (F, 3, 3)
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
         self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
                                         axis=-1)  # ... and its side (+X), foot local (F, 3, 2)

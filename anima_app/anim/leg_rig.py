@@ -244,3 +244,17 @@ class SoleModel:
         if world is not None:
             p = np.einsum("nij,nkpj->nkpi", world[:, :3, :3], p) + world[:, None, None, :3, 3]
         return p
+
+
+def same_layout(a: LegRig, b: LegRig) -> bool:
+    """Whether two rigs' skeletons have the same joint layout for the foot IK: the same
+    parents, hips, leg chains and body (their joints at the same indices), so that one
+    FootIK can solve characters of both (each with its own bone lengths, axes and soles)."""
+    if a is b:
+        return True
+    sa, sb = a.skeleton, b.skeleton
+    if sa.num_joints != sb.num_joints or not np.array_equal(sa.parents, sb.parents) or a.hips != b.hips:
+        return False
+    pairs = [(a.upper, b.upper), (a.lower, b.lower), (a.foot, b.foot), (a.toes, b.toes), (a.body, b.body)]
+    pairs += list(zip(a.leg_subtree, b.leg_subtree)) + list(zip(a.foot_subtree, b.foot_subtree))
+    return all(np.array_equal(x, y) for x, y in pairs)
