@@ -19,8 +19,11 @@ with :func:`~anima_app.assets.gltf.load_gltf`), an animator controller
 raycast, thesis, full; by default the settings' ``method``).
 
 Batching: the rows of one (model, controller) pair form a **group**: one
-:class:`~anima_app.anim.animator.AnimatorGroup` for all of them and one
-:class:`~anima_app.anim.foot_ik.FootIK` per method used in the group. One ``update``:
+:class:`~anima_app.anim.animator.AnimatorGroup` for all of them. The foot IK is batched
+across the groups: one :class:`~anima_app.anim.foot_ik.FootIK` per method for all the rows
+of models with the same joint layout (the project's humanoids: one for the game's whole
+cast), each character with its own model's rig (a solve costs about the same for 1 or 9
+characters). One ``update``:
 
 1. every group's animator advances (``AnimatorGroup.update``) with the parameters ``apply``
    set, and its pose is copied into the group's output buffers (allocated once);
@@ -33,8 +36,8 @@ Batching: the rows of one (model, controller) pair form a **group**: one
 
 Run-time changes (the inspector): ``settings(row)`` is the row's own settings object; any
 change through it is validated and takes effect at the next update, a change of its
-``method`` (or ``set_method(row, m)``) regroups that group's foot IK (the group's smoothed
-IK state restarts). ``set_settings(row, s)`` swaps in another settings object. Rows are
+``method`` (or ``set_method(row, m)``) regroups the foot IK (the smoothed IK state of the
+solvers whose rows changed restarts). ``set_settings(row, s)`` swaps in another settings object. Rows are
 added with ``add`` (before or between updates; adding a row to a group restarts that group's
 playback, so add the characters at setup).
 
@@ -64,7 +67,7 @@ from ..anim.controller import AnimatorDef
 from ..anim.foot_ik import FootIK
 from ..anim.foot_ik_debug import FootIKDebug
 from ..anim.foot_ik_settings import METHODS, FootIKSettings, load_foot_ik_settings
-from ..anim.leg_rig import LegRig
+from ..anim.leg_rig import LegRig, same_layout
 from ..anim.pose import Pose
 from ..errors import JobError
 from ..resources import scene_path
@@ -96,7 +99,7 @@ class _Group:
     anim: AnimatorGroup | None = None
     model_ms: np.ndarray | None = None  # (n, J, 4, 4) the output, IK applied
     local: Pose | None = None
-    iks: list[tuple[FootIK, np.ndarray]] = field(default_factory=list)  # (solver, local indices)
+    by_method: dict[str, np.ndarray] = field(default_factory=dict)  # method -> local indices of its rows
     dirty: bool = True  # the animator must be rebuilt (rows added)
     ik_dirty: bool = True  # the foot IK must be regrouped (methods or settings objects changed)
     setters: dict[str, tuple[str, int]] = field(default_factory=dict)  # param -> (kind, column)
@@ -120,6 +123,9 @@ class CharacterAnimation:
         self._grounded = np.zeros(0, dtype=bool)
         self._weight = np.zeros(0)
         self._debug = False
+        # the foot-IK solvers: (FootIK, [(group, local indices)...]) per method and joint layout
+        self._pools: list[tuple[FootIK, list[tuple[_Group, np.ndarray]]]] = []
+        self._pools_dirty = True
         self.ik_seconds = 0.0
         self.ik_casts = 0
         self.updates = 0
@@ -225,7 +231,6 @@ class CharacterAnimation:
             g.dirty = False
             g.ik_dirty = True
         if g.ik_dirty:
-            g.iks = []
             cols = np.zeros((n, 2), dtype=np.intp)
             bank = g.asset.bank
             by_method: dict[str, list[int]] = {}
@@ -241,16 +246,44 @@ class CharacterAnimation:
                                             f"(curves: {', '.join(bank.curve_names) or 'none'})")
                     cols[k, side] = -1 if c is None else c
                 by_method.setdefault(s.method, []).append(k)
-            for m, ks in by_method.items():
-                if m == "none":
-                    continue
-                idx = np.array(ks, dtype=np.intp)
-                ik = FootIK(g.asset.rig, self.world, [self._settings[g.rows[k]] for k in ks], method=m)
-                if self._debug:
-                    ik.debug = FootIKDebug()
-                g.iks.append((ik, idx))
+            g.by_method = {m: np.array(ks, dtype=np.intp) for m, ks in by_method.items() if m != "none"}
             g.curve_cols = cols
             g.ik_dirty = False
+            self._pools_dirty = True
+
+    def _build_pools(self) -> None:
+        """One FootIK per method for the rows of all groups whose rigs share a joint layout.
+        A solver whose rows and settings objects are unchanged is kept (with its state)."""
+        for g in self._groups.values():
+            if g.dirty or g.ik_dirty:
+                self._build(g)
+        specs: list[tuple[str, LegRig, list[tuple[_Group, np.ndarray]]]] = []
+        for g in self._groups.values():
+            for m, idx in g.by_method.items():
+                for spec in specs:
+                    if spec[0] == m and same_layout(spec[1], g.asset.rig):
+                        spec[2].append((g, idx))
+                        break
+                else:
+                    specs.append((m, g.asset.rig, [(g, idx)]))
+        old = {self._pool_key(ik.method, parts): ik for ik, parts in self._pools}
+        pools = []
+        for m, _, parts in specs:
+            settings = [self._settings[g.rows[k]] for g, idx in parts for k in idx]
+            ik = old.get(self._pool_key(m, parts))
+            if ik is None or len(ik.settings) != len(settings) or any(
+                    a is not b for a, b in zip(ik.settings, settings)):
+                rigs = [g.asset.rig for g, idx in parts for _ in idx]
+                ik = FootIK(rigs, self.world, settings, method=m)
+                if self._debug:
+                    ik.debug = FootIKDebug()
+            pools.append((ik, parts))
+        self._pools = pools
+        self._pools_dirty = False
+
+    @staticmethod
+    def _pool_key(method: str, parts) -> tuple:
+        return (method,) + tuple((id(g), tuple(idx.tolist())) for g, idx in parts)
 
     # ---- per step -----------------------------------------------------------------------------
     def apply(self, row: int, params) -> None:
@@ -309,29 +342,32 @@ class CharacterAnimation:
             g.local.translations[:] = lp.translations
             g.local.rotations[:] = lp.rotations
             g.local.scales[:] = lp.scales
-            if not g.iks:
-                continue
-            rows = np.asarray(g.rows, dtype=np.intp)
-            curves_all = g.anim.curves
-            for ik, idx in g.iks:
-                t0 = time.perf_counter()
-                r = rows[idx]
-                cc = g.curve_cols[idx]
-                curves = np.take_along_axis(curves_all[idx], np.maximum(cc, 0), axis=1)
-                whole = len(idx) == len(rows)
-                if whole:
-                    ik.solve(g.model_ms, g.local, self._world[r], curves, self._step_dy[r], dt,
-                             weight=self._weight[r])
-                else:
-                    mm = g.model_ms[idx]
-                    lp = Pose(g.local.translations[idx], g.local.rotations[idx], g.local.scales[idx])
-                    ik.solve(mm, lp, self._world[r], curves, self._step_dy[r], dt, weight=self._weight[r])
-                    g.model_ms[idx] = mm
-                    g.local.translations[idx] = lp.translations
-                    g.local.rotations[idx] = lp.rotations
-                ik.last_seconds = time.perf_counter() - t0
-                self.ik_seconds += ik.last_seconds
-                self.ik_casts += ik.casts
+        if self._pools_dirty:
+            self._build_pools()
+        for ik, parts in self._pools:
+            t0 = time.perf_counter()
+            r = np.concatenate([np.asarray(g.rows, dtype=np.intp)[idx] for g, idx in parts])
+            curves = [np.take_along_axis(g.anim.curves[idx], np.maximum(g.curve_cols[idx], 0), axis=1)
+                      for g, idx in parts]
+            if len(parts) == 1 and len(parts[0][1]) == len(parts[0][0].rows):  # one whole group: in place
+                g = parts[0][0]
+                ik.solve(g.model_ms, g.local, self._world[r], curves[0], self._step_dy[r], dt, weight=self._weight[r])
+            else:  # the rows of several groups (or some of one): gathered, solved, put back
+                mm = np.concatenate([g.model_ms[idx] for g, idx in parts])
+                lp = Pose(*(np.concatenate([getattr(g.local, a)[idx] for g, idx in parts])
+                            for a in ("translations", "rotations", "scales")))
+                ik.solve(mm, lp, self._world[r], np.concatenate(curves), self._step_dy[r], dt,
+                         weight=self._weight[r])
+                k = 0
+                for g, idx in parts:
+                    sl = slice(k, k + len(idx))
+                    g.model_ms[idx] = mm[sl]
+                    g.local.translations[idx] = lp.translations[sl]
+                    g.local.rotations[idx] = lp.rotations[sl]
+                    k += len(idx)
+            ik.last_seconds = time.perf_counter() - t0
+            self.ik_seconds += ik.last_seconds
+            self.ik_casts += ik.casts
         self._step_dy[:] = 0.0  # a pop is reported once
         self.updates += 1
 
@@ -392,11 +428,17 @@ class CharacterAnimation:
         g = self._group(row)
         if g.dirty or g.ik_dirty:
             self._build(g)
+        if self._pools_dirty:
+            self._build_pools()
         k = self._row_local[row]
-        for ik, idx in g.iks:
-            hit = np.nonzero(idx == k)[0]
-            if len(hit):
-                return ik, int(hit[0])
+        for ik, parts in self._pools:
+            off = 0
+            for g2, idx in parts:
+                if g2 is g:
+                    hit = np.nonzero(idx == k)[0]
+                    if len(hit):
+                        return ik, off + int(hit[0])
+                off += len(idx)
         return None
 
     def ik_weight(self, row: int) -> float:
@@ -467,19 +509,17 @@ class CharacterAnimation:
     @debug.setter
     def debug(self, on: bool) -> None:
         self._debug = bool(on)
-        for g in self._groups.values():
-            for ik, _ in g.iks:
-                ik.debug = FootIKDebug() if on else None
+        for ik, _ in self._pools:
+            ik.debug = FootIKDebug() if on else None
 
     def debug_lines(self) -> tuple[np.ndarray, np.ndarray]:
         """The last update's foot-IK debug geometry of every character: world-space
         segments (M, 2, 3) and their RGBA colours (M, 4), float32 (empty with debug off)."""
         segs, cols = [], []
-        for g in self._groups.values():
-            for ik, _ in g.iks:
-                if ik.debug is not None:
-                    segs.append(ik.debug.lines)
-                    cols.append(ik.debug.colors)
+        for ik, _ in self._pools:
+            if ik.debug is not None:
+                segs.append(ik.debug.lines)
+                cols.append(ik.debug.colors)
         if not segs:
             return np.zeros((0, 2, 3), np.float32), np.zeros((0, 4), np.float32)
         return np.concatenate(segs), np.concatenate(cols)
