@@ -78,7 +78,8 @@ def _clip(x, lo, hi):
 
 
 def _stack(xs, axis=-1):
-    """np.stack(xs, axis=-1) for arrays of one shape (the first's), without np.stack's checks."""
+    """np.stack(xs, axis=-1) for arrays of one shape (the first's; the others may broadcast
+    to it), without np.stack's checks."""
     assert axis == -1
     out = np.empty(xs[0].shape + (len(xs),))
     for i, x in enumerate(xs):
@@ -120,14 +121,13 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     about the pitched forward axis."""
     if len(h) <= _FEW_FEET:
         return _tilt_few(h, c_p, s_p, c_r, s_r)
-    z = np.zeros_like(c_p)
-    side = _stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
+    side = _stack((-h[:, 2], 0.0, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
     u1 = UP * c_p[:, None] - h * s_p[:, None]
     u2 = u1 * c_r[:, None] + side * s_r[:, None]
     s2 = side * c_r[:, None] - u1 * s_r[:, None]
     new = _stack((f1, u2, s2), axis=-1)
-    old = _stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
+    old = _stack((h, UP, side), axis=-1)
     return new @ old.transpose(0, 2, 1)
 
 
@@ -380,6 +380,7 @@ class FootIK:
         self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
                                         axis=-1)  # ... and its side (+X), foot local (F, 3, 2)
         self.f_sole_fs = np.concatenate([self.f_sole, self.f_fwd_side_foot], axis=-1)  # (F, 3, 4)
+        self._ones_f = np.ones(F)  # full's rotation weights (read only)
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -487,7 +488,7 @@ class FootIK:
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
         hip, ank, toe = P[:, 0], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
-        soften = self.soften_f
+        soften = self._params.f_soften if self.method == "full" else np.ones(self.F)  # (solve made the params)
         if self.F <= SCALAR_MAX_FEET:  # a few feet: Python floats beat numpy's per-call cost
             R_up, R_lo, knee_n, ank_n, reached = solve_legs(P, Rm, goal, poles, self.f_mid_axis, self.f_l0,
                                                             self.f_l1, soften)
@@ -575,22 +576,21 @@ class FootIK:
         s = 0.5 * (l0 + l1 + Le)
         a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
                                  np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
-        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
+        # the thigh's (rows 0) and the shin's (rows 1) turns in one pass over (2, F) rows
+        bone_n = np.empty((2,) + u.shape)
+        thigh = bone_n[0]
+        np.add(u * np.cos(a_hip)[:, None], v * np.sin(a_hip)[:, None], out=thigh)
         knee_n = hip + thigh * l0[:, None]
         ank_n = hip + u * Le[:, None]
-        shin = (ank_n - knee_n) / l1[:, None]
-        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
-        # the thigh's (rows 0) and the shin's (rows 1) turns in one pass over (2, F) rows
-        bone_n = np.stack((thigh, shin))
+        np.divide(ank_n - knee_n, l1[:, None], out=bone_n[1])  # the shin
+        axis_n = np.empty_like(bone_n)
+        axis_n[0] = fm.cross(u, v)  # the chain's plane normal: the new knee axis (both bones')
+        axis_n[1] = axis_n[0]
         bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
         ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
-        d = fm.basis(bone_n, np.broadcast_to(axis_n, bone_n.shape)) @ fm.basis(bone_o, ax_o).transpose(0, 1, 3, 2)
+        d = fm.basis(bone_n, axis_n) @ fm.basis(bone_o, ax_o).transpose(0, 1, 3, 2)
         R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
         return R[0], R[1], knee_n, ank_n, reached
-
-    @property
-    def soften_f(self):
-        return self.params.f_soften if self.method == "full" else np.ones(self.F)
 
 
     @staticmethod
@@ -933,7 +933,7 @@ class FootIK:
                 org, ta = self._ahead
                 dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
-        return goals, rots, np.ones(F), hh, poles
+        return goals, rots, self._ones_f, hh, poles
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
