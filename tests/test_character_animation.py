@@ -132,3 +132,49 @@ def test_session_player_views_debug_lines_and_air(scene):
         weights.append(anim.ik_weight(0))
     assert min(weights) < 0.3
     assert s.bodies.grounded[0] and weights[-1] == 1.0
+
+
+def _cast_anim(pooled: bool, monkeypatch):
+    """Two models, five rows, mixed methods; with ``pooled`` False every model gets its own
+    solvers (the rigs treated as of different layouts)."""
+    import anima_app.game.animation as ga
+
+    if not pooled:
+        monkeypatch.setattr(ga, "same_layout", lambda a, b: a is b)
+    anim = CharacterAnimation(world())
+    anim.add("characters/cowboy.glb", "animators/player.json")
+    anim.add("characters/oldman.glb", "animators/townsfolk.json")
+    anim.add("characters/bandit.glb", "animators/townsfolk.json", method="thesis")
+    anim.add("characters/oldman.glb", "animators/townsfolk.json", method="thesis")
+    anim.add("characters/oldman.glb", "animators/townsfolk.json")
+    W = np.stack([np.eye(4)] * 5)
+    W[:, 0, 3] = [0.0, 2.0, 4.0, 6.0, 8.0]
+    W[:, 2, 3] = [2.0, 2.0, 2.0, 5.0, 12.0]  # (the last on the uneven patch's edge)
+    out = []
+    for step in range(40):
+        for r in range(5):
+            anim.apply(r, {"speed": 1.2, "velocity_z": 1.2, "grounded": step != 20 or r != 1})
+        W[:, 2, 3] += 1.2 / 60
+        anim.update(1 / 60, world=W)
+        out.append(np.stack([anim.joints_ms(r) for r in range(5)]))
+    return anim, np.array(out)
+
+
+def test_foot_ik_is_one_solver_per_method_across_models_and_equals_one_per_model(monkeypatch):
+    import anima_app.anim.foot_ik as fik
+
+    for name in fik.SMALL_GROUP_LIMITS:  # the same numpy paths whatever the solver's size
+        monkeypatch.setattr(fik, name, 0)
+    anim, pooled = _cast_anim(True, monkeypatch)
+    ik, k = anim.foot_ik(1)
+    assert ik is anim.foot_ik(0)[0] is anim.foot_ik(4)[0] and ik.n == 3 and ik.method == "full"
+    assert anim.foot_ik(2)[0] is anim.foot_ik(3)[0] and anim.foot_ik(2)[0].n == 2
+    assert ik.settings[k] is anim.settings(1)  # the row's own settings, at its index
+    assert [anim.foot_ik(r)[1] for r in (0, 1, 4)] == [0, 1, 2]
+    # a method change regroups; the other method's solver keeps its state
+    keep = anim.foot_ik(2)[0]
+    anim.set_method(4, "raycast")
+    anim.update(1 / 60)
+    assert anim.foot_ik(2)[0] is keep and anim.foot_ik(0)[0].n == 2 and anim.foot_ik(4)[0].method == "raycast"
+    _, separate = _cast_anim(False, monkeypatch)
+    np.testing.assert_allclose(pooled, separate, rtol=0.0, atol=1e-9)

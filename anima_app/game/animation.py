@@ -106,6 +106,20 @@ class _Group:
     curve_cols: np.ndarray | None = None  # (n, 2) bank curve columns of each row's weight curves
 
 
+@dataclass(eq=False)
+class _Pool:
+    """One FootIK and the rows it solves: (group, local indices) parts, in its order. Where
+    it solves more than one whole group, the rows are gathered into buffers allocated once."""
+
+    ik: FootIK
+    parts: list[tuple[_Group, np.ndarray]]
+    rows: np.ndarray  # (n,) the rows, in the solver's order
+    gather: bool = False
+    model_ms: np.ndarray | None = None
+    local: Pose | None = None
+    curves: np.ndarray | None = None
+
+
 class CharacterAnimation:
     """Animators and foot IK of many characters; see the module docstring."""
 
@@ -124,7 +138,7 @@ class CharacterAnimation:
         self._weight = np.zeros(0)
         self._debug = False
         # the foot-IK solvers: (FootIK, [(group, local indices)...]) per method and joint layout
-        self._pools: list[tuple[FootIK, list[tuple[_Group, np.ndarray]]]] = []
+        self._pools: list[_Pool] = []
         self._pools_dirty = True
         self.ik_seconds = 0.0
         self.ik_casts = 0
@@ -266,7 +280,7 @@ class CharacterAnimation:
                         break
                 else:
                     specs.append((m, g.asset.rig, [(g, idx)]))
-        old = {self._pool_key(ik.method, parts): ik for ik, parts in self._pools}
+        old = {self._pool_key(pl.ik.method, pl.parts): pl.ik for pl in self._pools}
         pools = []
         for m, _, parts in specs:
             settings = [self._settings[g.rows[k]] for g, idx in parts for k in idx]
@@ -277,7 +291,15 @@ class CharacterAnimation:
                 ik = FootIK(rigs, self.world, settings, method=m)
                 if self._debug:
                     ik.debug = FootIKDebug()
-            pools.append((ik, parts))
+            rows = np.concatenate([np.asarray(g.rows, dtype=np.intp)[idx] for g, idx in parts])
+            pool = _Pool(ik, parts, rows)
+            if not (len(parts) == 1 and len(parts[0][1]) == len(parts[0][0].rows)):  # not one whole group
+                n, J = len(rows), parts[0][0].model_ms.shape[1]
+                pool.gather = True
+                pool.model_ms = np.zeros((n, J, 4, 4))
+                pool.local = Pose(np.zeros((n, J, 3)), np.zeros((n, J, 4)), np.ones((n, J, 3)))
+                pool.curves = np.zeros((n, 2))
+            pools.append(pool)
         self._pools = pools
         self._pools_dirty = False
 
@@ -344,26 +366,36 @@ class CharacterAnimation:
             g.local.scales[:] = lp.scales
         if self._pools_dirty:
             self._build_pools()
-        for ik, parts in self._pools:
+        for pool in self._pools:
+            ik, r = pool.ik, pool.rows
             t0 = time.perf_counter()
-            r = np.concatenate([np.asarray(g.rows, dtype=np.intp)[idx] for g, idx in parts])
-            curves = [np.take_along_axis(g.anim.curves[idx], np.maximum(g.curve_cols[idx], 0), axis=1)
-                      for g, idx in parts]
-            if len(parts) == 1 and len(parts[0][1]) == len(parts[0][0].rows):  # one whole group: in place
-                g = parts[0][0]
-                ik.solve(g.model_ms, g.local, self._world[r], curves[0], self._step_dy[r], dt, weight=self._weight[r])
+            if not pool.gather:  # one whole group: in place
+                g = pool.parts[0][0]
+                curves = np.take_along_axis(g.anim.curves, np.maximum(g.curve_cols, 0), axis=1)
+                ik.solve(g.model_ms, g.local, self._world[r], curves, self._step_dy[r], dt, weight=self._weight[r])
             else:  # the rows of several groups (or some of one): gathered, solved, put back
-                mm = np.concatenate([g.model_ms[idx] for g, idx in parts])
-                lp = Pose(*(np.concatenate([getattr(g.local, a)[idx] for g, idx in parts])
-                            for a in ("translations", "rotations", "scales")))
-                ik.solve(mm, lp, self._world[r], np.concatenate(curves), self._step_dy[r], dt,
-                         weight=self._weight[r])
+                mm, lp = pool.model_ms, pool.local
                 k = 0
-                for g, idx in parts:
+                for g, idx in pool.parts:
                     sl = slice(k, k + len(idx))
-                    g.model_ms[idx] = mm[sl]
-                    g.local.translations[idx] = lp.translations[sl]
-                    g.local.rotations[idx] = lp.rotations[sl]
+                    whole = len(idx) == len(g.rows)  # (a whole group: plain copies, no fancy indexing)
+                    mm[sl] = g.model_ms if whole else g.model_ms[idx]
+                    lp.translations[sl] = g.local.translations if whole else g.local.translations[idx]
+                    lp.rotations[sl] = g.local.rotations if whole else g.local.rotations[idx]
+                    pool.curves[sl] = np.take_along_axis(g.anim.curves[idx], np.maximum(g.curve_cols[idx], 0), axis=1)
+                    k += len(idx)
+                ik.solve(mm, lp, self._world[r], pool.curves, self._step_dy[r], dt, weight=self._weight[r])
+                k = 0
+                for g, idx in pool.parts:
+                    sl = slice(k, k + len(idx))
+                    if len(idx) == len(g.rows):
+                        g.model_ms[:] = mm[sl]
+                        g.local.translations[:] = lp.translations[sl]
+                        g.local.rotations[:] = lp.rotations[sl]
+                    else:
+                        g.model_ms[idx] = mm[sl]
+                        g.local.translations[idx] = lp.translations[sl]
+                        g.local.rotations[idx] = lp.rotations[sl]
                     k += len(idx)
             ik.last_seconds = time.perf_counter() - t0
             self.ik_seconds += ik.last_seconds
@@ -431,9 +463,9 @@ class CharacterAnimation:
         if self._pools_dirty:
             self._build_pools()
         k = self._row_local[row]
-        for ik, parts in self._pools:
-            off = 0
-            for g2, idx in parts:
+        for pool in self._pools:
+            ik, off = pool.ik, 0
+            for g2, idx in pool.parts:
                 if g2 is g:
                     hit = np.nonzero(idx == k)[0]
                     if len(hit):
@@ -509,17 +541,17 @@ class CharacterAnimation:
     @debug.setter
     def debug(self, on: bool) -> None:
         self._debug = bool(on)
-        for ik, _ in self._pools:
-            ik.debug = FootIKDebug() if on else None
+        for pool in self._pools:
+            pool.ik.debug = FootIKDebug() if on else None
 
     def debug_lines(self) -> tuple[np.ndarray, np.ndarray]:
         """The last update's foot-IK debug geometry of every character: world-space
         segments (M, 2, 3) and their RGBA colours (M, 4), float32 (empty with debug off)."""
         segs, cols = [], []
-        for ik, _ in self._pools:
-            if ik.debug is not None:
-                segs.append(ik.debug.lines)
-                cols.append(ik.debug.colors)
+        for pool in self._pools:
+            if pool.ik.debug is not None:
+                segs.append(pool.ik.debug.lines)
+                cols.append(pool.ik.debug.colors)
         if not segs:
             return np.zeros((0, 2, 3), np.float32), np.zeros((0, 4), np.float32)
         return np.concatenate(segs), np.concatenate(cols)
