@@ -250,6 +250,7 @@ class _Params:
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
         self.all_roll, self.all_adaptive = bool(self.footRoll.all()), bool(self.adaptiveSmoothing.all())
+        self.any_roll = bool(self.footRoll.any())
         self.all_stance_rot = bool(self.stanceRotation.all())
         self.f2_half_z = np.stack([self.f_ankle_half[:, 2], self.f_toes_half[:, 2]])  # (2, F)
         self.f_back_tip = np.stack([-self.f_ankle_half[:, 2], self.f_toes_half[:, 2]], axis=-1)  # (F, 2)
@@ -776,12 +777,16 @@ class FootIK:
         rise = np.where(both, gT - gA, 0.0)
         ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
         pitch = _clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
-        n2z = np.where(h2[:, None], n2, 0.0)
-        nsum = n2z[:F] + n2z[F:]
-        side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-        up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
-        roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
-        roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
+        if p.any_roll:
+            n2z = np.where(h2[:, None], n2, 0.0)
+            nsum = n2z[:F] + n2z[F:]
+            side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
+            up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
+            roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)),
+                            0.0)
+            roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
+        else:  # footRoll off for every character: no roll (what the clip of 0 gives)
+            roll = np.zeros(F)
         s = p.foot_rate(dt)
         s_near = 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0)
         s = s_near if p.all_adaptive else np.where(p.f_adaptive, s_near, s)
