@@ -28,8 +28,8 @@ of the mesh's footprint, :mod:`anima_app.anim.grounding`), per method:
 - the distance between the knees in Idle (the smallest over the Idle frames), flat and uneven;
 - foot-IK time per character per frame (median of the solve with one character, and with
   1, 2, 3, 4, 9, 32, 100 and ``--batch`` characters in one group replaying the recorded
-  stairs frames: ``timing``, wall and thread CPU; and the game's 9 characters as it groups
-  them, one FootIK per model, 1 + 2 + 3 + 3: ``game_groups``), and casts per foot per frame.
+  stairs frames: ``timing``, wall and thread CPU: the game solves its 9 in one; and the same 9
+  as one FootIK per model, 1 + 2 + 3 + 3: ``game_groups``), and casts per foot per frame.
 
 It prints a table, writes ``--plot`` (PNG: the left foot's lowest sole point against the
 ground under it on the stairs route, one line per method) and with ``--json`` prints the
@@ -331,12 +331,13 @@ def _batch_timing(rig, world, settings, fk: list, n: int, frames: int) -> dict:
             "casts_per_foot": float(np.mean(casts) / (2 * n))}
 
 
-GAME_GROUPS = (1, 2, 3, 3)  # the game's FootIK groups (one per model): cowboy, bandits, old men, townswomen
+GAME_GROUPS = (1, 2, 3, 3)  # the game's cast by model: cowboy, bandits, old men, townswomen
 
 
 def _game_timing(timing: dict) -> dict:
-    """The game's 9 characters as it solves them, one FootIK per model (``GAME_GROUPS``),
-    from the per-group-size figures in ``timing``: microseconds per character per frame."""
+    """The game's 9 characters solved by one FootIK per model (``GAME_GROUPS``, how the
+    game solved them before CharacterAnimation pooled its models into one FootIK: the "9"
+    row), from the per-group-size figures in ``timing``: microseconds per character per frame."""
     per = [timing.get(str(n)) for n in GAME_GROUPS]
     if not all(per):
         return {}
@@ -517,7 +518,7 @@ def run(args: argparse.Namespace) -> dict:
                    f"{t['casts_per_foot']:.2f}"] for t in fig["timing"].values() if t]
         gg = fig.get("game_groups")
         if gg:
-            rows_t.append([f"{gg['n']} as the game groups them ({'+'.join(map(str, gg['groups']))})",
+            rows_t.append([f"{gg['n']} as one FootIK per model ({'+'.join(map(str, gg['groups']))})",
                            f"{gg['us_per_char']:.1f}", f"{gg['cpu_us_per_char']:.1f}",
                            f"{gg['us_per_char'] * gg['n']:.0f}", ""])
         print(format_table(["characters", "us/char/frame", "cpu us/char/frame", "us/frame", "casts/foot"], rows_t))
