@@ -134,19 +134,22 @@ def test_session_player_views_debug_lines_and_air(scene):
     assert s.bodies.grounded[0] and weights[-1] == 1.0
 
 
-def _cast_anim(pooled: bool, monkeypatch):
-    """Two models, five rows, mixed methods; with ``pooled`` False every model gets its own
-    solvers (the rigs treated as of different layouts)."""
+MIXED = (None, None, "thesis", "thesis", None)
+
+
+def _cast_anim(pooled: bool, monkeypatch, methods=MIXED):
+    """Three models, five rows (the methods: None for the settings' full); with ``pooled``
+    False every model gets its own solvers (the rigs treated as of different layouts)."""
     import anima_app.game.animation as ga
 
     if not pooled:
         monkeypatch.setattr(ga, "same_layout", lambda a, b: a is b)
     anim = CharacterAnimation(world())
-    anim.add("characters/cowboy.glb", "animators/player.json")
-    anim.add("characters/oldman.glb", "animators/townsfolk.json")
-    anim.add("characters/bandit.glb", "animators/townsfolk.json", method="thesis")
-    anim.add("characters/oldman.glb", "animators/townsfolk.json", method="thesis")
-    anim.add("characters/oldman.glb", "animators/townsfolk.json")
+    anim.add("characters/cowboy.glb", "animators/player.json", method=methods[0])
+    anim.add("characters/oldman.glb", "animators/townsfolk.json", method=methods[1])
+    anim.add("characters/bandit.glb", "animators/townsfolk.json", method=methods[2])
+    anim.add("characters/oldman.glb", "animators/townsfolk.json", method=methods[3])
+    anim.add("characters/oldman.glb", "animators/townsfolk.json", method=methods[4])
     W = np.stack([np.eye(4)] * 5)
     W[:, 0, 3] = [0.0, 2.0, 4.0, 6.0, 8.0]
     W[:, 2, 3] = [2.0, 2.0, 2.0, 5.0, 12.0]  # (the last on the uneven patch's edge)
@@ -178,3 +181,20 @@ def test_foot_ik_is_one_solver_per_method_across_models_and_equals_one_per_model
     assert anim.foot_ik(2)[0] is keep and anim.foot_ik(0)[0].n == 2 and anim.foot_ik(4)[0].method == "raycast"
     _, separate = _cast_anim(False, monkeypatch)
     np.testing.assert_allclose(pooled, separate, rtol=0.0, atol=1e-9)
+
+
+def test_one_solver_for_whole_groups_shares_their_buffers(monkeypatch):
+    """Every row full (the game): one solver for the three models, solving in the groups'
+    own buffers (slices of the solver's), equal to one solver per model."""
+    import anima_app.anim.foot_ik as fik
+
+    for name in fik.SMALL_GROUP_LIMITS:
+        monkeypatch.setattr(fik, name, 0)
+    anim, pooled = _cast_anim(True, monkeypatch, methods=(None,) * 5)
+    ik = anim.foot_ik(0)[0]
+    assert ik.n == 5 and all(anim.foot_ik(r)[0] is ik for r in range(5))
+    pool = anim._pools[0]
+    assert pool.shared and all(np.shares_memory(g.model_ms, pool.model_ms) for g, _ in pool.parts)
+    _, separate = _cast_anim(False, monkeypatch, methods=(None,) * 5)
+    np.testing.assert_allclose(pooled, separate, rtol=0.0, atol=1e-9)
+

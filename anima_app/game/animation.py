@@ -109,12 +109,15 @@ class _Group:
 @dataclass(eq=False)
 class _Pool:
     """One FootIK and the rows it solves: (group, local indices) parts, in its order. Where
-    it solves more than one whole group, the rows are gathered into buffers allocated once."""
+    it solves whole groups only, their output buffers are slices of the pool's (``shared``:
+    nothing to copy); where it solves some rows of a group, the rows are gathered into the
+    pool's buffers (allocated once) and put back."""
 
     ik: FootIK
     parts: list[tuple[_Group, np.ndarray]]
     rows: np.ndarray  # (n,) the rows, in the solver's order
     gather: bool = False
+    shared: bool = False
     model_ms: np.ndarray | None = None
     local: Pose | None = None
     curves: np.ndarray | None = None
@@ -295,11 +298,23 @@ class CharacterAnimation:
             pool = _Pool(ik, parts, rows)
             if not (len(parts) == 1 and len(parts[0][1]) == len(parts[0][0].rows)):  # not one whole group
                 n, J = len(rows), parts[0][0].model_ms.shape[1]
-                pool.gather = True
                 pool.model_ms = np.zeros((n, J, 4, 4))
                 pool.local = Pose(np.zeros((n, J, 3)), np.zeros((n, J, 4)), np.ones((n, J, 3)))
                 pool.curves = np.zeros((n, 2))
+                pool.shared = all(len(idx) == len(g.rows) and len(g.by_method) == 1 for g, idx in parts)
+                pool.gather = not pool.shared
             pools.append(pool)
+        for pool in pools:  # whole groups: their buffers become slices of the pool's
+            if pool.shared:
+                k = 0
+                for g, idx in pool.parts:
+                    sl = slice(k, k + len(idx))
+                    pool.model_ms[sl] = g.model_ms
+                    g.model_ms = pool.model_ms[sl]
+                    for a in ("translations", "rotations", "scales"):
+                        getattr(pool.local, a)[sl] = getattr(g.local, a)
+                    g.local = Pose(pool.local.translations[sl], pool.local.rotations[sl], pool.local.scales[sl])
+                    k += len(idx)
         self._pools = pools
         self._pools_dirty = False
 
@@ -369,7 +384,14 @@ class CharacterAnimation:
         for pool in self._pools:
             ik, r = pool.ik, pool.rows
             t0 = time.perf_counter()
-            if not pool.gather:  # one whole group: in place
+            if pool.shared:  # whole groups whose buffers are the pool's: in place
+                k = 0
+                for g, idx in pool.parts:
+                    pool.curves[k:k + len(idx)] = np.take_along_axis(g.anim.curves, np.maximum(g.curve_cols, 0), axis=1)
+                    k += len(idx)
+                ik.solve(pool.model_ms, pool.local, self._world[r], pool.curves, self._step_dy[r], dt,
+                         weight=self._weight[r])
+            elif not pool.gather:  # one whole group: in place
                 g = pool.parts[0][0]
                 curves = np.take_along_axis(g.anim.curves, np.maximum(g.curve_cols, 0), axis=1)
                 ik.solve(g.model_ms, g.local, self._world[r], curves, self._step_dy[r], dt, weight=self._weight[r])
