@@ -50,7 +50,7 @@ from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
 from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
-from .leg_rig import LegRig
+from .leg_rig import LegRig, same_layout
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
 
@@ -61,7 +61,10 @@ STEP_60 = 1.0 / 60.0
 TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
 HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
+_BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
+# the group sizes up to which the Python-float paths run (tests force each way)
+SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -75,7 +78,8 @@ def _clip(x, lo, hi):
 
 
 def _stack(xs, axis=-1):
-    """np.stack(xs, axis=-1) for arrays of one shape (the first's), without np.stack's checks."""
+    """np.stack(xs, axis=-1) for arrays of one shape (the first's; the others may broadcast
+    to it), without np.stack's checks."""
     assert axis == -1
     out = np.empty(xs[0].shape + (len(xs),))
     for i, x in enumerate(xs):
@@ -117,14 +121,13 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     about the pitched forward axis."""
     if len(h) <= _FEW_FEET:
         return _tilt_few(h, c_p, s_p, c_r, s_r)
-    z = np.zeros_like(c_p)
-    side = _stack((-h[:, 2], z, h[:, 0]), axis=-1)  # h x up
+    side = _stack((-h[:, 2], 0.0, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
     u1 = UP * c_p[:, None] - h * s_p[:, None]
     u2 = u1 * c_r[:, None] + side * s_r[:, None]
     s2 = side * c_r[:, None] - u1 * s_r[:, None]
     new = _stack((f1, u2, s2), axis=-1)
-    old = _stack((h, np.broadcast_to(UP, h.shape), side), axis=-1)
+    old = _stack((h, UP, side), axis=-1)
     return new @ old.transpose(0, 2, 1)
 
 
@@ -246,6 +249,12 @@ class _Params:
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
         self.f_overext = rep(self.noOverextension)
         self.any_raised = bool(np.any(self.raisedCasts))
+        self.all_roll, self.all_adaptive = bool(self.footRoll.all()), bool(self.adaptiveSmoothing.all())
+        self.any_roll = bool(self.footRoll.any())
+        self.all_stance_rot = bool(self.stanceRotation.all())
+        self.f2_half_z = np.stack([self.f_ankle_half[:, 2], self.f_toes_half[:, 2]])  # (2, F)
+        self.f_back_tip = np.stack([-self.f_ankle_half[:, 2], self.f_toes_half[:, 2]], axis=-1)  # (F, 2)
+        self.f_half_x = np.stack([self.f_ankle_half[:, 0], self.f_toes_half[:, 0]], axis=-1)  # (F, 2)
         self._foot_rate = (None, None)
         self._hips_rate = (None, None)
         # lists for the scalar hips (anim/hips_scalar.py)
@@ -287,14 +296,24 @@ class FootIK:
     ``cast_seconds``.
     """
 
-    def __init__(self, rig: LegRig, world, settings, n: int | None = None, method: str | None = None):
+    def __init__(self, rig: LegRig | list[LegRig], world, settings, n: int | None = None, method: str | None = None):
         if isinstance(settings, FootIKSettings):
-            settings = [settings] * (n or 1)
+            settings = [settings] * (n or (1 if isinstance(rig, LegRig) else len(rig)))
         settings = list(settings)
         if n is None:
             n = len(settings)
         if len(settings) != n or n < 1:
             raise JobError(f"FootIK: {n} characters but {len(settings)} settings")
+        # one rig for the group, or one per character: characters of different models (their
+        # own bone lengths, knee axes, soles) share one solve where their skeletons' joint
+        # layouts are the same (the project's humanoids: one FootIK for the game's cast)
+        rigs = [rig] * n if isinstance(rig, LegRig) else list(rig)
+        if len(rigs) != n:
+            raise JobError(f"FootIK: {n} characters but {len(rigs)} rigs")
+        rig = rigs[0]
+        for r in {id(r): r for r in rigs}.values():
+            if r is not rig and not same_layout(r, rig):
+                raise JobError("FootIK: the rigs of one group must have the same joint layout (legs, hips, body)")
         if method is None:
             methods = {s.method for s in settings}
             if len(methods) != 1:
@@ -302,10 +321,12 @@ class FootIK:
             method = methods.pop()
         if method not in METHODS:
             raise JobError(f"FootIK: unknown method {method!r} (one of {', '.join(METHODS)})")
-        scale = np.linalg.norm(rig.rest_ms[np.concatenate([rig.upper, rig.lower, rig.foot, rig.toes]), :3, :3], axis=-2)
-        if np.any(np.abs(scale - 1.0) > 1e-4):
-            raise JobError("FootIK: the leg joints must not be scaled")
-        self.rig = rig
+        for r in {id(r): r for r in rigs}.values():
+            scale = np.linalg.norm(r.rest_ms[np.concatenate([r.upper, r.lower, r.foot, r.toes]), :3, :3], axis=-2)
+            if np.any(np.abs(scale - 1.0) > 1e-4):
+                raise JobError("FootIK: the leg joints must not be scaled")
+        self.rig = rig  # (the joint layout; the per-character constants come from ``rigs``)
+        self.rigs = rigs
         self.world = world
         self.settings = settings
         self.n = n
@@ -344,17 +365,23 @@ class FootIK:
         b = rig.body
         contiguous = len(b) and np.array_equal(b, np.arange(b[0], b[0] + len(b)))
         self.body_index = slice(int(b[0]), int(b[0]) + len(b)) if contiguous else b
-        tile = lambda a: np.tile(np.asarray(a, dtype=np.float64), (n,) + (1,) * (np.ndim(a) - 1))  # noqa: E731
-        self.f_mid_axis = tile(rig.mid_axis_ls)
-        self.f_knee_fwd = tile(rig.knee_fwd_ls)
-        self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
-        self.f_l0 = tile(rig.bone_lengths[:, 0])
-        self.f_l1 = tile(rig.bone_lengths[:, 1])
-        self.f_foot_len = tile(rig.foot_length)
-        self.f_neutral = tile(fm.quat_to_matrix(rig.foot_neutral_ms))  # (F, 3, 3)
+        if all(r is rig for r in self.rigs):
+            tile = lambda f: np.tile(np.asarray(f(rig), dtype=np.float64), (n,) + (1,) * (np.ndim(f(rig)) - 1))  # noqa: E731
+        else:  # each character's own (left, right) rows
+            tile = lambda f: np.concatenate([np.asarray(f(r), dtype=np.float64) for r in self.rigs])  # noqa: E731
+        self.f_mid_axis = tile(lambda r: r.mid_axis_ls)
+        self.f_knee_fwd = tile(lambda r: r.knee_fwd_ls)
+        self.f_sole = tile(lambda r: np.stack([r.heel_ls, r.ball_ls], axis=-1))  # (F, 3, 2)
+        self.f_l0 = tile(lambda r: r.bone_lengths[:, 0])
+        self.f_l1 = tile(lambda r: r.bone_lengths[:, 1])
+        self.f_l01 = np.stack([self.f_l0, self.f_l1])[..., None]  # (2, F, 1)
+        self.f_foot_len = tile(lambda r: r.foot_length)
+        self.f_neutral = tile(lambda r: fm.quat_to_matrix(r.foot_neutral_ms))  # (F, 3, 3)
         self.f_fwd_foot = _mtv(self.f_neutral, np.tile(FWD, (F, 1)))  # the character's forward, foot local
         self.f_fwd_side_foot = np.stack([self.f_fwd_foot, _mtv(self.f_neutral, np.tile(UP[[1, 0, 2]], (F, 1)))],
                                         axis=-1)  # ... and its side (+X), foot local (F, 3, 2)
+        self.f_sole_fs = np.concatenate([self.f_sole, self.f_fwd_side_foot], axis=-1)  # (F, 3, 4)
+        self._ones_f = np.ones(F)  # full's rotation weights (read only)
         self.fresh = np.ones(n, dtype=bool)
         self.y_s = np.zeros(F)  # smoothed ground offset of each foot
         self.ang_s = np.zeros((F, 2))  # smoothed ground pitch and roll (full)
@@ -423,9 +450,12 @@ class FootIK:
         c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
         wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
-        if wgt is not None and not np.any(wgt > 0.0):
-            self.fresh[:] = True
-            return
+        if wgt is not None:
+            if not (wgt > 0.0).any():
+                self.fresh[:] = True
+                return
+            if (wgt >= 1.0).all():  # all at full weight: exactly as without a weight (x 1.0)
+                wgt = None
         p = self.params
         cast0 = self.caster.casts
         fr = _Frame(self, model_ms, W)
@@ -459,7 +489,7 @@ class FootIK:
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
         hip, ank, toe = P[:, 0], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
-        soften = self.soften_f
+        soften = self._params.f_soften if self.method == "full" else np.ones(self.F)  # (solve made the params)
         if self.F <= SCALAR_MAX_FEET:  # a few feet: Python floats beat numpy's per-call cost
             R_up, R_lo, knee_n, ank_n, reached = solve_legs(P, Rm, goal, poles, self.f_mid_axis, self.f_l0,
                                                             self.f_l1, soften)
@@ -480,13 +510,16 @@ class FootIK:
         toe_n = ank_n + _mv(to_toe, toe - ank)
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
-        keep = None if wgt is None else np.repeat(wgt <= 0.0, 2)
+        zero = None if wgt is None else wgt <= 0.0
+        if zero is not None and not zero.any():  # no character at weight 0: nothing kept
+            zero = None
+        keep = None if zero is None else np.repeat(zero, 2)
         G = fr.G.copy()
         G[:, 0, :3, :3], G[:, 1, :3, :3], G[:, 2, :3, :3], G[:, 3, :3, :3] = R_up, R_lo, R_ft, R_to
         G[:, 0, :3, 3], G[:, 1, :3, 3], G[:, 2, :3, 3], G[:, 3, :3, 3] = hip, knee_n, ank_n, toe_n
         if keep is not None:
             G = np.where(keep[:, None, None, None], fr.G, G)
-            shift = np.where((wgt <= 0.0)[:, None], 0.0, shift)
+            shift = np.where(zero[:, None], 0.0, shift)
             to_toe = np.where(keep[:, None, None], I3, to_toe)
             ank_n = np.where(keep[:, None], ank, ank_n)
         if isinstance(self.body_index, slice):
@@ -511,7 +544,7 @@ class FootIK:
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
         cols = self.local_cols
         if keep is not None:
-            q = np.where((wgt <= 0.0)[:, None, None], local.rotations[:, cols], q)
+            q = np.where(zero[:, None, None], local.rotations[:, cols], q)
         local.rotations[:, cols] = q
         if self.hips_parent >= 0:
             pm = model_ms[:, self.hips_parent, :3, :3]
@@ -521,7 +554,7 @@ class FootIK:
 
     def _legs_numpy(self, P, Rm, goal, poles, soften):
         """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
-        hip, knee, ank = P[:, 0], P[:, 1], P[:, 2]
+        hip = P[:, 0]
         d = goal - hip
         L = np.sqrt(np.add.reduce(d * d, axis=-1))
         u = d / np.maximum(L, 1e-12)[:, None]
@@ -544,24 +577,21 @@ class FootIK:
         s = 0.5 * (l0 + l1 + Le)
         a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
                                  np.sqrt(np.maximum(s * (s - l1), 0.0)))  # angle at the hip
-        thigh = u * np.cos(a_hip)[:, None] + v * np.sin(a_hip)[:, None]
+        # the thigh's (rows 0) and the shin's (rows 1) turns in one pass over (2, F) rows
+        bone_n = np.empty((2,) + u.shape)
+        thigh = bone_n[0]
+        np.add(u * np.cos(a_hip)[:, None], v * np.sin(a_hip)[:, None], out=thigh)
         knee_n = hip + thigh * l0[:, None]
         ank_n = hip + u * Le[:, None]
-        shin = (ank_n - knee_n) / l1[:, None]
-        axis_n = fm.cross(u, v)  # the chain's plane normal: the new knee axis
-        thigh_o = (knee - hip) / l0[:, None]
-        shin_o = (ank - knee) / l1[:, None]
-        ax_t = fm.normalize(axis_o - np.add.reduce(axis_o * thigh_o, axis=-1)[:, None] * thigh_o)
-        ax_s = fm.normalize(axis_o - np.add.reduce(axis_o * shin_o, axis=-1)[:, None] * shin_o)
-        d_up = fm.basis(thigh, axis_n) @ fm.basis(thigh_o, ax_t).transpose(0, 2, 1)
-        d_lo = fm.basis(shin, axis_n) @ fm.basis(shin_o, ax_s).transpose(0, 2, 1)
-        R_up = d_up @ Rm[:, 0]
-        R_lo = d_lo @ Rm[:, 1]
-        return R_up, R_lo, knee_n, ank_n, reached
-
-    @property
-    def soften_f(self):
-        return self.params.f_soften if self.method == "full" else np.ones(self.F)
+        np.divide(ank_n - knee_n, l1[:, None], out=bone_n[1])  # the shin
+        axis_n = np.empty_like(bone_n)
+        axis_n[0] = fm.cross(u, v)  # the chain's plane normal: the new knee axis (both bones')
+        axis_n[1] = axis_n[0]
+        bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
+        ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
+        d = fm.basis(bone_n, axis_n) @ fm.basis(bone_o, ax_o).transpose(0, 1, 3, 2)
+        R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
+        return R[0], R[1], knee_n, ank_n, reached
 
 
     @staticmethod
@@ -739,20 +769,27 @@ class FootIK:
         g2 = _contact_height(o2[:, 1], o2[:, 0], o2[:, 2], t2, w2, n2, p.f2_half_up)
         tA, wA, nA, cA, gA = t2[:F], w2[:F], n2[:F], c2[:F], g2[:F]
         tT, nT, cT, gT = t2[F:], n2[F:], c2[F:], g2[F:]
-        hA, hT = np.isfinite(gA), np.isfinite(gT)
+        h2 = np.isfinite(g2)
+        hA, hT = h2[:F], h2[F:]
         # 3. the ground's tilt under the foot: pitch from the two hits (rejected past
         #    maxFootLengthDifference), roll from their normals; smoothed like the position
         both = hA & hT
         rise = np.where(both, gT - gA, 0.0)
         ok = both & (np.abs(np.hypot(hxz, rise) - self.f_foot_len) <= p.f_max_fld)
         pitch = _clip(np.where(ok, np.arctan2(rise, np.maximum(hxz, 1e-6)), 0.0), -p.f_max_rot, p.f_max_rot)
-        nsum = np.where(hA[:, None], nA, 0.0) + np.where(hT[:, None], nT, 0.0)
-        side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-        roll = np.where(p.f_roll & (nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))),
-                        np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)), 0.0)
-        roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
+        if p.any_roll:
+            n2z = np.where(h2[:, None], n2, 0.0)
+            nsum = n2z[:F] + n2z[F:]
+            side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
+            up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
+            roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)),
+                            0.0)
+            roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
+        else:  # footRoll off for every character: no roll (what the clip of 0 gives)
+            roll = np.zeros(F)
         s = p.foot_rate(dt)
-        s = np.where(p.f_adaptive, 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0), s)
+        s_near = 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0)
+        s = s_near if p.all_adaptive else np.where(p.f_adaptive, s_near, s)
         ang = _stack((pitch, roll), axis=-1)
         prev_ang = np.where(fresh[:, None], ang, self.ang_s)
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
@@ -762,17 +799,16 @@ class FootIK:
         #    cast's answer is the plane's height there, and it is not cast
         om = 0.5 * (oa + ot)
         ny = np.where(hA, nA[:, 1], 1.0)
-        plane_t = wA[:, 1] - (nA[:, 0] * (ot[:, 0] - wA[:, 0]) + nA[:, 2] * (ot[:, 2] - wA[:, 2])) / ny
-        plane_a = wA[:, 1] - (nA[:, 0] * (oa[:, 0] - wA[:, 0]) + nA[:, 2] * (oa[:, 2] - wA[:, 2])) / ny
-        planar = (hA & hT & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
+        o2r = o2.reshape(2, F, 3)  # the ankle's contact plane under the ankle box (0) and the toes box (1)
+        plane2 = wA[:, 1] - (nA[:, 0] * (o2r[:, :, 0] - wA[:, 0]) + nA[:, 2] * (o2r[:, :, 2] - wA[:, 2])) / ny
+        planar = (both & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
                   & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
-                  & (np.abs(plane_t - gT) < 1e-3) & (np.abs(plane_a - gA) < 1e-3))
+                  & np.logical_and.reduce(np.abs(plane2 - g2.reshape(2, F)) < 1e-3, axis=0))
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
         # the turned box's bottom face is the sole's plane: the sole's middle rests where the
         #    centre of that face is at impact (against an edge as well as on a surface)
-        cp, cr = np.cos(ang_s[:, 0]), np.cos(ang_s[:, 1])
-        gM = np.where(tM < math.inf, om[:, 1] - np.where(tM < math.inf, tM, 0.0) - np.abs(cp * cr)
+        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(np.multiply.reduce(np.cos(ang_s), axis=1))
                       * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
@@ -783,36 +819,39 @@ class FootIK:
         # in), never above the box's bottom at impact (nothing is inside the box then)
         hang = both & ~ok & (rise < 0.0)
         lowest = o2[:, 1] - t2 - p.f2_half_up
-        slope_a = np.where(hA & (nA[:, 1] > 0.5), -(nA[:, 0] * hx + nA[:, 2] * hz) / np.where(hA, nA[:, 1], 1.0), 0.0)
-        slope_t = np.where(hT & (nT[:, 1] > 0.5), -(nT[:, 0] * hx + nT[:, 2] * hz) / np.where(hT, nT[:, 1], 1.0), 0.0)
-        g_back = np.minimum(gA + np.maximum(-slope_a, 0.0) * p.f_ankle_half[:, 2], lowest[:F])
+        h2r, n2r = h2.reshape(2, F), n2.reshape(2, F, 3)  # the ankles' rows (0) and the toes' (1)
+        slope2 = np.where(h2r & (n2r[..., 1] > 0.5), -(n2r[..., 0] * hx + n2r[..., 2] * hz)
+                          / np.where(h2r, n2r[..., 1], 1.0), 0.0)
+        # (behind the heel the slope down the heading rises: -slope; past the toes +slope)
+        g_ends = np.minimum(g2.reshape(2, F) + np.maximum(slope2 * _BACK_FRONT, 0.0) * p.f2_half_z,
+                            lowest.reshape(2, F))
+        g_back = g_ends[0]
         g_t = np.where(hang, np.nan, gT)
-        g_tip = np.minimum(g_t + np.maximum(slope_t, 0.0) * p.f_toes_half[:, 2], lowest[F:])
+        g_tip = np.where(hang, np.nan, g_ends[1])
         g3 = _stack((gA, g_t, gM, g_back, g_tip), axis=-1)
         g3 = np.where(reuse[:, None], self.lock_g, g3)
         # 5. the goal rotation: the animated foot tilted with the ground, by the rotation
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
-        rw = np.where(p.f_stance_rot, 1.0 - c, c)
+        rw = (1.0 - c) if p.all_stance_rot else np.where(p.f_stance_rot, 1.0 - c, c)
         aw = ang_s * rw[:, None]
-        r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ fr.Rf_anim
+        c_aw, s_aw = np.cos(aw), np.sin(aw)
+        r_goal = _tilt(h, c_aw[:, 0], s_aw[:, 0], c_aw[:, 1], s_aw[:, 1]) @ fr.Rf_anim
         # 6. the ankle height that rests the turned sole on the highest ground under it
         #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
         #    cast), against where the animated foot rests on the character's own floor
-        sole = r_goal @ self.f_sole  # (F, 3, 2)
-        sole0 = fr.Rf_anim @ self.f_sole
-        sy = sole[:, 1]
+        sole_fs = r_goal @ self.f_sole_fs  # (F, 3, 4): the heel, the ball, and fs below
+        sole0_y = fr.Rf_anim[:, 1:2] @ self.f_sole  # (F, 1, 2): the animated heel's and ball's heights
+        sy = sole_fs[:, 1, :2]
         # the ends of the sole over the boxes' far edges: behind the heel (ankle box) and at
         # the toe tip (toes box), so that a pitched foot does not dig an end in
         # (and its sides: a foot rolled by the animation digs an edge in by half its width)
-        fs = r_goal @ self.f_fwd_side_foot  # (F, 3, 2): the character's forward and side, turned with the foot
-        fy, wy = fs[:, 1, 0], np.abs(fs[:, 1, 1])
-        back = sy[:, 0] - fy * p.f_ankle_half[:, 2]
-        tip = sy[:, 1] + fy * p.f_toes_half[:, 2]
-        wa, wt = wy * p.f_ankle_half[:, 0], wy * p.f_toes_half[:, 0]
-        support = np.fmax(np.fmax(np.fmax(g3[:, 0] - sy[:, 0], g3[:, 3] - back) + wa,
-                                  np.fmax(g3[:, 1] - sy[:, 1], g3[:, 4] - tip) + wt),
-                          g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + wa)
-        flat = fr.root_f + np.maximum(-sole0[:, 1, 0], -sole0[:, 1, 1])
+        # (fs: the character's forward and side, turned with the foot, sole_fs[:, :, 2:])
+        fy, wy = sole_fs[:, 1, 2], np.abs(sole_fs[:, 1, 3])
+        back_tip = sy + fy[:, None] * p.f_back_tip  # behind the heel, at the toe tip
+        w_at = wy[:, None] * p.f_half_x  # the sides: the ankle box's and the toes box's half width
+        e = np.fmax(g3[:, 0:2] - sy, g3[:, 3:5] - back_tip) + w_at
+        support = np.fmax(np.fmax(e[:, 0], e[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + w_at[:, 0])
+        flat = fr.root_f - np.minimum.reduce(sole0_y[:, 0], axis=1)
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
@@ -899,7 +938,7 @@ class FootIK:
                 org, ta = self._ahead
                 dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
-        return goals, rots, np.ones(F), hh, poles
+        return goals, rots, self._ones_f, hh, poles
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
