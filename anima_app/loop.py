@@ -81,11 +81,23 @@ class FixedStepLoop:
         self._render = render
         self.frames = 0
 
-    def tick(self, frame_time: float) -> int:
-        """One frame: the due simulation steps, then one render. Returns the step count."""
+    def tick(self, frame_time: float, present: Callable[[], None] | None = None) -> int:
+        """One frame: the due simulation steps, then one render. Returns the step count.
+
+        ``present`` (a window's buffer swap, or a ``finish`` headless) pipelines the loop:
+        it is called after the steps and before the render, and shows the frame the
+        previous tick drew. The renderer flushes at the end of a frame, so on a software
+        rasteriser (llvmpipe) that frame is shaded by the driver's threads while these
+        steps run on the main thread, and the swap waits only for what is left. The frame
+        a tick draws is still the state after its own steps; it reaches the screen one
+        simulation step later (as with an engine's render thread). Not called before the
+        first render.
+        """
         n = self.clock.advance(frame_time)
         for _ in range(n):
             self._step(self.clock.dt)
+        if present is not None and self.frames:
+            present()
         self._render(self.clock.alpha)
         self.frames += 1
         return n

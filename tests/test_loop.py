@@ -44,6 +44,38 @@ def test_loop_calls_step_then_render_with_alpha():
     assert loop.frames == 1
 
 
+def test_pipelined_loop_presents_the_last_frame_between_the_steps_and_the_render():
+    calls = []
+    loop = FixedStepLoop(lambda dt: calls.append("step"), lambda a: calls.append("render"))
+    present = lambda: calls.append("present")  # noqa: E731
+    loop.tick(SIM_DT, present)                 # nothing drawn yet: nothing to present
+    loop.tick(SIM_DT * 2, present)
+    loop.tick(0.0, present)                    # no step due: still one present per frame
+    assert calls == ["step", "render", "step", "step", "present", "render", "present", "render"]
+    assert loop.frames == 3
+
+
+def test_window_loop_swaps_each_frame_after_its_steps(gl, monkeypatch):
+    """play._run_loop: poll, the steps, the swap of the frame drawn before, the render,
+    a flush; a scripted run stops after its frames with the last frame unswapped (the
+    screenshot reads it)."""
+    from types import SimpleNamespace
+
+    from anima_app.commands import play
+
+    calls = []
+    flushes = []
+    monkeypatch.setattr(play, "gl_flush", lambda: flushes.append(len(calls)))
+    window = SimpleNamespace(should_close=False, target=SimpleNamespace(empty=False, size=(4, 4)),
+                             poll=lambda: calls.append("poll"), swap=lambda: calls.append("swap"),
+                             time=lambda: 0.0, wait=lambda s: None)
+    app = SimpleNamespace(quit=False)
+    loop = FixedStepLoop(lambda dt: calls.append("step"), lambda a: calls.append("render"))
+    play._run_loop(window, loop, app, 3, None, None)
+    assert calls == ["poll", "step", "render", "poll", "step", "swap", "render", "poll", "step", "swap", "render"]
+    assert flushes == [3, 7, 11]               # after each render
+
+
 def test_interpolation_between_last_two_states():
     box = Interpolated(0.0)
     box.push(1.0)

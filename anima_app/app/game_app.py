@@ -36,6 +36,7 @@ from pathlib import Path
 
 from ..errors import AnimaError
 from ..input import InputState
+from ..render.context import gl_flush
 from ..render.offscreen import save_png
 from ..render.scene_render import clip_planes
 from ..ui.draw import UiRenderer
@@ -376,9 +377,14 @@ class HeadlessGame:
                            options, session_factory)
         self.loop = FixedStepLoop(self.app.step, self.app.render)
 
-    def frame(self) -> None:
-        """One frame: one simulation step, then the render."""
-        self.loop.tick(self.dt)
+    def frame(self, present=None) -> None:
+        """One frame: one simulation step, then the render. With ``present`` (for example
+        ``ctx.finish``) the loop is pipelined as the window's is: ``present`` runs between
+        the step and the render and waits for the previous frame, and the render ends
+        with a flush so the driver shades it while the next step runs."""
+        self.loop.tick(self.dt, present)
+        if present is not None:
+            gl_flush()
         self.app.after_frame()
 
     def run(self, frames: int) -> None:

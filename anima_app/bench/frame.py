@@ -6,13 +6,20 @@ For each number of townsfolk and each size it runs the game app (``anima_app.app
 the session with the animated player and the townsfolk, the skinned characters, the
 overlay) on an offscreen EGL target, started in the scene, from a scripted walk (W held
 while the mouse turns the camera slowly, so the player walks a wide circle over the test
-scene with the camera following). Each frame is one 60 Hz simulation step and one render,
-then ``ctx.finish()`` so the rasteriser's work is counted (llvmpipe: CPU), as a window's
-buffer swap would wait for it. It reports per case the median and p95 of:
+scene with the camera following). The loop is the window's (``FixedStepLoop.tick`` with a
+present): each tick runs its 60 Hz step, then presents the frame drawn by the tick before
+(``ctx.finish()``, as a window's buffer swap waits for it), then draws its own frame and
+flushes, so llvmpipe's threads shade a frame while the next step runs on the main thread.
+A frame is the time from one present to the next. ``--no-pipeline`` finishes each frame
+before the next step instead (the loop one after the other). It reports per case the
+median and p95 of:
 
-* ``frame``: the whole frame, wall clock;
-* ``update``: the simulation step (player, controller, animator, foot IK, townsfolk);
-* ``render``: drawing (shadows, scene, skinned characters, overlay) up to ``finish``;
+* ``frame``: present to present, wall clock (what a window's frame rate would be);
+* ``update``: the simulation step run inside that frame (player, controller, animator,
+  foot IK, townsfolk);
+* ``render``: the rest of the frame: drawing (shadows, scene, skinned characters,
+  overlay), and the wait for the driver that the step did not hide; also ``draw`` (the
+  draw calls alone) and ``present_wait`` (the wait in the present), in ``--json``;
 
 and the median process CPU time of a frame. The targets (issue 8) are checked on the
 medians: 640x360 with 8 townsfolk <= 16.7 ms, 1280x720 <= 33 ms. Cases that cannot run
@@ -42,6 +49,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warmup", type=int, default=20, help="untimed frames first (default 20)")
     add_quality_argument(parser, APP_DEFAULT)
     parser.add_argument("--hud", action="store_true", help="draw the HUD too")
+    parser.add_argument("--no-pipeline", action="store_true",
+                        help="finish each frame before the next step (the loop without pipelining)")
     parser.add_argument("--scene", default=DEFAULT_SCENE, help="scene file")
 
 
@@ -72,45 +81,63 @@ def _npcs(text: str) -> int:
 
 
 def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples: int, hud: bool,
-             settings=None) -> dict:
+             settings=None, pipelined: bool = True) -> dict:
     from ..app.characters import build_session
     from ..app.game_app import AppOptions, HeadlessGame
 
-    script = walk_script(warmup + frames + 1)
+    warmup = max(int(warmup), 1)
+    ticks = warmup + frames + 1
+    script = walk_script(ticks + 1)
     opts = AppOptions(start=True, hud=hud)
     factory = lambda on_escape: build_session(scene_def, npcs=npcs, on_escape=on_escape)  # noqa: E731
     with HeadlessGame(size, script, opts, samples=samples, ctx=ctx, scene_def=scene_def,
                       session_factory=factory, settings=settings) as g:
         app = g.app
-        wall, upd, cpu = np.empty(frames), np.empty(frames), np.empty(frames)
+        shown, cpus, waits = [], [], []   # per frame: when it was on screen (finished), CPU clock, wait
+        upd, draw = np.empty(ticks), np.empty(ticks)
         shadows = g.hr.renderer.shadows
-        copied = np.zeros(frames)
-        for i in range(warmup + frames):
-            if i == warmup:
-                full0, static0 = shadows.full_copies, sum(shadows.static_renders)
-            c0, t0 = time.process_time(), time.perf_counter()
-            g.frame()
+        copied = np.zeros(ticks)
+
+        def present():   # the window's swap: wait for the frame drawn last; then it is shown
+            t = time.perf_counter()
             ctx.finish()
-            t1 = time.perf_counter()
-            if i >= warmup:
-                k = i - warmup
-                wall[k] = t1 - t0
-                upd[k] = app.last_update_s
-                cpu[k] = time.process_time() - c0
-                copied[k] = shadows.copied_texels / (2 * shadows.settings.size ** 2)
+            shown.append(time.perf_counter())
+            cpus.append(time.process_time())
+            waits.append(shown[-1] - t)
+
+        for k in range(ticks):
+            if k == warmup:
+                full0, static0 = shadows.full_copies, sum(shadows.static_renders)
+            if pipelined:
+                g.frame(present)   # step k, present frame k - 1, draw frame k, flush
+            else:
+                g.frame()          # step k, draw frame k
+                present()          # and wait for it
+            upd[k], draw[k] = app.last_update_s, app.last_render_s
+            copied[k] = shadows.copied_texels / (2 * shadows.settings.size ** 2)
+        if pipelined:
+            present()
         session = app.session
         walked = float(np.linalg.norm(session.player_position - session.scene.spawn.position))
         characters = len(session.bodies)
-    render = wall - upd
+    # frame i lasts from frame i-1 on screen to frame i on screen (a window's swap to swap);
+    # the step run inside that interval is step i (one after the other) or step i + 1
+    # (pipelined: it ran while the driver shaded frame i)
+    shown, cpus, waits = np.array(shown), np.array(cpus), np.array(waits)
+    sel = slice(warmup, warmup + frames)
+    wall = (shown[1:] - shown[:-1])[warmup - 1:warmup - 1 + frames]
+    cpu = (cpus[1:] - cpus[:-1])[warmup - 1:warmup - 1 + frames]
+    upd_in = upd[warmup + 1:warmup + 1 + frames] if pipelined else upd[sel]
     return {
-        "size": f"{size[0]}x{size[1]}", "npcs": npcs, "characters": characters,
-        "frame": summary_ms(wall), "update": summary_ms(upd), "render": summary_ms(render),
+        "size": f"{size[0]}x{size[1]}", "npcs": npcs, "characters": characters, "pipelined": pipelined,
+        "frame": summary_ms(wall), "update": summary_ms(upd_in), "render": summary_ms(wall - upd_in),
+        "draw": summary_ms(draw[sel]), "present_wait": summary_ms(waits[sel]),
         "cpu_median_ms": float(np.median(cpu) * 1e3), "player_moved_m": walked,
         # the shadow caches: frames that re-rendered static depth / copied the whole atlas,
         # and the median fraction of the atlas restored under the dynamic casters
         "shadow_static_renders": sum(shadows.static_renders) - static0,
         "shadow_full_copies": shadows.full_copies - full0,
-        "shadow_copied_fraction": float(np.median(copied)),
+        "shadow_copied_fraction": float(np.median(copied[sel])),
     }
 
 
@@ -131,7 +158,7 @@ def run(args: argparse.Namespace) -> dict:
             for size in sizes:
                 try:
                     c = run_case(ctx, scene_def, size, npcs, args.frames, args.warmup, samples, args.hud,
-                                 q.settings)
+                                 q.settings, pipelined=not args.no_pipeline)
                 except AnimaError as exc:
                     cases.append({"size": f"{size[0]}x{size[1]}", "npcs": npcs, "error": str(exc)})
                     rows.append([f"{size[0]}x{size[1]}", npcs, "-", "-", "-", "-", "-", str(exc)[:60]])
@@ -149,7 +176,8 @@ def run(args: argparse.Namespace) -> dict:
         ctx.release()
     print(f"game frame, headless EGL, {args.frames} frames after {args.warmup} warm-up, quality {q.name}: "
           f"MSAA {samples}, {q.settings.pcf_taps}-tap PCF"
-          f"{', HUD' if args.hud else ''} (ms; update = simulation step, render = draw + finish)")
+          f"{', HUD' if args.hud else ''}{', not pipelined' if args.no_pipeline else ', pipelined'} "
+          f"(ms, present to present; update = simulation step, render = the rest: drawing, waiting)")
     print(format_table(["size", "npcs", "median", "p95", "update", "render", "cpu", "target"], rows))
     return {"frames": args.frames, "warmup": args.warmup, "quality": q.name, "samples": samples,
             "pcf_taps": q.settings.pcf_taps, "cases": cases}

@@ -25,6 +25,7 @@ from ..errors import AnimaError
 from ..game.freefly import FlyState, FreeFly, camera_view, lerp
 from ..input import InputState
 from ..loop import SIM_DT, FixedStepLoop, Interpolated
+from ..render.context import gl_flush
 from ..render.offscreen import save_png
 from ..render.quality import APP_DEFAULT, add_quality_argument, resolve_quality
 from ..render.scene_render import SceneRender, clip_planes
@@ -145,7 +146,7 @@ def _run_loop(window, loop: FixedStepLoop, app, frames: int, screenshot, save, a
     """The window's frame loop, shared by the game and the free-fly camera: poll, skip while
     minimised (no spinning, no simulated backlog), tick the fixed-step loop (``frames`` > 0:
     exactly one 60 Hz step per frame, then save ``screenshot`` with ``save(path)`` and
-    stop), swap."""
+    stop); the tick swaps the previous frame between its steps and its render."""
     scripted = frames > 0
     last = window.time()
     while not (window.should_close or app.quit):
@@ -155,7 +156,10 @@ def _run_loop(window, loop: FixedStepLoop, app, frames: int, screenshot, save, a
             last = window.time()
             continue
         now = window.time()
-        loop.tick(SIM_DT if scripted else now - last)
+        # pipelined: the steps run while the driver still shades the last frame, then the
+        # swap shows it, then this frame is drawn and flushed (FixedStepLoop.tick)
+        loop.tick(SIM_DT if scripted else now - last, present=window.swap)
+        gl_flush()
         last = now
         if after_frame is not None:
             after_frame()
@@ -165,4 +169,3 @@ def _run_loop(window, loop: FixedStepLoop, app, frames: int, screenshot, save, a
                 w, h = window.target.size
                 print(f"wrote {out} ({w}x{h}, frame {loop.frames})")
             break
-        window.swap()

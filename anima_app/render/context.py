@@ -41,6 +41,36 @@ def create_headless_context(require: int = GL_REQUIRE) -> moderngl.Context:
         ) from None
 
 
+_GL_FLUSH = None
+
+
+def gl_flush() -> None:
+    """``glFlush`` on the current context: hand the commands issued so far to the driver.
+
+    moderngl has ``finish`` but no flush. On Mesa's llvmpipe a flush starts the
+    rasteriser's threads on the frame just drawn, so the next simulation step runs while
+    they shade it (the game loop's pipelining, :class:`~anima_app.loop.FixedStepLoop`).
+    Resolved once from GLVND's ``libOpenGL.so.0`` (or ``libGL.so.1``), which dispatches to
+    the current EGL or GLX context; where neither library loads it does nothing (the frame
+    is still right, only not overlapped).
+    """
+    global _GL_FLUSH
+    if _GL_FLUSH is None:
+        import ctypes
+
+        fn = False
+        for name in ("libOpenGL.so.0", "libGL.so.1"):
+            try:
+                fn = ctypes.CDLL(name).glFlush
+                fn.restype, fn.argtypes = None, []
+                break
+            except (OSError, AttributeError):
+                continue
+        _GL_FLUSH = fn
+    if _GL_FLUSH:
+        _GL_FLUSH()
+
+
 def check_size(size, what: str = "size") -> tuple[int, int]:
     """Validate a (width, height) of a target: integers in 0..MAX_TARGET_SIZE."""
     try:
