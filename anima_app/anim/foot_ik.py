@@ -367,6 +367,10 @@ class FootIK:
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
         self.lock_xz = np.zeros((F, 2))
+        self.hold_xz = np.zeros((F, 2))  # a held foot's ankle (xz), rolled about its contact
+        self.hold_rot = np.tile(I3, (F, 1, 1))  # ... and the rotation it was rolled to last
+        self.hold_tip = np.zeros(F)  # ... its toes' end's reach from the ankle (xz) at touch-down
+        self.hold_h = np.zeros((F, 2))  # ... and its heading (xz) at touch-down
         self.lock_g = np.zeros((F, 5))  # ground under heel, toes, mid, the heel's back edge, the toe tip
         self.lock_h = np.zeros((F, 2))
         self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
@@ -829,7 +833,11 @@ class FootIK:
         lifted = np.maximum(a[:, 1] - flat, 0.0)  # the animation's own lift (not its sinking)
         fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
         held = np.empty((F, 3))
-        held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
+        # (the animation's pitch and turn of a held foot roll it about its contact, not about
+        #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
+        self.f_tip = self.f_sole[:, :, 1] + self.f_fwd_foot * p.f_toes_half[:, 2, None]  # the toes box's front
+        hold = self._roll_held(stay, r_goal, sole0)
+        held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
         held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
         goals = np.where(stay[:, None], held, live)
         rots = r_goal
@@ -849,6 +857,11 @@ class FootIK:
         else:
             self.stepping[:] = False
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+        self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], hold)
+        tip_ws = _mv(r_goal, self.f_tip)
+        self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
+        self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
+        self.hold_rot = np.where((stay | new_lock)[:, None, None], r_goal, self.hold_rot)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
         self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
@@ -900,6 +913,29 @@ class FootIK:
                 dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, np.ones(F), hh, poles
+
+    def _roll_held(self, stay, r_goal, sole0):
+        """The ankle (xz, (F, 2)) of each held foot (``stay``) after its turn from last frame's
+        ``hold_rot`` to ``r_goal``, rolled about its contact: the sole point under the heel where
+        the animated foot's heel is the lower (``sole0``: its heel and ball, world), under the
+        ball where the heel is up, their middle when flat (blended over 1 cm). That point stays
+        where it is and the ankle moves about it; the foot's sole does not slide (the old lock
+        held the ankle and the sole swept about it as the foot's pitch and heading changed)."""
+        d = sole0[:, 1, 1] - sole0[:, 1, 0]  # ball above heel: the heel is the contact
+        w = _clip(0.5 - 50.0 * d, 0.0, 1.0)[:, None]  # 0: heel, 1: ball
+        piv = self.f_sole[:, :, 0] * (1.0 - w) + self.f_sole[:, :, 1] * w  # foot local (F, 3)
+        move = _mv(r_goal, piv) - _mv(self.hold_rot, piv)
+        out = self.hold_xz - move[:, [0, 2]]
+        # ... and the toes' end never comes forward of where it touched down (a foot set down
+        #     against a riser would roll its toes into it)
+        tip = _mv(r_goal, self.f_tip)
+        #     (along the heading it touched down with, its reach from the ankle taken whatever
+        #     the heading: a foot turned about its middle is not pushed back)
+        h0 = self.hold_h
+        ahead = ((out[:, 0] - self.lock_xz[:, 0]) * h0[:, 0] + (out[:, 1] - self.lock_xz[:, 1]) * h0[:, 1]
+                 + np.hypot(tip[:, 0], tip[:, 2]) - self.hold_tip)
+        out -= h0 * np.maximum(ahead, 0.0)[:, None]
+        return np.where(stay[:, None], out, self.hold_xz)
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
