@@ -49,6 +49,7 @@ from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
+from .foot_step import heading_offset, step_arc, step_starts, step_urge, yaw_rotations
 from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
@@ -60,12 +61,14 @@ I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
 TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
 HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
+TIP_PROBE, TIP_PROBE_UP, TIP_MARGIN = 0.06, 0.01, 0.01  # m: the ray ahead of a held foot's toes
+HOLD_YAW_MAX = 2.0  # turnSteps: a held foot's heading stays within this many stepAngle of the animated one
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
-             "stanceRotation", "castReuse", "adaptiveSmoothing")
+             "stanceRotation", "castReuse", "adaptiveSmoothing", "turnSteps")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
-           "hipsMaxAccel", "hipsLookAhead")
+           "hipsMaxAccel", "hipsLookAhead", "stepDistance", "stepAngle", "stepTime", "stepHeight")
 
 
 def _clip(x, lo, hi):
@@ -241,6 +244,12 @@ class _Params:
         self.f_roll = rep(self.footRoll)
         self.f_stance_rot = rep(self.stanceRotation)
         self.f_adaptive = rep(self.adaptiveSmoothing)
+        self.f_steps = rep(self.turnSteps)
+        self.any_steps = bool(np.any(self.turnSteps))
+        self.f_step_dist = rep(self.stepDistance)
+        self.f_step_angle = rep(np.radians(self.stepAngle))
+        self.f_step_time = rep(np.maximum(self.stepTime, 1e-6))
+        self.f_step_height = rep(self.stepHeight)
         self.f_hints = rep(self.kneeHints)
         self.f_soften = rep(self.soften)
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
@@ -348,6 +357,13 @@ class FootIK:
         self.f_mid_axis = tile(rig.mid_axis_ls)
         self.f_knee_fwd = tile(rig.knee_fwd_ls)
         self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
+        # the sole under the toes joint (ball) from the toes joint, and the character's forward,
+        # in the toes' local space (rest pose): where the toes' end is, however the toes bend
+        rs = rig.rest_ms
+        ball_m = np.stack([rs[rig.foot[k], :3, :3] @ rig.ball_ls[k] + rs[rig.foot[k], :3, 3] for k in range(2)])
+        rt = rs[rig.toes, :3, :3]
+        self.f_ball_t = tile(np.einsum("kji,kj->ki", rt, ball_m - rs[rig.toes, :3, 3]))
+        self.f_fwd_t = tile(np.einsum("kji,j->ki", rt, FWD))
         self.f_l0 = tile(rig.bone_lengths[:, 0])
         self.f_l1 = tile(rig.bone_lengths[:, 1])
         self.f_foot_len = tile(rig.foot_length)
@@ -371,10 +387,13 @@ class FootIK:
         self.hold_rot = np.tile(I3, (F, 1, 1))  # ... and the rotation it was rolled to last
         self.hold_tip = np.zeros(F)  # ... its toes' end's reach from the ankle (xz) at touch-down
         self.hold_h = np.zeros((F, 2))  # ... and its heading (xz) at touch-down
+        self.hold_room = np.full(F, np.inf)  # ... and how far its toes' end may come forward (m)
         self.lock_g = np.zeros((F, 5))  # ground under heel, toes, mid, the heel's back edge, the toe tip
         self.lock_h = np.zeros((F, 2))
         self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
         self.unlock_t = np.full(F, np.inf)
+        self.blend_t = np.zeros(F)  # how long the running letting-go takes (unlockBlendTime or stepTime)
+        self.turn_step = np.zeros(F, dtype=bool)  # the running letting-go is a turn step (anim/foot_step.py)
         self.goal_ws = np.zeros((n, 2, 3))
         self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
         self.rot_weight = np.zeros((n, 2))
@@ -698,10 +717,6 @@ class FootIK:
         dxz = a[:, [0, 2]] - self.lock_xz
         far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
-        self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
-        # (a foot that let go locks again once it is back on its live goal: locking during the
-        #  blend would hold it where it let go, and it would let go again at once)
-        new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= p.f_blend_time)
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
@@ -711,6 +726,42 @@ class FootIK:
         if not okh.all():  # a foot pointing straight down: the character's forward
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
+        # turn steps (anim/foot_step.py): a held foot keeps its heading as well; one the
+        # animation wants stepDistance or stepAngle away steps there, one foot at a time
+        yaw_held = None
+        if p.any_steps:
+            yaw_held = stay & p.f_steps
+            psi = np.where(yaw_held, heading_offset(hx, hz, self.hold_h), 0.0)
+            dist = np.hypot(a[:, 0] - self.hold_xz[:, 0], a[:, 2] - self.hold_xz[:, 1])
+            urge = np.where(yaw_held & (c <= p.f_lock), step_urge(dist, psi, p.f_step_dist, p.f_step_angle), 0.0)
+            go = step_starts(yaw_held, urge)
+            if go.any():
+                stay = stay & ~go
+                yaw_held = yaw_held & ~go
+                psi = np.where(go, 0.0, psi)
+            if yaw_held.any():  # the held heading, and the toes turned with it
+                # (no more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that
+                #  cannot step, the other being in the air, turns on its middle beyond that)
+                lim = HOLD_YAW_MAX * p.f_step_angle
+                psi = _clip(psi, -lim, lim)
+                cs, sn = np.cos(psi), np.sin(psi)
+                R_psi = yaw_rotations(psi)
+                hx, hz = (np.where(yaw_held, hx * cs + hz * sn, hx), np.where(yaw_held, hz * cs - hx * sn, hz))
+                self.hold_h = np.where(yaw_held[:, None], _stack((hx, hz), axis=-1), self.hold_h)
+                hd = _mv(R_psi, hd)
+            else:
+                yaw_held = None
+        let_go = self.locked & ~stay
+        if p.any_steps:
+            self.turn_step = np.where(let_go, go, self.turn_step)
+            self.blend_t = np.where(let_go, np.where(go, p.f_step_time, p.f_blend_time), self.blend_t)
+        else:
+            self.turn_step[:] = False
+            self.blend_t[:] = p.f_blend_time
+        self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+        # (a foot that let go locks again once it is back on its live goal: locking during the
+        #  blend would hold it where it let go, and it would let go again at once)
+        new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= self.blend_t)
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         # ... or whose toes have moved about its ankle (a heel coming up carries the sole
         #     forward: its front may come over the next step's riser)
@@ -798,7 +849,8 @@ class FootIK:
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
         rw = np.where(p.f_stance_rot, 1.0 - c, c)
         aw = ang_s * rw[:, None]
-        r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ fr.Rf_anim
+        rf = fr.Rf_anim if yaw_held is None else np.where(yaw_held[:, None, None], R_psi @ fr.Rf_anim, fr.Rf_anim)
+        r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ rf
         # 6. the ankle height that rests the turned sole on the highest ground under it
         #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
         #    cast), against where the animated foot rests on the character's own floor
@@ -835,31 +887,45 @@ class FootIK:
         held = np.empty((F, 3))
         # (the animation's pitch and turn of a held foot roll it about its contact, not about
         #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
-        self.f_tip = self.f_sole[:, :, 1] + self.f_fwd_foot * p.f_toes_half[:, 2, None]  # the toes box's front
-        hold = self._roll_held(stay, r_goal, sole0)
+        # the toes' end (the toes box's front on the sole, carried by the animated toes) from
+        # the ankle, turned with the foot's goal
+        tip_a = (toe - a) + _mv(fr.R_f @ fr.Rm[:, 3], self.f_ball_t + self.f_fwd_t * p.f_toes_half[:, 2, None])
+        tip_ws = _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1), tip_a)
+        hold = self._roll_held(stay, r_goal, sole0, tip_ws)
         held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
         held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
         goals = np.where(stay[:, None], held, live)
         rots = r_goal
-        unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
+        unlocking = ~stay & (self.unlock_t < self.blend_t) & p.f_stance_locking
         if unlocking.any():
-            tb = _clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+            tb = _clip(self.unlock_t / self.blend_t, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
             # a foot the animation has carried away while planted (a blend into a new clip)
-            # steps to its live goal, lifted in an arc, rather than sliding over the ground
+            # steps to its live goal, lifted in an arc, rather than sliding over the ground;
+            # a turn step (anim/foot_step.py) is lifted stepHeight
             far_xz = np.hypot(live[:, 0] - self.lock_pos[:, 0], live[:, 2] - self.lock_pos[:, 2])
-            arc = _clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
-            moved[:, 1] += arc
+            lift_s = np.where(self.turn_step, p.f_step_height, _clip(0.3 * far_xz - 0.01, 0.0, 0.06))
+            up = step_arc(tb, lift_s)
+            moved[:, 1] += up
             goals = np.where(unlocking[:, None], moved, goals)
-            self.stepping[:] = (unlocking & (arc > 0.0)).reshape(-1, 2)
+            self.stepping[:] = (unlocking & ((up > 0.0) | self.turn_step)).reshape(-1, 2)
             rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
             self.stepping[:] = False
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
         self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], hold)
-        tip_ws = _mv(r_goal, self.f_tip)
         self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
+        if new_lock.any():  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+            ix = np.flatnonzero(new_lock)
+            org = goals[ix] + tip_ws[ix]
+            org[:, 1] += TIP_PROBE_UP
+            dirs = np.zeros((len(ix), 3))
+            dirs[:, 0], dirs[:, 2] = hx[ix], hz[ix]
+            t0 = time.perf_counter()
+            toi, _ = self.caster.rays(org, dirs, [TIP_PROBE] * len(ix), [p.f_filter[i] for i in ix.tolist()])
+            self.cast_seconds += time.perf_counter() - t0
+            self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
         self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
         self.hold_rot = np.where((stay | new_lock)[:, None, None], r_goal, self.hold_rot)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
@@ -914,27 +980,27 @@ class FootIK:
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, np.ones(F), hh, poles
 
-    def _roll_held(self, stay, r_goal, sole0):
+    def _roll_held(self, stay, r_goal, sole0, tip):
         """The ankle (xz, (F, 2)) of each held foot (``stay``) after its turn from last frame's
-        ``hold_rot`` to ``r_goal``, rolled about its contact: the sole point under the heel where
-        the animated foot's heel is the lower (``sole0``: its heel and ball, world), under the
-        ball where the heel is up, their middle when flat (blended over 1 cm). That point stays
+        ``hold_rot`` to ``r_goal``, rolled about its contact: the back of the heel (the ankle
+        box's back edge on the sole) where the animated foot's heel is the lower (``sole0``: its
+        heel and ball, world), the ball where the heel is up, between them when flat (blended
+        over 1 cm). That point stays
         where it is and the ankle moves about it; the foot's sole does not slide (the old lock
         held the ankle and the sole swept about it as the foot's pitch and heading changed)."""
         d = sole0[:, 1, 1] - sole0[:, 1, 0]  # ball above heel: the heel is the contact
-        w = _clip(0.5 - 50.0 * d, 0.0, 1.0)[:, None]  # 0: heel, 1: ball
+        w = _clip(0.5 - 50.0 * d, 0.5, 1.0)[:, None]  # 0.5: the sole's middle, 1: the ball
         piv = self.f_sole[:, :, 0] * (1.0 - w) + self.f_sole[:, :, 1] * w  # foot local (F, 3)
         move = _mv(r_goal, piv) - _mv(self.hold_rot, piv)
         out = self.hold_xz - move[:, [0, 2]]
-        # ... and the toes' end never comes forward of where it touched down (a foot set down
-        #     against a riser would roll its toes into it)
-        tip = _mv(r_goal, self.f_tip)
-        #     (along the heading it touched down with, its reach from the ankle taken whatever
-        #     the heading: a foot turned about its middle is not pushed back)
+        # ... and its toes' end does not come forward into what was ahead of it when it touched
+        #     down (``hold_room``: a foot set down against a riser would roll its toes into it;
+        #     along the heading it touched down with, its reach from the ankle taken whatever
+        #     the heading, so that a foot turned about its middle is not pushed back)
         h0 = self.hold_h
         ahead = ((out[:, 0] - self.lock_xz[:, 0]) * h0[:, 0] + (out[:, 1] - self.lock_xz[:, 1]) * h0[:, 1]
                  + np.hypot(tip[:, 0], tip[:, 2]) - self.hold_tip)
-        out -= h0 * np.maximum(ahead, 0.0)[:, None]
+        out -= h0 * np.maximum(ahead - self.hold_room, 0.0)[:, None]
         return np.where(stay[:, None], out, self.hold_xz)
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
