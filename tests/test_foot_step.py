@@ -94,6 +94,25 @@ def test_turn_steps_off_is_the_old_behaviour():
     assert n_on > n_off  # more, shorter stances: the steps
 
 
+def _apart(r, rate_deg, seconds):
+    """Per frame, how far the left sole's centre is to the left of the right one's, across the
+    character (negative: the legs are crossed)."""
+    t = np.minimum(np.arange(len(r["centre"])), int(seconds * 60)) / 60.0
+    yaw = np.radians(rate_deg) * t
+    left = np.stack([np.cos(yaw), -np.sin(yaw)], axis=1)  # the character's +X (its left), world x, z
+    c = r["centre"][:, 0]
+    return np.einsum("ti,ti->t", c[:, 0] - c[:, 1], left)
+
+
+def test_turning_fast_the_legs_do_not_cross():
+    """Half a turn a second: with turn steps the feet stay apart across the body (about 0.27 m
+    standing); without, the held feet end up crossed (the left one on the right)."""
+    on, _ = _turn(rate_deg=(180.0,), seconds=2.0)
+    off, _ = _turn(rate_deg=(180.0,), seconds=2.0, turnSteps=False)
+    assert _apart(on, 180.0, 2.0).min() > 0.15
+    assert _apart(off, 180.0, 2.0).min() < 0.0
+
+
 def test_turn_steps_per_character():
     """Batched: of two characters, the one that turns steps; the one standing still does not
     (and its planted feet do not move)."""
