@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from footik_support import cowboy, placement, pose_at, solver
 
-from anima_app.anim.foot_step import heading_offset, step_arc, step_starts, step_urge, yaw_rotations
+from anima_app.anim.foot_step import heading_offset, heading_turn, step_arc, step_starts, step_urge, yaw_rotations
 from anima_app.anim.grounding import ground_under, sole_gap, stance_slides
 from anima_app.errors import SettingsError
 
@@ -141,9 +141,14 @@ def test_heading_offset_and_yaw_rotations_agree():
     g = np.stack([np.sin(y0), np.cos(y0)], axis=1)
     psi = heading_offset(h[:, 0], h[:, 1], g)
     assert np.all(np.abs(psi) <= math.pi + 1e-12)
-    turned = np.einsum("fij,fj->fi", yaw_rotations(psi), np.stack([h[:, 0], np.zeros(50), h[:, 1]], axis=1))
+    h3 = np.stack([h[:, 0], np.zeros(50), h[:, 1]], axis=1)
+    turned = np.einsum("fij,fj->fi", yaw_rotations(np.cos(psi), np.sin(psi)), h3)
     np.testing.assert_allclose(turned[:, [0, 2]], g, atol=1e-12)
     np.testing.assert_allclose(turned[:, 1], 0.0, atol=1e-12)
+    mask = np.arange(50) % 3 != 0
+    c, s = heading_turn(h[:, 0], h[:, 1], g, mask)
+    np.testing.assert_allclose(np.arctan2(s, c)[mask], psi[mask], atol=1e-12)
+    assert np.all(c[~mask] == 1.0) and np.all(s[~mask] == 0.0)
 
 
 def test_step_starts_one_foot_at_a_time():

@@ -49,7 +49,7 @@ from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
-from .foot_step import heading_offset, step_arc, step_starts, step_urge, yaw_rotations
+from .foot_step import heading_turn, step_arc, step_starts, step_urge, yaw_rotations
 from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
@@ -248,6 +248,8 @@ class _Params:
         self.any_steps = bool(np.any(self.turnSteps))
         self.f_step_dist = rep(self.stepDistance)
         self.f_step_angle = rep(np.radians(self.stepAngle))
+        hold_max = np.minimum(HOLD_YAW_MAX * self.f_step_angle, math.pi)
+        self.f_hold_cos, self.f_hold_sin = np.cos(hold_max), np.sin(hold_max)
         self.f_step_time = rep(np.maximum(self.stepTime, 1e-6))
         self.f_step_height = rep(self.stepHeight)
         self.f_hints = rep(self.kneeHints)
@@ -357,6 +359,8 @@ class FootIK:
         self.f_mid_axis = tile(rig.mid_axis_ls)
         self.f_knee_fwd = tile(rig.knee_fwd_ls)
         self.f_sole = tile(np.stack([rig.heel_ls, rig.ball_ls], axis=-1))  # (F, 3, 2)
+        self.f_sole_mid = tile(0.5 * (rig.heel_ls + rig.ball_ls))  # the sole's middle, foot local (F, 3)
+        self.f_sole_half = tile(0.5 * (rig.ball_ls - rig.heel_ls))  # ... to the ball
         # the sole under the toes joint (ball) from the toes joint, and the character's forward,
         # in the toes' local space (rest pose): where the toes' end is, however the toes bend
         rs = rig.rest_ms
@@ -728,36 +732,34 @@ class FootIK:
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
         # turn steps (anim/foot_step.py): a held foot keeps its heading as well; one the
         # animation wants stepDistance or stepAngle away steps there, one foot at a time
-        yaw_held = None
-        if p.any_steps:
-            yaw_held = stay & p.f_steps
-            psi = np.where(yaw_held, heading_offset(hx, hz, self.hold_h), 0.0)
+        rf = fr.Rf_anim  # the animated foot's rotation, turned to a held heading below
+        go = None
+        yaw_held = stay & p.f_steps if p.any_steps else None
+        if yaw_held is not None and yaw_held.any():
+            cs, sn = heading_turn(hx, hz, self.hold_h, yaw_held)  # the turn to the held heading
             dist = np.hypot(a[:, 0] - self.hold_xz[:, 0], a[:, 2] - self.hold_xz[:, 1])
-            urge = np.where(yaw_held & (c <= p.f_lock), step_urge(dist, psi, p.f_step_dist, p.f_step_angle), 0.0)
-            go = step_starts(yaw_held, urge)
-            if go.any():
-                stay = stay & ~go
-                yaw_held = yaw_held & ~go
-                psi = np.where(go, 0.0, psi)
-            if yaw_held.any():  # the held heading, and the toes turned with it
-                # (no more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that
-                #  cannot step, the other being in the air, turns on its middle beyond that)
-                lim = HOLD_YAW_MAX * p.f_step_angle
-                psi = _clip(psi, -lim, lim)
-                cs, sn = np.cos(psi), np.sin(psi)
-                R_psi = yaw_rotations(psi)
-                hx, hz = (np.where(yaw_held, hx * cs + hz * sn, hx), np.where(yaw_held, hz * cs - hx * sn, hz))
-                self.hold_h = np.where(yaw_held[:, None], _stack((hx, hz), axis=-1), self.hold_h)
-                hd = _mv(R_psi, hd)
-            else:
-                yaw_held = None
+            urge = step_urge(dist, np.arctan2(sn, cs), p.f_step_dist, p.f_step_angle)
+            want = yaw_held & (c <= p.f_lock) & (urge > 1.0)
+            if want.any():
+                go = step_starts(yaw_held, np.where(want, urge, 0.0))
+                if go.any():
+                    stay = stay & ~go
+                    cs, sn = np.where(go, 1.0, cs), np.where(go, 0.0, sn)
+            # the held heading (no turn for the other feet), and the toes turned with it; no
+            # more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that cannot
+            # step (the other being in the air) turns on its middle beyond that
+            over = cs < p.f_hold_cos
+            if over.any():
+                cs, sn = np.where(over, p.f_hold_cos, cs), np.where(over, np.copysign(p.f_hold_sin, sn), sn)
+            R_psi = yaw_rotations(cs, sn)
+            hx, hz = hx * cs + hz * sn, hz * cs - hx * sn
+            self.hold_h = _stack((hx, hz), axis=-1)  # (only a held foot's is read)
+            hd = _mv(R_psi, hd)
+            rf = R_psi @ rf
         let_go = self.locked & ~stay
-        if p.any_steps:
-            self.turn_step = np.where(let_go, go, self.turn_step)
-            self.blend_t = np.where(let_go, np.where(go, p.f_step_time, p.f_blend_time), self.blend_t)
-        else:
-            self.turn_step[:] = False
-            self.blend_t[:] = p.f_blend_time
+        if let_go.any():  # a turn step takes stepTime, any other letting-go unlockBlendTime
+            self.turn_step = np.where(let_go, False if go is None else go, self.turn_step)
+            self.blend_t = np.where(let_go, np.where(self.turn_step, p.f_step_time, p.f_blend_time), self.blend_t)
         self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
         # (a foot that let go locks again once it is back on its live goal: locking during the
         #  blend would hold it where it let go, and it would let go again at once)
@@ -849,7 +851,6 @@ class FootIK:
         #    weight (1 - curve: planted feet fit the ground; the SPEC's curve as an option)
         rw = np.where(p.f_stance_rot, 1.0 - c, c)
         aw = ang_s * rw[:, None]
-        rf = fr.Rf_anim if yaw_held is None else np.where(yaw_held[:, None, None], R_psi @ fr.Rf_anim, fr.Rf_anim)
         r_goal = _tilt(h, np.cos(aw[:, 0]), np.sin(aw[:, 0]), np.cos(aw[:, 1]), np.sin(aw[:, 1])) @ rf
         # 6. the ankle height that rests the turned sole on the highest ground under it
         #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
@@ -884,17 +885,19 @@ class FootIK:
         #    unlockBlendTime
         lifted = np.maximum(a[:, 1] - flat, 0.0)  # the animation's own lift (not its sinking)
         fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
-        held = np.empty((F, 3))
         # (the animation's pitch and turn of a held foot roll it about its contact, not about
         #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
-        # the toes' end (the toes box's front on the sole, carried by the animated toes) from
-        # the ankle, turned with the foot's goal
-        tip_a = (toe - a) + _mv(fr.R_f @ fr.Rm[:, 3], self.f_ball_t + self.f_fwd_t * p.f_toes_half[:, 2, None])
-        tip_ws = _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1), tip_a)
-        hold = self._roll_held(stay, r_goal, sole0, tip_ws)
-        held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
-        held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
-        goals = np.where(stay[:, None], held, live)
+        tip_ws = hold = None
+        if stay.any():
+            if (stay & (self.hold_room < math.inf)).any():  # something ahead of a held foot's toes
+                tip_ws = self._toe_end(fr, r_goal, p)
+            hold = self._roll_held(stay, r_goal, sole0, tip_ws)
+            held = np.empty((F, 3))
+            held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
+            held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
+            goals = np.where(stay[:, None], held, live)
+        else:
+            goals = live.copy()
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < self.blend_t) & p.f_stance_locking
         if unlocking.any():
@@ -914,9 +917,14 @@ class FootIK:
         else:
             self.stepping[:] = False
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
-        self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], hold)
-        self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
+        if hold is not None:
+            self.hold_xz = hold  # (only a held foot's is read)
         if new_lock.any():  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+            self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.hold_xz)
+            self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
+            if tip_ws is None:
+                tip_ws = self._toe_end(fr, r_goal, p)
+            self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
             ix = np.flatnonzero(new_lock)
             org = goals[ix] + tip_ws[ix]
             org[:, 1] += TIP_PROBE_UP
@@ -926,8 +934,7 @@ class FootIK:
             toi, _ = self.caster.rays(org, dirs, [TIP_PROBE] * len(ix), [p.f_filter[i] for i in ix.tolist()])
             self.cast_seconds += time.perf_counter() - t0
             self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
-        self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
-        self.hold_rot = np.where((stay | new_lock)[:, None, None], r_goal, self.hold_rot)
+        self.hold_rot = r_goal  # (only a held foot's is read, and one that locks now has r_goal)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
         self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
@@ -980,19 +987,27 @@ class FootIK:
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, np.ones(F), hh, poles
 
+    def _toe_end(self, fr, r_goal, p):
+        """The toes' end (F, 3) from the ankle: the toes box's front on the sole, carried by
+        the animated toes, turned with the foot's goal ``r_goal``."""
+        tip_a = (fr.toe - fr.a) + _mv(fr.R_f @ fr.Rm[:, 3], self.f_ball_t + self.f_fwd_t * p.f_toes_half[:, 2, None])
+        return _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1), tip_a)
+
     def _roll_held(self, stay, r_goal, sole0, tip):
-        """The ankle (xz, (F, 2)) of each held foot (``stay``) after its turn from last frame's
-        ``hold_rot`` to ``r_goal``, rolled about its contact: the back of the heel (the ankle
-        box's back edge on the sole) where the animated foot's heel is the lower (``sole0``: its
-        heel and ball, world), the ball where the heel is up, between them when flat (blended
-        over 1 cm). That point stays
-        where it is and the ankle moves about it; the foot's sole does not slide (the old lock
-        held the ankle and the sole swept about it as the foot's pitch and heading changed)."""
-        d = sole0[:, 1, 1] - sole0[:, 1, 0]  # ball above heel: the heel is the contact
-        w = _clip(0.5 - 50.0 * d, 0.5, 1.0)[:, None]  # 0.5: the sole's middle, 1: the ball
-        piv = self.f_sole[:, :, 0] * (1.0 - w) + self.f_sole[:, :, 1] * w  # foot local (F, 3)
-        move = _mv(r_goal, piv) - _mv(self.hold_rot, piv)
+        """The ankle (xz, (F, 2)) of each held foot (``stay``; the other rows are not used)
+        after its turn from last frame's ``hold_rot`` to ``r_goal``, rolled about its contact:
+        the sole's middle (between the sole under the ankle and under the toes joint) where the
+        animated foot's heel is down or the foot flat, the ball (under the toes joint) where the
+        heel is up (``sole0``: the animated heel and ball, world; blended over 1 cm). That point
+        stays where it is and the ankle moves about it: the sole does not slide (the old lock
+        held the ankle, and the sole swept about it as the foot's pitch and heading changed).
+        ``tip`` (F, 3): the toes' end from the ankle (None: no foot has anything ahead)."""
+        u = _clip(-100.0 * (sole0[:, 1, 1] - sole0[:, 1, 0]), 0.0, 1.0)  # 1: the heel is 1 cm up
+        piv = self.f_sole_mid + self.f_sole_half * u[:, None]  # foot local (F, 3)
+        move = _mv(r_goal - self.hold_rot, piv)
         out = self.hold_xz - move[:, [0, 2]]
+        if tip is None:
+            return out
         # ... and its toes' end does not come forward into what was ahead of it when it touched
         #     down (``hold_room``: a foot set down against a riser would roll its toes into it;
         #     along the heading it touched down with, its reach from the ankle taken whatever
@@ -1001,7 +1016,7 @@ class FootIK:
         ahead = ((out[:, 0] - self.lock_xz[:, 0]) * h0[:, 0] + (out[:, 1] - self.lock_xz[:, 1]) * h0[:, 1]
                  + np.hypot(tip[:, 0], tip[:, 2]) - self.hold_tip)
         out -= h0 * np.maximum(ahead - self.hold_room, 0.0)[:, None]
-        return np.where(stay[:, None], out, self.hold_xz)
+        return out
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):

@@ -14,8 +14,9 @@ game engines does for turn-in-place.
 Everything is batched over the feet (F = 2N, left then right of each character).
 
     psi = heading_offset(hx, hz, held_h)            # (F,) yaw from the animated to the held heading
+    c, s = heading_turn(hx, hz, held_h, mask)       # ... its cosine and sine (no turn outside mask)
     go = step_starts(stay, urge)                    # (F,) feet that start a step this frame
-    R = yaw_rotations(psi)                          # (F, 3, 3) turns about +Y
+    R = yaw_rotations(np.cos(psi), np.sin(psi))     # (F, 3, 3) turns about +Y
 """
 
 from __future__ import annotations
@@ -30,11 +31,18 @@ def heading_offset(hx, hz, held_h) -> np.ndarray:
     return np.arctan2(gx * hz - gz * hx, gx * hx + gz * hz)
 
 
-def yaw_rotations(psi) -> np.ndarray:
-    """Rotation matrices (F, 3, 3) about +Y by psi (F,) (fastmath.yaw_matrix's convention:
-    forward (0, 0, 1) goes to (sin psi, 0, cos psi))."""
-    c, s = np.cos(psi), np.sin(psi)
-    out = np.zeros((len(psi), 3, 3))
+def heading_turn(hx, hz, held_h, mask) -> tuple[np.ndarray, np.ndarray]:
+    """The cosine and sine (F,) of the turn about +Y taking the heading (hx, hz) onto
+    ``held_h`` (F, 2) (both unit), for the feet of ``mask``; no turn (1, 0) for the others.
+    ``heading_offset`` is its angle."""
+    gx, gz = held_h[:, 0], held_h[:, 1]
+    return np.where(mask, gx * hx + gz * hz, 1.0), np.where(mask, gx * hz - gz * hx, 0.0)
+
+
+def yaw_rotations(c, s) -> np.ndarray:
+    """Rotation matrices (F, 3, 3) about +Y by the angles of cosines c and sines s (F,)
+    (fastmath.yaw_matrix's convention: forward (0, 0, 1) goes to (sin, 0, cos))."""
+    out = np.zeros((len(c), 3, 3))
     out[:, 0, 0] = c
     out[:, 0, 2] = s
     out[:, 1, 1] = 1.0
