@@ -23,8 +23,11 @@ Methods (one per group; ``FootIKSystem`` routes characters with different method
 - ``full``: the thesis plus the switches of ``settings.beyond``: knee hints, foot roll,
   pelvis damper, no overextension, stance locking, raised casts with an overlap retry, the
   stance rotation weight (1 - curve: planted feet fit the ground; the SPEC's weight = curve
-  does the opposite), cast reuse for locked feet, adaptive smoothing; with noOverextension
-  also heel-off (a held foot out of the legs' reach turns about its toes).
+  does the opposite), cast reuse for locked feet, adaptive smoothing, turn steps (a held
+  foot keeps its heading and steps when the animation wants it elsewhere:
+  ``anim/foot_step.py``); with noOverextension also heel-off (a held foot out of the legs'
+  reach turns about its toes). A held foot rolls about its contact as the animation turns it
+  (``FootIK._roll_held``), not about its ankle.
 
 Everything is batched: arrays have a leading character axis (feet: 2 per character, left
 first); the casts are the only per-foot calls. Per-character state (smoothed values, locks,
@@ -294,7 +297,8 @@ class FootIK:
     After ``solve``: ``goal_ws`` (N, 2, 3) ankle goals, ``goal_rot_ws`` (N, 2, 3, 3) foot goal
     rotations, ``rot_weight`` (N, 2), ``hips_offset`` (N,) (metres up, applied to the body),
     ``reached`` (N, 2), ``locked`` (F,), ``stepping`` (N, 2) (full: a foot the animation
-    carried away while planted, stepping back to its live goal), ``casts`` (casts made) and
+    carried away while planted, stepping back to its live goal, or taking a turn step),
+    ``turn_step`` (F,) (the last letting-go of each foot was a turn step), ``casts`` (casts made) and
     ``cast_seconds``.
     """
 
