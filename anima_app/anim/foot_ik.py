@@ -23,8 +23,11 @@ Methods (one per group; ``FootIKSystem`` routes characters with different method
 - ``full``: the thesis plus the switches of ``settings.beyond``: knee hints, foot roll,
   pelvis damper, no overextension, stance locking, raised casts with an overlap retry, the
   stance rotation weight (1 - curve: planted feet fit the ground; the SPEC's weight = curve
-  does the opposite), cast reuse for locked feet, adaptive smoothing; with noOverextension
-  also heel-off (a held foot out of the legs' reach turns about its toes).
+  does the opposite), cast reuse for locked feet, adaptive smoothing, turn steps (a held
+  foot keeps its heading and steps when the animation wants it elsewhere:
+  ``anim/foot_step.py``); with noOverextension also heel-off (a held foot out of the legs'
+  reach turns about its toes). A held foot rolls about its contact as the animation turns it
+  (``FootIK._roll_held``), not about its ankle.
 
 Everything is batched: arrays have a leading character axis (feet: 2 per character, left
 first); the casts are the only per-foot calls. Per-character state (smoothed values, locks,
@@ -49,6 +52,7 @@ from . import fastmath as fm
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
+from .foot_step import heading_turn, step_arc, step_starts, step_urge, yaw_rotations
 from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig, same_layout
 from .leg_scalar import SCALAR_MAX_FEET, solve_legs
@@ -60,15 +64,17 @@ I3 = np.eye(3)
 STEP_60 = 1.0 / 60.0
 TOE_MOVE = 0.01  # m: a locked foot whose toes move this far about its ankle casts again
 HEEL_OFF_MAX = math.radians(75.0)  # the largest turn of a held foot about its toes (heel-off)
+TIP_PROBE, TIP_PROBE_UP, TIP_MARGIN = 0.06, 0.01, 0.01  # m: the ray ahead of a held foot's toes
+HOLD_YAW_MAX = 2.0  # turnSteps: a held foot's heading stays within this many stepAngle of the animated one
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 # the group sizes up to which the Python-float paths run (tests force each way)
 SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
-             "stanceRotation", "castReuse", "adaptiveSmoothing")
+             "stanceRotation", "castReuse", "adaptiveSmoothing", "turnSteps")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
-           "hipsMaxAccel", "hipsLookAhead")
+           "hipsMaxAccel", "hipsLookAhead", "stepDistance", "stepAngle", "stepTime", "stepHeight")
 
 
 def _clip(x, lo, hi):
@@ -244,6 +250,14 @@ class _Params:
         self.f_roll = rep(self.footRoll)
         self.f_stance_rot = rep(self.stanceRotation)
         self.f_adaptive = rep(self.adaptiveSmoothing)
+        self.f_steps = rep(self.turnSteps)
+        self.any_steps = bool(np.any(self.turnSteps))
+        self.f_step_dist = rep(self.stepDistance)
+        self.f_step_angle = rep(np.radians(self.stepAngle))
+        hold_max = np.minimum(HOLD_YAW_MAX * self.f_step_angle, math.pi)
+        self.f_hold_cos, self.f_hold_sin = np.cos(hold_max), np.sin(hold_max)
+        self.f_step_time = rep(np.maximum(self.stepTime, 1e-6))
+        self.f_step_height = rep(self.stepHeight)
         self.f_hints = rep(self.kneeHints)
         self.f_soften = rep(self.soften)
         self.f_reach = rep(np.minimum(self.maxReach, self.soften))
@@ -285,6 +299,15 @@ class _Params:
         return self._foot_rate[1]
 
 
+
+def _ball_in_toes(r) -> np.ndarray:
+    """The sole under the toes joint (the ball) from the toes joint, in the toes' local
+    space of the rest pose, per foot (2, 3): where the toes' end is, however the toes bend."""
+    rs = r.rest_ms
+    ball_m = np.stack([rs[r.foot[k], :3, :3] @ r.ball_ls[k] + rs[r.foot[k], :3, 3] for k in range(2)])
+    rt = rs[r.toes, :3, :3]
+    return np.einsum("kji,kj->ki", rt, ball_m - rs[r.toes, :3, 3])
+
 class FootIK:
     """Foot IK for a group of N characters that share a rig and a method; see the module
     docstring. ``debug`` (a FootIKDebug) collects the geometry of each solve when set.
@@ -292,7 +315,8 @@ class FootIK:
     After ``solve``: ``goal_ws`` (N, 2, 3) ankle goals, ``goal_rot_ws`` (N, 2, 3, 3) foot goal
     rotations, ``rot_weight`` (N, 2), ``hips_offset`` (N,) (metres up, applied to the body),
     ``reached`` (N, 2), ``locked`` (F,), ``stepping`` (N, 2) (full: a foot the animation
-    carried away while planted, stepping back to its live goal), ``casts`` (casts made) and
+    carried away while planted, stepping back to its live goal, or taking a turn step),
+    ``turn_step`` (F,) (the last letting-go of each foot was a turn step), ``casts`` (casts made) and
     ``cast_seconds``.
     """
 
@@ -372,6 +396,12 @@ class FootIK:
         self.f_mid_axis = tile(lambda r: r.mid_axis_ls)
         self.f_knee_fwd = tile(lambda r: r.knee_fwd_ls)
         self.f_sole = tile(lambda r: np.stack([r.heel_ls, r.ball_ls], axis=-1))  # (F, 3, 2)
+        self.f_sole_mid = tile(lambda r: 0.5 * (r.heel_ls + r.ball_ls))  # the sole's middle, foot local (F, 3)
+        self.f_sole_half = tile(lambda r: 0.5 * (r.ball_ls - r.heel_ls))  # ... to the ball
+        # the sole under the toes joint (ball) from the toes joint, and the character's forward,
+        # in the toes' local space (rest pose): where the toes' end is, however the toes bend
+        self.f_ball_t = tile(_ball_in_toes)
+        self.f_fwd_t = tile(lambda r: np.einsum("kji,j->ki", r.rest_ms[r.toes, :3, :3], FWD))
         self.f_l0 = tile(lambda r: r.bone_lengths[:, 0])
         self.f_l1 = tile(lambda r: r.bone_lengths[:, 1])
         self.f_l01 = np.stack([self.f_l0, self.f_l1])[..., None]  # (2, F, 1)
@@ -394,10 +424,17 @@ class FootIK:
         self.lock_pos = np.zeros((F, 3))
         self.lock_rot = np.tile(I3, (F, 1, 1))
         self.lock_xz = np.zeros((F, 2))
+        self.hold_xz = np.zeros((F, 2))  # a held foot's ankle (xz), rolled about its contact
+        self.hold_rot = np.tile(I3, (F, 1, 1))  # ... and the rotation it was rolled to last
+        self.hold_tip = np.zeros(F)  # ... its toes' end's reach from the ankle (xz) at touch-down
+        self.hold_h = np.zeros((F, 2))  # ... and its heading (xz) at touch-down
+        self.hold_room = np.full(F, np.inf)  # ... and how far its toes' end may come forward (m)
         self.lock_g = np.zeros((F, 5))  # ground under heel, toes, mid, the heel's back edge, the toe tip
         self.lock_h = np.zeros((F, 2))
         self.lock_rel = np.zeros((F, 2))  # a locked foot's toes about its ankle (xz) when it last cast
         self.unlock_t = np.full(F, np.inf)
+        self.blend_t = np.zeros(F)  # how long the running letting-go takes (unlockBlendTime or stepTime)
+        self.turn_step = np.zeros(F, dtype=bool)  # the running letting-go is a turn step (anim/foot_step.py)
         self.goal_ws = np.zeros((n, 2, 3))
         self.goal_rot_ws = np.tile(I3, (n, 2, 1, 1))
         self.rot_weight = np.zeros((n, 2))
@@ -724,10 +761,6 @@ class FootIK:
         dxz = a[:, [0, 2]] - self.lock_xz
         far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
-        self.unlock_t = np.where(self.locked & ~stay, 0.0, self.unlock_t + dt)
-        # (a foot that let go locks again once it is back on its live goal: locking during the
-        #  blend would hold it where it let go, and it would let go again at once)
-        new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= p.f_blend_time)
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
         hxz = np.sqrt(hd[:, 0] ** 2 + hd[:, 2] ** 2)
@@ -737,6 +770,40 @@ class FootIK:
         if not okh.all():  # a foot pointing straight down: the character's forward
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
+        # turn steps (anim/foot_step.py): a held foot keeps its heading as well; one the
+        # animation wants stepDistance or stepAngle away steps there, one foot at a time
+        rf = fr.Rf_anim  # the animated foot's rotation, turned to a held heading below
+        go = None
+        yaw_held = stay & p.f_steps if p.any_steps else None
+        if yaw_held is not None and yaw_held.any():
+            cs, sn = heading_turn(hx, hz, self.hold_h, yaw_held)  # the turn to the held heading
+            dist = np.hypot(a[:, 0] - self.hold_xz[:, 0], a[:, 2] - self.hold_xz[:, 1])
+            urge = step_urge(dist, np.arctan2(sn, cs), p.f_step_dist, p.f_step_angle)
+            want = yaw_held & (c <= p.f_lock) & (urge > 1.0)
+            if want.any():
+                go = step_starts(yaw_held, np.where(want, urge, 0.0))
+                if go.any():
+                    stay = stay & ~go
+                    cs, sn = np.where(go, 1.0, cs), np.where(go, 0.0, sn)
+            # the held heading (no turn for the other feet), and the toes turned with it; no
+            # more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that cannot
+            # step (the other being in the air) turns on its middle beyond that
+            over = cs < p.f_hold_cos
+            if over.any():
+                cs, sn = np.where(over, p.f_hold_cos, cs), np.where(over, np.copysign(p.f_hold_sin, sn), sn)
+            R_psi = yaw_rotations(cs, sn)
+            hx, hz = hx * cs + hz * sn, hz * cs - hx * sn
+            self.hold_h = _stack((hx, hz), axis=-1)  # (only a held foot's is read)
+            hd = _mv(R_psi, hd)
+            rf = R_psi @ rf
+        let_go = self.locked & ~stay
+        if let_go.any():  # a turn step takes stepTime, any other letting-go unlockBlendTime
+            self.turn_step = np.where(let_go, False if go is None else go, self.turn_step)
+            self.blend_t = np.where(let_go, np.where(self.turn_step, p.f_step_time, p.f_blend_time), self.blend_t)
+        self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+        # (a foot that let go locks again once it is back on its live goal: locking during the
+        #  blend would hold it where it let go, and it would let go again at once)
+        new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= self.blend_t)
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         # ... or whose toes have moved about its ankle (a heel coming up carries the sole
         #     forward: its front may come over the next step's riser)
@@ -835,7 +902,7 @@ class FootIK:
         rw = (1.0 - c) if p.all_stance_rot else np.where(p.f_stance_rot, 1.0 - c, c)
         aw = ang_s * rw[:, None]
         c_aw, s_aw = np.cos(aw), np.sin(aw)
-        r_goal = _tilt(h, c_aw[:, 0], s_aw[:, 0], c_aw[:, 1], s_aw[:, 1]) @ fr.Rf_anim
+        r_goal = _tilt(h, c_aw[:, 0], s_aw[:, 0], c_aw[:, 1], s_aw[:, 1]) @ rf
         # 6. the ankle height that rests the turned sole on the highest ground under it
         #    (heel over the ankle cast, ball over the toes cast, their middle over the mid
         #    cast), against where the animated foot rests on the character's own floor
@@ -867,27 +934,56 @@ class FootIK:
         #    unlockBlendTime
         lifted = np.maximum(a[:, 1] - flat, 0.0)  # the animation's own lift (not its sinking)
         fade = _clip(c / np.maximum(p.f_lock, 1e-6), 0.0, 1.0)
-        held = np.empty((F, 3))
-        held[:, 0], held[:, 2] = self.lock_xz[:, 0], self.lock_xz[:, 1]
-        held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
-        goals = np.where(stay[:, None], held, live)
+        # (the animation's pitch and turn of a held foot roll it about its contact, not about
+        #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
+        tip_ws = hold = None
+        if stay.any():
+            if (stay & (self.hold_room < math.inf)).any():  # something ahead of a held foot's toes
+                tip_ws = self._toe_end(fr, r_goal, p)
+            hold = self._roll_held(stay, r_goal, sole0_y, tip_ws)
+            held = np.empty((F, 3))
+            held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
+            held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
+            goals = np.where(stay[:, None], held, live)
+        else:
+            goals = live.copy()
         rots = r_goal
-        unlocking = ~stay & (self.unlock_t < p.f_blend_time) & p.f_stance_locking
+        unlocking = ~stay & (self.unlock_t < self.blend_t) & p.f_stance_locking
         if unlocking.any():
-            tb = _clip(self.unlock_t / p.f_blend_time, 0.0, 1.0)
+            tb = _clip(self.unlock_t / self.blend_t, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
             # a foot the animation has carried away while planted (a blend into a new clip)
-            # steps to its live goal, lifted in an arc, rather than sliding over the ground
+            # steps to its live goal, lifted in an arc, rather than sliding over the ground;
+            # a turn step (anim/foot_step.py) is lifted stepHeight
             far_xz = np.hypot(live[:, 0] - self.lock_pos[:, 0], live[:, 2] - self.lock_pos[:, 2])
-            arc = _clip(0.3 * far_xz - 0.01, 0.0, 0.06) * 4.0 * tb * (1.0 - tb)
-            moved[:, 1] += arc
+            lift_s = np.where(self.turn_step, p.f_step_height, _clip(0.3 * far_xz - 0.01, 0.0, 0.06))
+            up = step_arc(tb, lift_s)
+            moved[:, 1] += up
             goals = np.where(unlocking[:, None], moved, goals)
-            self.stepping[:] = (unlocking & (arc > 0.0)).reshape(-1, 2)
+            self.stepping[:] = (unlocking & ((up > 0.0) | self.turn_step)).reshape(-1, 2)
             rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
             self.stepping[:] = False
         self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+        if hold is not None:
+            self.hold_xz = hold  # (only a held foot's is read)
+        if new_lock.any():  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+            self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.hold_xz)
+            self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
+            if tip_ws is None:
+                tip_ws = self._toe_end(fr, r_goal, p)
+            self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
+            ix = np.flatnonzero(new_lock)
+            org = goals[ix] + tip_ws[ix]
+            org[:, 1] += TIP_PROBE_UP
+            dirs = np.zeros((len(ix), 3))
+            dirs[:, 0], dirs[:, 2] = hx[ix], hz[ix]
+            t0 = time.perf_counter()
+            toi, _ = self.caster.rays(org, dirs, [TIP_PROBE] * len(ix), [p.f_filter[i] for i in ix.tolist()])
+            self.cast_seconds += time.perf_counter() - t0
+            self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
+        self.hold_rot = r_goal  # (only a held foot's is read, and one that locks now has r_goal)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
         self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
         self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
@@ -939,6 +1035,37 @@ class FootIK:
                 dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, self._ones_f, hh, poles
+
+    def _toe_end(self, fr, r_goal, p):
+        """The toes' end (F, 3) from the ankle: the toes box's front on the sole, carried by
+        the animated toes, turned with the foot's goal ``r_goal``."""
+        tip_a = (fr.toe - fr.a) + _mv(fr.R_f @ fr.Rm[:, 3], self.f_ball_t + self.f_fwd_t * p.f_toes_half[:, 2, None])
+        return _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1), tip_a)
+
+    def _roll_held(self, stay, r_goal, sole0_y, tip):
+        """The ankle (xz, (F, 2)) of each held foot (``stay``; the other rows are not used)
+        after its turn from last frame's ``hold_rot`` to ``r_goal``, rolled about its contact:
+        the sole's middle (between the sole under the ankle and under the toes joint) where the
+        animated foot's heel is down or the foot flat, the ball (under the toes joint) where the
+        heel is up (``sole0_y``: the animated heel's and ball's heights (F, 1, 2); blended over 1 cm). That point
+        stays where it is and the ankle moves about it: the sole does not slide (the old lock
+        held the ankle, and the sole swept about it as the foot's pitch and heading changed).
+        ``tip`` (F, 3): the toes' end from the ankle (None: no foot has anything ahead)."""
+        u = _clip(-100.0 * (sole0_y[:, 0, 1] - sole0_y[:, 0, 0]), 0.0, 1.0)  # 1: the heel is 1 cm up
+        piv = self.f_sole_mid + self.f_sole_half * u[:, None]  # foot local (F, 3)
+        move = _mv(r_goal - self.hold_rot, piv)
+        out = self.hold_xz - move[:, [0, 2]]
+        if tip is None:
+            return out
+        # ... and its toes' end does not come forward into what was ahead of it when it touched
+        #     down (``hold_room``: a foot set down against a riser would roll its toes into it;
+        #     along the heading it touched down with, its reach from the ankle taken whatever
+        #     the heading, so that a foot turned about its middle is not pushed back)
+        h0 = self.hold_h
+        ahead = ((out[:, 0] - self.lock_xz[:, 0]) * h0[:, 0] + (out[:, 1] - self.lock_xz[:, 1]) * h0[:, 1]
+                 + np.hypot(tip[:, 0], tip[:, 2]) - self.hold_tip)
+        out -= h0 * np.maximum(ahead - self.hold_room, 0.0)[:, None]
+        return out
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
