@@ -409,7 +409,7 @@ def child_anim(args) -> dict:
     for n in parse_counts(args.anim_n):
         actors, _ = _make_actors(base, path, name, fps, frames, n, lo, hi, holder, args.yaw)
         chars = [a.find("**/+Character").node() for a in actors]
-        joints = sum(c.getBundle(0).getNumNodes() if hasattr(c.getBundle(0), "getNumNodes") else 0 for c in chars)
+        joints = len(actors[0].getJoints())     # per character (CesiumMan: 19)
         for _ in range(20):
             clock.tick()
             for c in chars:
@@ -436,7 +436,7 @@ def child_anim(args) -> dict:
         med = float(np.median(per)) * 1e6
         ov = float(np.median(over)) * 1e6
         figures[str(n)] = {"us_per_char": med, "loop_overhead_us": ov, "net_us_per_char": med - ov,
-                           "no_change_us_per_char": float(np.median(idle)) * 1e6, "joint_nodes": joints}
+                           "no_change_us_per_char": float(np.median(idle)) * 1e6, "joints": joints}
         for a in actors:
             a.cleanup()
             a.removeNode()
@@ -507,9 +507,10 @@ def main(argv=None) -> int:
         f = result["anim"] = _run_child(["--child", "anim", "--anim-n", args.anim_n, "--anim-steps",
                                           str(args.anim_steps), "--repeats", str(args.repeats),
                                           "--character", args.character, "--yaw", str(args.yaw)])
-        print(f"Panda3D animation update (Character.update, clock +1/60 s a step, interpolate-frames on), "
-              f"median of {args.repeats} x {args.anim_steps} steps, us per character")
         ns = parse_counts(args.anim_n)
+        print(f"Panda3D animation update ({f[str(ns[0])]['joints']} joints, Character.update, clock +1/60 s a step, "
+              f"interpolate-frames on), "
+              f"median of {args.repeats} x {args.anim_steps} steps, us per character")
         print(_table(["N", "us/char", "loop overhead", "net us/char", "clock still"],
                      [[n, f[str(n)]["us_per_char"], f[str(n)]["loop_overhead_us"], f[str(n)]["net_us_per_char"],
                        f[str(n)]["no_change_us_per_char"]] for n in ns]))
