@@ -1,19 +1,18 @@
 #version 330 core
-// Sky background: a vertical gradient horizon -> zenith along the view ray and a soft
-// sun glow. Below the horizon the sky is an endless ground plane at u_ground_height in the
-// sky's ground colour (an albedo, lit by the sun and the sky's ambient light like a flat
-// floor, unshadowed), fogged by its distance exactly as real geometry is; so the fogged
-// far ground, the end of the scene's ground mesh and the horizon meet without a seam. The
-// fog colour also gathers in a thin band just above the horizon.
+// Sky background: the sky's colour along the view ray, looked up in the frame's table
+// (sky_lut.frag, sky.glsl: the gradient, the horizon's fog band, the fogged endless
+// ground below the horizon), and a soft sun glow with its disc. A software rasteriser
+// pays for every pow and exp on every sky pixel; the lookup is one square root and one
+// filtered fetch.
 
 #include "color.glsl"
 #include "environment.glsl"
+#ifdef SKY_DIRECT
+#include "sky.glsl"   // the reference: the sky's colour evaluated per pixel (the tests)
+#endif
 
-uniform vec3 u_sky_zenith_srgb;    // the gradient is interpolated in sRGB (perceptual) space:
-uniform vec3 u_sky_horizon_srgb;   // in linear space blue and sand meet in a dull grey
-uniform vec3 u_sky_ground;         // linear albedo of the endless ground
-uniform float u_horizon_fog;   // 0..1: how much fog colour gathers just above the horizon
-uniform float u_ground_height; // height of the endless ground below the horizon
+uniform sampler2D u_sky_lut;   // sky_lut.frag's table (linear RGB)
+uniform float u_lut_width;
 
 in vec4 v_far_ws;   // homogeneous world position on the far plane (sky.vert)
 out vec4 f_color;
@@ -21,20 +20,19 @@ out vec4 f_color;
 void main() {
     vec3 ray = normalize(v_far_ws.xyz / v_far_ws.w - u_eye);
     float t = ray.y;
-    vec3 c;
-    if (t >= 0.0) {
-        c = pow(mix(u_sky_horizon_srgb, u_sky_zenith_srgb, sqrt(t)), vec3(2.2));
-        float band = 1.0 - smoothstep(0.0, 0.15, t);
-        c = mix(c, u_fog_color, band * mix(u_horizon_fog, 1.0, band * band));
-    } else {
-        float h = u_eye.y - u_ground_height;
-        float dist = h > 0.0 ? h / -t : 1e9;
-        vec3 lit = u_ambient_sky + u_sun_radiance * max(-u_sun_dir.y, 0.0);
-        c = apply_fog(u_sky_ground * lit, dist);
+    float s = sign(t) * sqrt(abs(t));   // the table's coordinate (t = s |s|)
+    float u = ((0.5 + 0.5 * s) * (u_lut_width - 1.0) + 0.5) / u_lut_width;
+#ifdef SKY_DIRECT
+    vec3 c = sky_color(t);
+#else
+    vec3 c = texture(u_sky_lut, vec2(u, 0.5)).rgb;
+#endif
+    // the glow s^48 and the disc s^1500 from one logarithm, only near the sun: below
+    // 0.85 the glow is under 1e-4 of the sun's radiance (invisible in 8 bits)
+    float d = dot(ray, -u_sun_dir);
+    if (d > 0.85 && t >= -0.02) {
+        float log_d = log2(d);
+        c += u_sun_radiance * (0.25 * exp2(48.0 * log_d) + 2.0 * exp2(1500.0 * log_d));
     }
-    // the glow s^48 and the disc s^1500 from one logarithm (a software rasteriser pays for
-    // every pow on every sky pixel)
-    float log_s = log2(max(dot(ray, -u_sun_dir), 1e-6));
-    c += u_sun_radiance * (0.25 * exp2(48.0 * log_s) + 2.0 * exp2(1500.0 * log_s)) * step(-0.02, t);
     f_color = vec4(encode_output(c), 1.0);
 }

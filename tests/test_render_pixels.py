@@ -141,6 +141,34 @@ def test_sky_gradient_and_horizon(renderer, target):
     assert np.all(np.abs(np.diff(img[: H // 2, W // 2].mean(axis=-1))) < 6)   # a smooth gradient
 
 
+@pytest.mark.parametrize("eye_y, pitch", [(1.7, 0.0), (1.7, -25.0), (12.0, -10.0), (0.3, 20.0)])
+def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitch):
+    """The sky pass looks its colour up in the frame's table (sky_lut.frag); compiled with
+    SKY_DIRECT it evaluates sky.glsl per pixel instead: the two agree to 1/255 at any eye
+    height and pitch, the horizon's fog band and the fogged endless ground included, and
+    the table follows the eye's height from frame to frame."""
+    r = Renderer(gl_ctx)
+    direct = r.shaders.program("sky.vert", "sky.frag", defines={"SKY_DIRECT": 1})
+    direct = (direct, gl_ctx.vertex_array(direct, []))
+    e = env(fog_start=20.0, fog_end=150.0)
+    look = (0.0, eye_y + 10 * np.tan(np.radians(pitch)), -10.0)
+    images = []
+    for eye in ((0.0, eye_y + 3.0, 0.0), (0.0, eye_y, 0.0)):   # the second frame re-tabulates
+        cam = CameraView.look(eye, (look[0], look[1] + eye[1] - eye_y, look[2]), fov_y_deg=70, aspect=W / H)
+        view = FrameView(cam, e, None, ground_height=0.0)
+        lut = render(r, target, view)
+        table = r.sky_program, r._sky_vao
+        r.sky_program, r._sky_vao = direct
+        ref = render(r, target, view)
+        r.sky_program, r._sky_vao = table
+        images.append((lut, ref))
+    lut, ref = images[-1]
+    assert ref.std() > 5, "the sky has a gradient"
+    assert np.abs(lut - ref).max() <= 1.0
+    direct[1].release()
+    r.release()
+
+
 def test_fog_pulls_far_ground_toward_the_fog_colour(renderer, target):
     floor = (0.35, 0.45, 0.25)
     static = renderer.upload_static([ground(600, floor)])

@@ -35,6 +35,8 @@ VERTEX_FORMAT = "3f 3f 3f"
 VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
 _EYE4 = np.eye(4, dtype=np.float32).tobytes()   # identity u_model (symmetric: no transpose)
 _EYE3 = np.eye(3, dtype=np.float32).tobytes()   # identity u_normal_matrix
+SKY_LUT_WIDTH = 1024   # texels of the sky's colour table (sky_lut.frag), densest at the horizon
+SKY_LUT_UNIT = 5       # the texture unit the sky pass reads it from (skinned.py uses 3 and 4)
 PCF_TAPS = (9, 4, 1)   # shadow filter kernels shadows.glsl compiles (SHADOW_PCF_TAPS)
 
 
@@ -196,6 +198,14 @@ class Renderer:
         self.line_program = self.shaders.program("lines.vert", "lines.frag")
         self.shadows = ShadowMaps(ctx, self.shaders, self.settings.shadows)
         self._sky_vao = ctx.vertex_array(self.sky_program, [])
+        # the sky's colour against the view ray's height, tabulated once a frame (sky_lut.frag)
+        self.sky_lut_program = self.shaders.program("fullscreen.vert", "sky_lut.frag")
+        self._sky_lut_vao = ctx.vertex_array(self.sky_lut_program, [])
+        self.sky_lut = ctx.texture((SKY_LUT_WIDTH, 1), 4, dtype="f2")
+        self.sky_lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.sky_lut.repeat_x = self.sky_lut.repeat_y = False
+        self._sky_lut_fbo = ctx.framebuffer(color_attachments=[self.sky_lut])
+        self._sky_lut_key = None
         self._line_vbo: moderngl.Buffer | None = None
         self._line_vao = None
         self._line_capacity = 0
@@ -232,6 +242,7 @@ class Renderer:
             stats.shadow_static_renders = sum(self.shadows.static_renders) - before
         self._shadows_on = shadows_on
         self.frame_lit_defines = self.lit_defines if shadows_on else self.unshadowed_defines
+        self._update_sky_lut(view)
         if not target.use():
             return stats
         ctx.enable(moderngl.DEPTH_TEST)
@@ -290,22 +301,50 @@ class Renderer:
             self.shadows.static_atlas.use(1)
             _set(prog, "u_shadow_atlas", 1)
 
+    def _sky_ground_height(self, view: FrameView) -> float:
+        if view.ground_height is not None:
+            return float(view.ground_height)
+        return float(view.static.bounds[0][1]) if view.static is not None else 0.0
+
+    def _update_sky_lut(self, view: FrameView) -> None:
+        """Tabulate the sky's colour (sky.glsl) for this frame's eye height and environment
+        into ``sky_lut``, when they changed since the last frame."""
+        env = view.environment
+        ground = self._sky_ground_height(view)
+        eye_y = float(view.camera.eye[1])
+        key = (eye_y, ground, float(self.settings.horizon_fog), env.sky_zenith.tobytes(), env.sky_horizon.tobytes(),
+               env.sky_ground.tobytes(), env.sun_direction.tobytes(), env.sun_color.tobytes(), env.sun_intensity,
+               env.ambient_sky.tobytes(), env.ambient_ground.tobytes(), env.ambient_intensity,
+               env.fog_color.tobytes(), env.fog_start, env.fog_end)
+        if key == self._sky_lut_key:
+            return
+        self._sky_lut_key = key
+        prog = self.sky_lut_program
+        self._set_sky_uniforms(prog, view, ground)
+        ctx = self.ctx
+        self._sky_lut_fbo.use()
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+        self._sky_lut_vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def _set_sky_uniforms(self, prog: moderngl.Program, view: FrameView, ground: float) -> None:
+        env = view.environment
+        _set_env(prog, env, view.camera.eye)
+        _set(prog, "u_sky_zenith_srgb", tuple(env.sky_zenith.tolist()))
+        _set(prog, "u_sky_horizon_srgb", tuple(env.sky_horizon.tolist()))
+        _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
+        _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
+        _set(prog, "u_ground_height", ground)
+        _set(prog, "u_lut_width", float(SKY_LUT_WIDTH))
+
     def _draw_sky(self, view: FrameView) -> None:
         ctx = self.ctx
         prog = self.sky_program
         cam = view.camera
         _set(prog, "u_inv_view_proj", _mat(np.linalg.inv(cam.view_proj)))
-        env = view.environment
-        _set_env(prog, env, cam.eye)
-        _set(prog, "u_sky_zenith_srgb", tuple(env.sky_zenith.tolist()))
-        _set(prog, "u_sky_horizon_srgb", tuple(env.sky_horizon.tolist()))
-        _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
-        _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
-        if view.ground_height is not None:
-            ground = float(view.ground_height)
-        else:
-            ground = float(view.static.bounds[0][1]) if view.static is not None else 0.0
-        _set(prog, "u_ground_height", ground)
+        # (the table's uniforms too: the SKY_DIRECT reference variant reads them)
+        self._set_sky_uniforms(prog, view, self._sky_ground_height(view))
+        self.sky_lut.use(SKY_LUT_UNIT)
+        _set(prog, "u_sky_lut", SKY_LUT_UNIT)
         ctx.depth_func = "<="
         self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.depth_func = "<"
@@ -343,6 +382,9 @@ class Renderer:
     def release(self) -> None:
         self.shadows.release()
         self._sky_vao.release()
+        self._sky_lut_vao.release()
+        self._sky_lut_fbo.release()
+        self.sky_lut.release()
         if self._line_vbo is not None:
             self._line_vao.release()
             self._line_vbo.release()
