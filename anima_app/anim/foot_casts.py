@@ -32,6 +32,7 @@ class FootCaster:
         self._shapes: dict[tuple, rp.SharedShape] = {}
         self._opts: dict[float, rp.ShapeCastOptions] = {}
         self.casts = 0  # shape and ray casts made (a counter for the benchmark)
+        self._miss_rows: dict[int, np.ndarray] = {}
 
     def shape(self, half_extents) -> rp.SharedShape:
         key = tuple(float(x) for x in half_extents)
@@ -61,17 +62,14 @@ class FootCaster:
         K = len(shapes)
         cast = self.qp.cast_shape
         index_of = self.world._index_of
-        cl = centers.tolist()
-        ql = rotations.tolist()
-        flat = []  # the rows one after the other (np.array of a flat list: half the cost of rows)
+        if idx is None:
+            rows, cl, ql = range(K), centers.tolist(), rotations.tolist()
+        else:  # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
+            rows, cl, ql = idx, centers[idx].tolist(), rotations[idx].tolist()
+        flat = []  # the rows cast, one after the other (np.array of a flat list: half the cost of rows)
         n = 0
-        j = 0  # the next row to write
-        for i in (range(K) if idx is None else idx):
-            if i > j:
-                flat += _MISS * (i - j)
-            j = i + 1
-            q = ql[i]
-            h = cast((cl[i], q), _DOWN, shapes[i], options[i], filters[i])
+        for i, c, q in zip(rows, cl, ql):
+            h = cast((c, q), _DOWN, shapes[i], options[i], filters[i])
             n += 1
             if h is None:
                 flat += _MISS
@@ -80,7 +78,7 @@ class FootCaster:
             t = hit.time_of_impact
             if t <= 0.0 and retry is not None:
                 lift = retry[1][i]
-                x, y, z = cl[i]
+                x, y, z = c
                 h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
                 n += 1
                 if h is None:
@@ -93,10 +91,21 @@ class FootCaster:
             flat += hit.witness1.to_tuple()
             flat += hit.normal1.to_tuple()
             flat.append(index_of.get(h[0], -2))
-        if K > j:
-            flat += _MISS * (K - j)
         self.casts += n
-        return np.array(flat, dtype=np.float64).reshape(K, 8)
+        got = np.array(flat, dtype=np.float64).reshape(-1, 8)
+        if idx is None:
+            return got
+        out = self._misses(K)  # the rows not asked for are misses
+        if len(idx):
+            out[idx] = got
+        return out
+
+    def _misses(self, K: int) -> np.ndarray:
+        """A fresh (K, 8) array of misses (copied from a cached one)."""
+        m = self._miss_rows.get(K)
+        if m is None:
+            m = self._miss_rows[K] = np.array(_MISS * K, dtype=np.float64).reshape(K, 8)
+        return m.copy()
 
     def down_tois(self, origins: np.ndarray, max_dists, filters: list) -> np.ndarray:
         """Solid rays straight down: time of impact (K,), inf where missed (no normals)."""

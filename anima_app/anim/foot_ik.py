@@ -41,6 +41,7 @@ the rig's knee axis, the foot takes its goal rotation and the toes follow the fo
 
 from __future__ import annotations
 
+import cmath
 import functools
 import math
 import time
@@ -69,8 +70,9 @@ HOLD_YAW_MAX = 2.0  # turnSteps: a held foot's heading stays within this many st
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
+_FEW_HEEL_OFF = 6  # up to this many feet out of reach, heel-off runs on Python floats
 # the group sizes up to which the Python-float paths run (tests force each way)
-SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX")
+SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX", "_FEW_HEEL_OFF")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing", "turnSteps")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -1012,10 +1014,12 @@ class FootIK:
         self._toe_keep = None
         pivot = held_now & p.f_overext
         if pivot.any():
-            goals, rots = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
-            hh = self.hips_y.copy()
-            self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
-            self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
+            turned = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+            if turned is not None:  # (none out of reach: goals, rots and the hips as they are)
+                goals, rots = turned
+                hh = self.hips_y.copy()
+                self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
+                self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
         if p.f_hints.all():  # (the other branch only where some character has no hints)
             poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
         else:
@@ -1166,42 +1170,22 @@ class FootIK:
         hips offset ``hips_f``) turn about their toes joint, about the foot's side axis, by
         the smallest angle that brings the ankle back within reach (at most HEEL_OFF_MAX):
         the ankle and heel rise, the toes stay where they are planted (``_apply`` keeps the
-        toes' rotation, ``_toe_keep``). Where even that is out of reach the hips come down."""
+        toes' rotation, ``_toe_keep``). Where even that is out of reach the hips come down.
+        Returns the new (goals, rots), None where no foot is out of reach."""
         hip = fr.hip + UP * hips_f[:, None]
         dg = goals - hip
         out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
         if not out.any():
-            return goals, rots
+            return None
         ix = np.flatnonzero(out)  # (the few feet out of reach: the rest on them alone)
         g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
-        delta = rt @ fr.Rf_anim[ix].transpose(0, 2, 1)  # the foot's goal turn from the animated foot
-        pt = g + _mv(delta, fr.toe[ix] - fr.a[ix])  # the toes joint at the goal: the pivot
-        side = np.zeros((len(ix), 3))
-        side[:, 0], side[:, 2] = -h[ix, 2], h[ix, 0]  # h x up
-        d = g - pt
-        ds = np.add.reduce(d * side, axis=1)
-        cen = pt + side * ds[:, None]
-        dp = d - side * ds[:, None]
-        rho = np.sqrt(np.add.reduce(dp * dp, axis=1))
-        e1 = dp / np.maximum(rho, 1e-12)[:, None]
-        e2 = fm.cross(side, e1)
-        hc = hp - cen
-        ca, cb = np.add.reduce(hc * e1, axis=1), np.add.reduce(hc * e2, axis=1)
-        k = (np.add.reduce(hc * hc, axis=1) + rho * rho - rc * rc) / np.maximum(2.0 * rho, 1e-12)
-        r = np.hypot(ca, cb)
-        base = np.arctan2(cb, ca)
-        off = np.arccos(_clip(k / np.maximum(r, 1e-12), -1.0, 1.0))
-        t1 = np.angle(np.exp(1j * (base + off)))  # the two turns that reach, wrapped to (-pi, pi]
-        t2 = np.angle(np.exp(1j * (base - off)))
-        th = np.where(np.abs(t1) < np.abs(t2), t1, t2)
-        turn = rho > 1e-6
-        stuck = turn & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
-        th = np.where(turn, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
-        new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
-        R = fm.axis_angle_matrix(side, th)
+        if len(ix) <= _FEW_HEEL_OFF:  # one or two feet, most frames: Python floats
+            new_goal, R, stuck = _heel_off_few(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
+        else:
+            new_goal, R, stuck = _heel_off_numpy(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
         self._toe_keep = (ix, R)
         goals = goals.copy()
-        goals[ix] = np.where(turn[:, None], new_goal, g)
+        goals[ix] = new_goal
         rots = rots.copy()
         rots[ix] = R @ rt
         if stuck.any():  # the hips come no higher than the turned foot can be reached from
@@ -1241,6 +1225,84 @@ class FootIK:
         hp = fr.hips_ws
         dbg.segments(hp, hp + UP * hips[:, None], CYAN)
         dbg.crosses(hp + UP * hips[:, None], 0.04, CYAN)
+
+
+def _heel_off_numpy(g, rt, rf, toe_a, h, hp, rc):
+    """``FootIK._heel_off``'s turn about the toes for the feet out of reach (K of them): goals
+    g (K, 3), goal rotations rt and animated foot rotations rf (K, 3, 3), the animated toes
+    from the ankle toe_a, headings h, hips hp (K, 3), reaches rc (K,). Returns the new goals
+    (K, 3), the turns (K, 3, 3) and where even the largest turn does not reach (K,)."""
+    delta = rt @ rf.transpose(0, 2, 1)  # the foot's goal turn from the animated foot
+    pt = g + _mv(delta, toe_a)  # the toes joint at the goal: the pivot
+    side = np.zeros((len(g), 3))
+    side[:, 0], side[:, 2] = -h[:, 2], h[:, 0]  # h x up
+    d = g - pt
+    ds = np.add.reduce(d * side, axis=1)
+    cen = pt + side * ds[:, None]
+    dp = d - side * ds[:, None]
+    rho = np.sqrt(np.add.reduce(dp * dp, axis=1))
+    e1 = dp / np.maximum(rho, 1e-12)[:, None]
+    e2 = fm.cross(side, e1)
+    hc = hp - cen
+    ca, cb = np.add.reduce(hc * e1, axis=1), np.add.reduce(hc * e2, axis=1)
+    k = (np.add.reduce(hc * hc, axis=1) + rho * rho - rc * rc) / np.maximum(2.0 * rho, 1e-12)
+    r = np.hypot(ca, cb)
+    base = np.arctan2(cb, ca)
+    off = np.arccos(_clip(k / np.maximum(r, 1e-12), -1.0, 1.0))
+    t1 = np.angle(np.exp(1j * (base + off)))  # the two turns that reach, wrapped to (-pi, pi]
+    t2 = np.angle(np.exp(1j * (base - off)))
+    th = np.where(np.abs(t1) < np.abs(t2), t1, t2)
+    turn = rho > 1e-6
+    stuck = turn & ((np.abs(th) > HEEL_OFF_MAX) | (np.abs(k) > r))  # not in reach even so
+    th = np.where(turn, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
+    new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
+    return np.where(turn[:, None], new_goal, g), fm.axis_angle_matrix(side, th), stuck
+
+
+def _heel_off_few(g, rt, rf, toe_a, h, hp, rc):
+    """_heel_off_numpy on Python floats, foot by foot (the same arithmetic)."""
+    K = len(g)
+    goals, Rs, stuck = np.empty((K, 3)), np.empty((K, 3, 3)), np.zeros(K, dtype=bool)
+    for f, (gf, rtf, rff, (vx, vy, vz), (hx, _, hz), hpf, rcf) in enumerate(zip(
+            g.tolist(), rt.tolist(), rf.tolist(), toe_a.tolist(), h.tolist(), hp.tolist(), rc.tolist())):
+        # delta = rt @ rf^T, pt = g + delta @ toe_a
+        dl = [[a0 * b[0] + a1 * b[1] + a2 * b[2] for b in rff] for (a0, a1, a2) in rtf]
+        pt = [gf[i] + (dl[i][0] * vx + dl[i][1] * vy + dl[i][2] * vz) for i in range(3)]
+        sx, sz = -hz, hx  # side = h x up (its y is 0)
+        d = [gf[i] - pt[i] for i in range(3)]
+        ds = d[0] * sx + d[1] * 0.0 + d[2] * sz
+        cen = [pt[0] + sx * ds, pt[1] + 0.0 * ds, pt[2] + sz * ds]
+        dp = [d[0] - sx * ds, d[1] - 0.0 * ds, d[2] - sz * ds]
+        rho = math.sqrt(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2])
+        m = max(rho, 1e-12)
+        e1 = [dp[0] / m, dp[1] / m, dp[2] / m]
+        e2 = [0.0 * e1[2] - sz * e1[1], sz * e1[0] - sx * e1[2], sx * e1[1] - 0.0 * e1[0]]  # side x e1
+        hc = [hpf[i] - cen[i] for i in range(3)]
+        ca = hc[0] * e1[0] + hc[1] * e1[1] + hc[2] * e1[2]
+        cb = hc[0] * e2[0] + hc[1] * e2[1] + hc[2] * e2[2]
+        k = (hc[0] * hc[0] + hc[1] * hc[1] + hc[2] * hc[2] + rho * rho - rcf * rcf) / max(2.0 * rho, 1e-12)
+        r = math.hypot(ca, cb)
+        base = math.atan2(cb, ca)
+        off = math.acos(min(max(k / max(r, 1e-12), -1.0), 1.0))
+        t1 = cmath.phase(cmath.exp(1j * (base + off)))
+        t2 = cmath.phase(cmath.exp(1j * (base - off)))
+        th = t1 if abs(t1) < abs(t2) else t2
+        turn = rho > 1e-6
+        stuck[f] = turn and (abs(th) > HEEL_OFF_MAX or abs(k) > r)
+        th = min(max(th, -HEEL_OFF_MAX), HEEL_OFF_MAX) if turn else 0.0
+        c, s = math.cos(th), math.sin(th)
+        if turn:
+            rc_, rs_ = rho * c, rho * s
+            goals[f] = [cen[i] + e1[i] * rc_ + e2[i] * rs_ for i in range(3)]
+        else:
+            goals[f] = gf
+        # fastmath.axis_angle_matrix(side, th), with side's y = 0
+        x, y, z = sx, 0.0, sz
+        t = 1.0 - c
+        Rs[f] = ((t * x * x + c, t * x * y - s * z, t * x * z + s * y),
+                 (t * x * y + s * z, t * y * y + c, t * y * z - s * x),
+                 (t * x * z - s * y, t * y * z + s * x, t * z * z + c))
+    return goals, Rs, stuck
 
 
 class _Frame:
