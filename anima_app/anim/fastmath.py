@@ -51,6 +51,16 @@ def basis(a, b):
     return stack3(a, b, cross(a, b))
 
 
+def basis_rows(a, b):
+    """basis(a, b) transposed, made as such (rows a, b, a x b): a product with it is faster
+    than with a transposed view."""
+    out = np.empty(a.shape[:-1] + (3, 3))
+    out[..., 0, :] = a
+    out[..., 1, :] = b
+    out[..., 2, :] = cross(a, b)
+    return out
+
+
 def axis_angle_matrix(axis, angle):
     """Rotation matrices about unit axes (..., 3) by angles (...,) (Rodrigues)."""
     x, y, z = axis[..., 0], axis[..., 1], axis[..., 2]

@@ -20,6 +20,7 @@ import rapier3d as rp
 _DOWN = (0.0, -1.0, 0.0)
 _NAN3 = (math.nan, math.nan, math.nan)
 _MISS = (math.inf, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, -1.0)
+_FEW_ROWS = 16  # from this many rows box_rows converts only the rows it casts
 
 
 class FootCaster:
@@ -60,12 +61,55 @@ class FootCaster:
         (inf where it is still inside). Returns (K, 8): toi (inf = miss), witness, normal,
         collider (the world's element index, -1 for a miss), NaN where missed."""
         K = len(shapes)
+        if idx is not None and K > _FEW_ROWS:  # many rows, some asked for
+            return self._box_rows_some(centers, rotations, shapes, options, filters, idx, retry)
         cast = self.qp.cast_shape
         index_of = self.world._index_of
-        if idx is None:
-            rows, cl, ql = range(K), centers.tolist(), rotations.tolist()
-        else:  # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
-            rows, cl, ql = idx, centers[idx].tolist(), rotations[idx].tolist()
+        cl = centers.tolist()
+        ql = rotations.tolist()
+        flat = []  # the rows one after the other (np.array of a flat list: half the cost of rows)
+        n = 0
+        j = 0  # the next row to write
+        for i in (range(K) if idx is None else idx):
+            if i > j:
+                flat += _MISS * (i - j)
+            j = i + 1
+            q = ql[i]
+            h = cast((cl[i], q), _DOWN, shapes[i], options[i], filters[i])
+            n += 1
+            if h is None:
+                flat += _MISS
+                continue
+            hit = h[1]
+            t = hit.time_of_impact
+            if t <= 0.0 and retry is not None:
+                lift = retry[1][i]
+                x, y, z = cl[i]
+                h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
+                n += 1
+                if h is None:
+                    flat += _MISS
+                    continue
+                hit = h[1]
+                t = hit.time_of_impact
+                t = (math.inf if t <= 0.0 else t) + lift
+            flat.append(t)
+            flat += hit.witness1.to_tuple()
+            flat += hit.normal1.to_tuple()
+            flat.append(index_of.get(h[0], -2))
+        if K > j:
+            flat += _MISS * (K - j)
+        self.casts += n
+        return np.array(flat, dtype=np.float64).reshape(K, 8)
+
+    def _box_rows_some(self, centers, rotations, shapes, options, filters, idx, retry):
+        """box_rows for many rows of which ``idx`` are cast: only those rows are made lists
+        and converted back, into an array of misses."""
+        K = len(shapes)
+        cast = self.qp.cast_shape
+        index_of = self.world._index_of
+        # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
+        rows, cl, ql = idx, centers[idx].tolist(), rotations[idx].tolist()
         flat = []  # the rows cast, one after the other (np.array of a flat list: half the cost of rows)
         n = 0
         for i, c, q in zip(rows, cl, ql):
@@ -93,8 +137,6 @@ class FootCaster:
             flat.append(index_of.get(h[0], -2))
         self.casts += n
         got = np.array(flat, dtype=np.float64).reshape(-1, 8)
-        if idx is None:
-            return got
         out = self._misses(K)  # the rows not asked for are misses
         if len(idx):
             out[idx] = got

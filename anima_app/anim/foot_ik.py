@@ -71,6 +71,7 @@ FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the 
 _BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
 _FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
 _FEW_HEEL_OFF = 6  # up to this many feet out of reach, heel-off runs on Python floats
+_SHIFT_BY_AXIS = 16  # from this many characters _apply shifts the body one axis at a time
 # the group sizes up to which the Python-float paths run (tests force each way)
 SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX", "_FEW_HEEL_OFF")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
@@ -135,8 +136,9 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     u2 = u1 * c_r[:, None] + side * s_r[:, None]
     s2 = side * c_r[:, None] - u1 * s_r[:, None]
     new = _stack((f1, u2, s2), axis=-1)
-    old = _stack((h, UP, side), axis=-1)
-    return new @ old.transpose(0, 2, 1)
+    old_t = np.empty((len(h), 3, 3))  # (h, up, side) as rows: new @ old^T
+    old_t[:, 0], old_t[:, 1], old_t[:, 2] = h, UP, side
+    return new @ old_t
 
 
 def _tilt_few(h, c_p, s_p, c_r, s_r):
@@ -391,6 +393,10 @@ class FootIK:
         b = rig.body
         contiguous = len(b) and np.array_equal(b, np.arange(b[0], b[0] + len(b)))
         self.body_index = slice(int(b[0]), int(b[0]) + len(b)) if contiguous else b
+        # the body's joints but the legs' eight, which _apply overwrites whole: the ones it shifts
+        sb = np.setdiff1d(b, self.leg8)
+        contiguous = len(sb) and np.array_equal(sb, np.arange(sb[0], sb[0] + len(sb)))
+        self.shift_index = slice(int(sb[0]), int(sb[0]) + len(sb)) if contiguous else sb
         if all(r is rig for r in self.rigs):
             tile = lambda f: np.tile(np.asarray(f(rig), dtype=np.float64), (n,) + (1,) * (np.ndim(f(rig)) - 1))  # noqa: E731
         else:  # each character's own (left, right) rows
@@ -561,10 +567,14 @@ class FootIK:
             shift = np.where(zero[:, None], 0.0, shift)
             to_toe = np.where(keep[:, None, None], I3, to_toe)
             ank_n = np.where(keep[:, None], ank, ank_n)
-        if isinstance(self.body_index, slice):
-            model_ms[:, self.body_index, :3, 3] += shift[:, None, :]
-        else:
-            model_ms[:, self.body_index, :3, 3:4] += shift[:, None, :, None]
+        # (the legs' joints are written whole below: not shifted here)
+        if not isinstance(self.shift_index, slice):
+            model_ms[:, self.shift_index, :3, 3:4] += shift[:, None, :, None]
+        elif N < _SHIFT_BY_AXIS:
+            model_ms[:, self.shift_index, :3, 3] += shift[:, None, :]
+        else:  # one axis at a time: inner loops along the joints, not of 3 (1.5x faster at 32)
+            for k in range(3):
+                model_ms[:, self.shift_index, k, 3] += shift[:, k, None]
         for k, joints in self.extra:  # joints below the toes follow the foot
             sub = model_ms[:, joints]
             dk = to_toe.reshape(N, 2, 3, 3)[:, k]
@@ -628,7 +638,7 @@ class FootIK:
         axis_n[1] = axis_n[0]
         bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
         ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
-        d = fm.basis(bone_n, axis_n) @ fm.basis(bone_o, ax_o).transpose(0, 1, 3, 2)
+        d = fm.basis(bone_n, axis_n) @ fm.basis_rows(bone_o, ax_o)  # new @ old^T
         R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
         return R[0], R[1], knee_n, ank_n, reached
 
