@@ -390,11 +390,9 @@ class FootIK:
         self.hips_parent = int(skel.parents[rig.hips])
         self.upper_parents = skel.parents[rig.upper].astype(np.intp)
         self.local_cols = np.concatenate([rig.upper, rig.lower, rig.foot])
-        b = rig.body
-        contiguous = len(b) and np.array_equal(b, np.arange(b[0], b[0] + len(b)))
-        self.body_index = slice(int(b[0]), int(b[0]) + len(b)) if contiguous else b
-        # the body's joints but the legs' eight, which _apply overwrites whole: the ones it shifts
-        sb = np.setdiff1d(b, self.leg8)
+        # the body's joints (the hips' subtree) but the legs' eight, which _apply overwrites
+        # whole: the ones it shifts with the hips
+        sb = np.setdiff1d(rig.body, self.leg8)
         contiguous = len(sb) and np.array_equal(sb, np.arange(sb[0], sb[0] + len(sb)))
         self.shift_index = slice(int(sb[0]), int(sb[0]) + len(sb)) if contiguous else sb
         if all(r is rig for r in self.rigs):
