@@ -20,6 +20,7 @@ import rapier3d as rp
 _DOWN = (0.0, -1.0, 0.0)
 _NAN3 = (math.nan, math.nan, math.nan)
 _MISS = (math.inf, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, -1.0)
+_FEW_ROWS = 16  # from this many rows box_rows converts only the rows it casts
 
 
 class FootCaster:
@@ -32,6 +33,7 @@ class FootCaster:
         self._shapes: dict[tuple, rp.SharedShape] = {}
         self._opts: dict[float, rp.ShapeCastOptions] = {}
         self.casts = 0  # shape and ray casts made (a counter for the benchmark)
+        self._miss_rows: dict[int, np.ndarray] = {}
 
     def shape(self, half_extents) -> rp.SharedShape:
         key = tuple(float(x) for x in half_extents)
@@ -59,6 +61,8 @@ class FootCaster:
         (inf where it is still inside). Returns (K, 8): toi (inf = miss), witness, normal,
         collider (the world's element index, -1 for a miss), NaN where missed."""
         K = len(shapes)
+        if idx is not None and K > _FEW_ROWS:  # many rows, some asked for
+            return self._box_rows_some(centers, rotations, shapes, options, filters, idx, retry)
         cast = self.qp.cast_shape
         index_of = self.world._index_of
         cl = centers.tolist()
@@ -97,6 +101,53 @@ class FootCaster:
             flat += _MISS * (K - j)
         self.casts += n
         return np.array(flat, dtype=np.float64).reshape(K, 8)
+
+    def _box_rows_some(self, centers, rotations, shapes, options, filters, idx, retry):
+        """box_rows for many rows of which ``idx`` are cast: only those rows are made lists
+        and converted back, into an array of misses."""
+        K = len(shapes)
+        cast = self.qp.cast_shape
+        index_of = self.world._index_of
+        # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
+        rows, cl, ql = idx, centers[idx].tolist(), rotations[idx].tolist()
+        flat = []  # the rows cast, one after the other (np.array of a flat list: half the cost of rows)
+        n = 0
+        for i, c, q in zip(rows, cl, ql):
+            h = cast((c, q), _DOWN, shapes[i], options[i], filters[i])
+            n += 1
+            if h is None:
+                flat += _MISS
+                continue
+            hit = h[1]
+            t = hit.time_of_impact
+            if t <= 0.0 and retry is not None:
+                lift = retry[1][i]
+                x, y, z = c
+                h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
+                n += 1
+                if h is None:
+                    flat += _MISS
+                    continue
+                hit = h[1]
+                t = hit.time_of_impact
+                t = (math.inf if t <= 0.0 else t) + lift
+            flat.append(t)
+            flat += hit.witness1.to_tuple()
+            flat += hit.normal1.to_tuple()
+            flat.append(index_of.get(h[0], -2))
+        self.casts += n
+        got = np.array(flat, dtype=np.float64).reshape(-1, 8)
+        out = self._misses(K)  # the rows not asked for are misses
+        if len(idx):
+            out[idx] = got
+        return out
+
+    def _misses(self, K: int) -> np.ndarray:
+        """A fresh (K, 8) array of misses (copied from a cached one)."""
+        m = self._miss_rows.get(K)
+        if m is None:
+            m = self._miss_rows[K] = np.array(_MISS * K, dtype=np.float64).reshape(K, 8)
+        return m.copy()
 
     def down_tois(self, origins: np.ndarray, max_dists, filters: list) -> np.ndarray:
         """Solid rays straight down: time of impact (K,), inf where missed (no normals)."""
