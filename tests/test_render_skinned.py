@@ -366,3 +366,43 @@ def test_far_instances_and_the_whole_scene_cascade_use_coarser_levels(gl_ctx, co
     diff = np.abs(img.astype(int) - full.astype(int)).max(axis=2)
     assert (diff > 0).any(), "the far instances should be drawn with fewer triangles"
     assert (diff > 40).mean() < 0.002, "levels of detail should change only a few edge pixels"
+
+
+def _vertex_shades(idx, slots=256, segment=1024):
+    """Vertex-shader runs of an index stream through a direct-mapped cache of ``slots``
+    shaded vertices, emptied every ``segment`` indices (llvmpipe's vertex splitter)."""
+    shades = 0
+    for s in range(0, len(idx), segment):
+        cache = {}
+        for i in idx[s:s + segment]:
+            if cache.get(i % slots) != i:
+                cache[i % slots] = i
+                shades += 1
+    return shades
+
+
+@pytest.mark.parametrize("name", ["cowboy", "CesiumMan.gltf"])
+def test_index_buffer_is_the_meshs_triangles_in_a_cache_friendly_order(name, chars, shared_dir):
+    """The uploaded index buffer holds exactly the file's triangles (each once, in its own
+    winding) and runs the vertex shader less often than the triangles in the order of their
+    lowest vertex (the previous order) through llvmpipe's vertex cache."""
+    from anima_app.render.skinned import cache_order
+
+    model = _load(shared_dir, name)
+    gpu = chars["lbs"].upload(model)
+    tris = np.concatenate(gpu._tris)
+    idx = np.frombuffer(gpu.ibo.read(), np.uint32).astype(np.int64)
+    got = idx.reshape(-1, 3)
+
+    def canon(t):   # a triangle up to rotation of its corners (the winding kept)
+        r = np.argmin(t, axis=1)
+        t = np.stack([np.roll(row, -k) for row, k in zip(t, r)])
+        return t[np.lexsort(t.T[::-1])]
+
+    assert got.shape == tris.shape and np.array_equal(canon(got), canon(tris))
+    by_min = tris[np.argsort(tris.min(axis=1), kind="stable")]
+    order = cache_order(by_min)
+    assert np.array_equal(np.sort(order), np.arange(by_min.shape[0]))   # a permutation
+    before, after = _vertex_shades(by_min.reshape(-1).tolist()), _vertex_shades(idx.tolist())
+    assert after <= before, (before, after)
+    assert after < 1.25 * gpu.vertex_count, (after, gpu.vertex_count)

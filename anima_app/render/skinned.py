@@ -301,6 +301,7 @@ class SkinnedModel:
             # triangles in the order of their lowest vertex: llvmpipe's vertex cache is
             # small, so index locality saves vertex-shader runs (random order: +40%)
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
+            tri = tri[cache_order(tri)]
             idx = tri.reshape(-1)
             groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2]))
             parts.append(idx)
@@ -378,6 +379,46 @@ def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
     order = np.lexsort((dist, inv))
     starts = np.concatenate(([0], np.flatnonzero(np.diff(inv[order])) + 1))
     return order[starts][inv]
+
+
+VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
+
+
+def cache_order(tris: np.ndarray, slots: int = VERTEX_CACHE_SLOTS, recent: int = 8) -> np.ndarray:
+    """An order of the (T, 3) triangles that reuses shaded vertices: greedily, the next
+    triangle is the one (among those sharing a vertex with the last ``recent`` ones) with
+    the most corners still in a direct-mapped cache of ``slots`` vertices (slot: index mod
+    slots), as llvmpipe's vertex splitter keeps them; when none is left there, the first
+    unused one in the given order. Once per upload (a loop over triangles, not per frame)."""
+    trl = np.asarray(tris, np.int64).tolist()
+    n = len(trl)
+    adj: dict[int, list[int]] = {}
+    for k, t in enumerate(trl):
+        for v in t:
+            adj.setdefault(v, []).append(k)
+    used = [False] * n
+    cache: dict[int, int] = {}
+    out: list[int] = []
+    nxt = 0
+    while len(out) < n:
+        best, best_hits = -1, -1
+        for k in out[-recent:]:
+            for v in trl[k]:
+                for q in adj[v]:
+                    if not used[q]:
+                        a, b, c = trl[q]
+                        hits = (cache.get(a % slots) == a) + (cache.get(b % slots) == b) + (cache.get(c % slots) == c)
+                        if hits > best_hits:
+                            best, best_hits = q, hits
+        if best < 0:
+            while used[nxt]:
+                nxt += 1
+            best = nxt
+        used[best] = True
+        out.append(best)
+        for v in trl[best]:
+            cache[v % slots] = v
+    return np.asarray(out, np.intp)
 
 
 def _size(fmt: str) -> int:
