@@ -1,14 +1,19 @@
 #version 330 core
 // Lit surface of skinned characters: lit.frag's lighting, with the material's base-colour
 // texture (#define BASE_TEXTURE; an sRGB texture, so it samples linear) and, for models
-// without normals (#define FLAT_NORMALS), per-face normals from screen derivatives.
+// without normals (#define FLAT_NORMALS), per-face normals from screen derivatives; a draw
+// group whose vertices share one colour takes it as a uniform (#define UNIFORM_COLOR).
 
 #include "color.glsl"
 #include "lighting.glsl"
 
 in vec3 v_pos_ws;
 in vec3 v_normal_ws;
+#ifdef UNIFORM_COLOR
+uniform vec3 u_color;   // a draw group whose vertices all have one colour: no varying
+#else
 in vec3 v_color;
+#endif
 in vec2 v_uv;
 in vec3 v_shadow0;
 in vec3 v_shadow1;
@@ -29,7 +34,11 @@ void main() {
     if (dot(n, to_eye) < 0.0) {
         n = -n;
     }
+#ifdef UNIFORM_COLOR
+    vec3 albedo = u_color;
+#else
     vec3 albedo = v_color;
+#endif
 #ifdef BASE_TEXTURE
     albedo *= texture(u_base_texture, v_uv).rgb;
 #endif

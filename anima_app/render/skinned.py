@@ -78,6 +78,7 @@ class DrawGroup:
     texture: int | None      # index into Model.images
     double_sided: bool
     flat: bool               # no normals in the file: per-face normals in the shader
+    color: tuple[float, float, float] | None = None   # the linear colour of all its vertices, if one
 
 
 def palette_layout(model) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -303,7 +304,11 @@ class SkinnedModel:
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
             tri = tri[cache_order(tri)]
             idx = tri.reshape(-1)
-            groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2]))
+            cols = self._vertex_data[idx, 6:9]
+            # one colour for the whole group (no vertex colours, one material): a uniform,
+            # not a vertex attribute interpolated per triangle and fragment
+            color = tuple(float(c) for c in cols[0]) if cols.size and (cols == cols[0]).all() else None
+            groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2], color))
             parts.append(idx)
             first += int(idx.size)
         return groups, (np.concatenate(parts) if parts else np.zeros(0, np.int64))
@@ -508,11 +513,13 @@ class CharacterFrame:
                 if ibo is None:
                     continue
                 for g in groups:
-                    prog = o.color_program(g.texture is not None, g.flat)
+                    prog = o.color_program(g.texture is not None, g.flat, g.color is not None)
                     if prog.glo not in prepared:
                         pass_ctx.prepare_lit(prog)
                         o.bind_palette(prog)
                         prepared.add(prog.glo)
+                    if g.color is not None:
+                        prog["u_color"].value = g.color
                     if g.texture is not None:
                         b.gpu.textures[g.texture].use(TEXTURE_UNIT)
                         prog["u_base_texture"].value = TEXTURE_UNIT
@@ -551,13 +558,15 @@ class CharacterRenderer:
 
     # -- resources -------------------------------------------------------------------------
 
-    def color_program(self, textured: bool, flat: bool) -> moderngl.Program:
+    def color_program(self, textured: bool, flat: bool, uniform_color: bool = False) -> moderngl.Program:
         defines = dict(self._defines)
         defines.update(getattr(self.renderer, "frame_lit_defines", {}))
         if textured:
             defines["BASE_TEXTURE"] = 1
         if flat:
             defines["FLAT_NORMALS"] = 1
+        if uniform_color:
+            defines["UNIFORM_COLOR"] = 1
         return self.shaders.program("skinned.vert", "skinned.frag", defines=defines)
 
     def upload(self, model) -> SkinnedModel:
