@@ -8,6 +8,12 @@ vec3 hemisphere_ambient(vec3 n) {
     return mix(u_ambient_ground, u_ambient_sky, n.y * 0.5 + 0.5);
 }
 
+// The light without shadows reaching a surface of unit normal n (facing the viewer).
+vec3 unshadowed_light(vec3 n) {
+    return hemisphere_ambient(n) + u_sun_radiance * max(dot(n, -u_sun_dir), 0.0);
+}
+
+#ifndef SHADOW_VERTEX_STAGE   // (a vertex shader has no shadow lookups)
 // albedo: linear base colour; n: unit normal facing the viewer; sc0, sc1: the surface
 // point's shadow lookup points (shadow_lookup_points).
 vec3 shade_surface(vec3 albedo, vec3 n, vec3 sc0, vec3 sc1) {
@@ -17,3 +23,4 @@ vec3 shade_surface(vec3 albedo, vec3 n, vec3 sc0, vec3 sc1) {
     vec3 light = hemisphere_ambient(n) + u_sun_radiance * (ndotl * vis);
     return albedo * light;
 }
+#endif
