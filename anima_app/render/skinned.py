@@ -15,7 +15,9 @@ How it works:
 - **Upload once per model** (:class:`SkinnedModel`, cached by model object): all
   primitives merged into one vertex buffer (position, normal, linear colour = vertex
   colour x material base colour, uv, 4 palette entries, 4 weights) and one index buffer
-  sorted into draw groups by material texture / double-sidedness. The *palette* of a model
+  sorted into draw groups by material texture / double-sidedness, its triangles in an order
+  that reuses llvmpipe's cache of shaded vertices (``cache_order``); a group of one colour
+  takes it as a uniform (``UNIFORM_COLOR``). The *palette* of a model
   is every skin's joints plus one entry per rigid (unskinned) primitive's node, so rigid
   parts parented to joints (RobotExpressive) are drawn by the same shader.
 - **Per frame** (:meth:`CharacterRenderer.frame`): for each model variant the palettes of
