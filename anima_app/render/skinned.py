@@ -215,7 +215,7 @@ class SkinnedModel:
         self._tris = tris
         self._tri_keys = tri_keys
         self.vbo = ctx.buffer(data.tobytes()) if base else None
-        self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris])
+        self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris], cache=True)
         self.ibo = ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
         self.shadow_count = int(order.size)
         self.textures = {}
@@ -292,8 +292,10 @@ class SkinnedModel:
             level[cell * np.asarray(scale) <= size_ws] = k
         return level
 
-    def _grouped(self, keep, tris=None) -> tuple[list[DrawGroup], np.ndarray]:
-        """Sort the kept triangles by draw key: (groups, index array)."""
+    def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
+        """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
+        group, the triangles in ``cache_order`` (the full mesh, at upload; the levels of
+        detail and hidden-joint draws, made during play, keep the cheap lowest-vertex order)."""
         by_key: dict[tuple, list[np.ndarray]] = {}
         for t, key, k in zip(self._tris if tris is None else tris, self._tri_keys, keep):
             if k.any():
@@ -304,7 +306,8 @@ class SkinnedModel:
             # triangles in the order of their lowest vertex: llvmpipe's vertex cache is
             # small, so index locality saves vertex-shader runs (random order: +40%)
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
-            tri = tri[cache_order(tri)]
+            if cache:
+                tri = tri[cache_order(tri)]
             idx = tri.reshape(-1)
             cols = self._vertex_data[idx, 6:9]
             # one colour for the whole group (no vertex colours, one material): a uniform,
@@ -391,7 +394,7 @@ def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
 
 
-def cache_order(tris: np.ndarray, slots: int = VERTEX_CACHE_SLOTS, recent: int = 8) -> np.ndarray:
+def cache_order(tris: np.ndarray, slots: int = VERTEX_CACHE_SLOTS, recent: int = 4) -> np.ndarray:
     """An order of the (T, 3) triangles that reuses shaded vertices: greedily, the next
     triangle is the one (among those sharing a vertex with the last ``recent`` ones) with
     the most corners still in a direct-mapped cache of ``slots`` vertices (slot: index mod
