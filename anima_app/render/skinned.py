@@ -15,7 +15,9 @@ How it works:
 - **Upload once per model** (:class:`SkinnedModel`, cached by model object): all
   primitives merged into one vertex buffer (position, normal, linear colour = vertex
   colour x material base colour, uv, 4 palette entries, 4 weights) and one index buffer
-  sorted into draw groups by material texture / double-sidedness. The *palette* of a model
+  sorted into draw groups by material texture / double-sidedness, its triangles in an order
+  that reuses llvmpipe's cache of shaded vertices (``cache_order``); a group of one colour
+  takes it as a uniform (``UNIFORM_COLOR``). The *palette* of a model
   is every skin's joints plus one entry per rigid (unskinned) primitive's node, so rigid
   parts parented to joints (RobotExpressive) are drawn by the same shader.
 - **Per frame** (:meth:`CharacterRenderer.frame`): for each model variant the palettes of
@@ -78,6 +80,7 @@ class DrawGroup:
     texture: int | None      # index into Model.images
     double_sided: bool
     flat: bool               # no normals in the file: per-face normals in the shader
+    color: tuple[float, float, float] | None = None   # the linear colour of all its vertices, if one
 
 
 def palette_layout(model) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -212,7 +215,7 @@ class SkinnedModel:
         self._tris = tris
         self._tri_keys = tri_keys
         self.vbo = ctx.buffer(data.tobytes()) if base else None
-        self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris])
+        self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris], cache=True)
         self.ibo = ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
         self.shadow_count = int(order.size)
         self.textures = {}
@@ -289,8 +292,10 @@ class SkinnedModel:
             level[cell * np.asarray(scale) <= size_ws] = k
         return level
 
-    def _grouped(self, keep, tris=None) -> tuple[list[DrawGroup], np.ndarray]:
-        """Sort the kept triangles by draw key: (groups, index array)."""
+    def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
+        """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
+        group, the triangles in ``cache_order`` (the full mesh, at upload; the levels of
+        detail and hidden-joint draws, made during play, keep the cheap lowest-vertex order)."""
         by_key: dict[tuple, list[np.ndarray]] = {}
         for t, key, k in zip(self._tris if tris is None else tris, self._tri_keys, keep):
             if k.any():
@@ -301,8 +306,14 @@ class SkinnedModel:
             # triangles in the order of their lowest vertex: llvmpipe's vertex cache is
             # small, so index locality saves vertex-shader runs (random order: +40%)
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
+            if cache:
+                tri = tri[cache_order(tri)]
             idx = tri.reshape(-1)
-            groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2]))
+            cols = self._vertex_data[idx, 6:9]
+            # one colour for the whole group (no vertex colours, one material): a uniform,
+            # not a vertex attribute interpolated per triangle and fragment
+            color = tuple(float(c) for c in cols[0]) if cols.size and (cols == cols[0]).all() else None
+            groups.append(DrawGroup(first, int(idx.size), None if key[0] < 0 else key[0], key[1], key[2], color))
             parts.append(idx)
             first += int(idx.size)
         return groups, (np.concatenate(parts) if parts else np.zeros(0, np.int64))
@@ -378,6 +389,46 @@ def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
     order = np.lexsort((dist, inv))
     starts = np.concatenate(([0], np.flatnonzero(np.diff(inv[order])) + 1))
     return order[starts][inv]
+
+
+VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
+
+
+def cache_order(tris: np.ndarray, slots: int = VERTEX_CACHE_SLOTS, recent: int = 4) -> np.ndarray:
+    """An order of the (T, 3) triangles that reuses shaded vertices: greedily, the next
+    triangle is the one (among those sharing a vertex with the last ``recent`` ones) with
+    the most corners still in a direct-mapped cache of ``slots`` vertices (slot: index mod
+    slots), as llvmpipe's vertex splitter keeps them; when none is left there, the first
+    unused one in the given order. Once per upload (a loop over triangles, not per frame)."""
+    trl = np.asarray(tris, np.int64).tolist()
+    n = len(trl)
+    adj: dict[int, list[int]] = {}
+    for k, t in enumerate(trl):
+        for v in t:
+            adj.setdefault(v, []).append(k)
+    used = [False] * n
+    cache: dict[int, int] = {}
+    out: list[int] = []
+    nxt = 0
+    while len(out) < n:
+        best, best_hits = -1, -1
+        for k in out[-recent:]:
+            for v in trl[k]:
+                for q in adj[v]:
+                    if not used[q]:
+                        a, b, c = trl[q]
+                        hits = (cache.get(a % slots) == a) + (cache.get(b % slots) == b) + (cache.get(c % slots) == c)
+                        if hits > best_hits:
+                            best, best_hits = q, hits
+        if best < 0:
+            while used[nxt]:
+                nxt += 1
+            best = nxt
+        used[best] = True
+        out.append(best)
+        for v in trl[best]:
+            cache[v % slots] = v
+    return np.asarray(out, np.intp)
 
 
 def _size(fmt: str) -> int:
@@ -467,11 +518,13 @@ class CharacterFrame:
                 if ibo is None:
                     continue
                 for g in groups:
-                    prog = o.color_program(g.texture is not None, g.flat)
+                    prog = o.color_program(g.texture is not None, g.flat, g.color is not None)
                     if prog.glo not in prepared:
                         pass_ctx.prepare_lit(prog)
                         o.bind_palette(prog)
                         prepared.add(prog.glo)
+                    if g.color is not None:
+                        prog["u_color"].value = g.color
                     if g.texture is not None:
                         b.gpu.textures[g.texture].use(TEXTURE_UNIT)
                         prog["u_base_texture"].value = TEXTURE_UNIT
@@ -510,13 +563,15 @@ class CharacterRenderer:
 
     # -- resources -------------------------------------------------------------------------
 
-    def color_program(self, textured: bool, flat: bool) -> moderngl.Program:
+    def color_program(self, textured: bool, flat: bool, uniform_color: bool = False) -> moderngl.Program:
         defines = dict(self._defines)
         defines.update(getattr(self.renderer, "frame_lit_defines", {}))
         if textured:
             defines["BASE_TEXTURE"] = 1
         if flat:
             defines["FLAT_NORMALS"] = 1
+        if uniform_color:
+            defines["UNIFORM_COLOR"] = 1
         return self.shaders.program("skinned.vert", "skinned.frag", defines=defines)
 
     def upload(self, model) -> SkinnedModel:
