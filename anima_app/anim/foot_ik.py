@@ -763,11 +763,12 @@ class FootIK:
     def _full(self, fr, c, step_dy, p, dt):
         F = self.F
         fresh_n = self.fresh
-        fresh = np.repeat(fresh_n, 2)
+        any_fresh = bool(fresh_n.any())  # (after the first frame, mostly none: the np.where on it skipped)
+        fresh = np.repeat(fresh_n, 2) if any_fresh else None
         a, toe = fr.a, fr.toe
         # 1. locks: a planted foot (curve <= lockThreshold) keeps where it stands; it lets go
         #    when its curve rises past unlockThreshold or the animation has carried it too far
-        lock_ok = p.f_stance_locking & ~fresh
+        lock_ok = p.f_stance_locking & ~fresh if any_fresh else p.f_stance_locking
         dxz = a[:, [0, 2]] - self.lock_xz
         far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
@@ -810,7 +811,9 @@ class FootIK:
         if let_go.any():  # a turn step takes stepTime, any other letting-go unlockBlendTime
             self.turn_step = np.where(let_go, False if go is None else go, self.turn_step)
             self.blend_t = np.where(let_go, np.where(self.turn_step, p.f_step_time, p.f_blend_time), self.blend_t)
-        self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+            self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+        else:
+            self.unlock_t = self.unlock_t + dt
         # (a foot that let go locks again once it is back on its live goal: locking during the
         #  blend would hold it where it let go, and it would let go again at once)
         new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= self.blend_t)
@@ -868,7 +871,7 @@ class FootIK:
         s_near = 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0)
         s = s_near if p.all_adaptive else np.where(p.f_adaptive, s_near, s)
         ang = _stack((pitch, roll), axis=-1)
-        prev_ang = np.where(fresh[:, None], ang, self.ang_s)
+        prev_ang = np.where(fresh[:, None], ang, self.ang_s) if any_fresh else self.ang_s
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
         # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
         #    one plane of one collider (same normal, the toes' height on the ankle's plane) the
@@ -933,7 +936,7 @@ class FootIK:
         target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
         #    the ground exactly, so that it lands where the ground is
-        prev_y = np.where(fresh, target, self.y_s)
+        prev_y = np.where(fresh, target, self.y_s) if any_fresh else self.y_s
         y = prev_y + (target - prev_y) * s
         live = a + UP * y[:, None]
         # (never below the ground: an animated foot that sinks into its own floor, as the
@@ -975,10 +978,12 @@ class FootIK:
             rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
             self.stepping[:] = False
-        self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+        any_new = new_lock.any()
+        if any_new:
+            self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
         if hold is not None:
             self.hold_xz = hold  # (only a held foot's is read)
-        if new_lock.any():  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+        if any_new:  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
             self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.hold_xz)
             self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
             if tip_ws is None:
@@ -995,14 +1000,16 @@ class FootIK:
             self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
         self.hold_rot = r_goal  # (only a held foot's is read, and one that locks now has r_goal)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
-        self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
-        self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
-        self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
+        if fresh_g.any():
+            self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
+            self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
+            self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
         self.locked = held_now
-        self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
+        if any_new:
+            self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
         offs = goals[:, 1] - a[:, 1]  # each foot's applied offset
         self.y_s[:] = np.where(stay, offs, y)
         self.ang_s[:] = ang_s
@@ -1100,7 +1107,10 @@ class FootIK:
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
         # next foot lands about there, so the hips start down before a step down, not after
         root_xz = fr.root_xz
-        vel = np.where(fresh_n[:, None], 0.0, (root_xz - self.prev_root_xz) / dt)
+        any_fresh = fresh_n.any()
+        vel = (root_xz - self.prev_root_xz) / dt
+        if any_fresh:
+            vel = np.where(fresh_n[:, None], 0.0, vel)
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
         moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
@@ -1125,12 +1135,14 @@ class FootIK:
         # hips move beyond FK_HIPS_FREE in the frame (a blend that jumps when the speed drops), into
         # the offset, which then eases back
         fk_h = fr.hips_ws_y - fr.root
-        d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h)
+        d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h) if any_fresh else fk_h - self.prev_fk_h
         self.prev_fk_h[:] = fk_h
         excess = np.sign(d_fk) * np.maximum(np.abs(d_fk) - FK_HIPS_FREE, 0.0)
-        prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0))
+        prev_h = self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0)
+        if any_fresh:
+            prev_h = np.where(fresh_n, h_target, prev_h)
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
-        hv = np.where(fresh_n, want, self.hips_v)
+        hv = np.where(fresh_n, want, self.hips_v) if any_fresh else self.hips_v
         acc = p.hipsMaxAccel * dt
         hv = hv + _clip(want - hv, -acc, acc)
         # rising, no faster than stops at hipsMaxAccel where the legs' reach ends (an eased
