@@ -7,6 +7,8 @@ quaternions (..., 4) xyzw are made only where a pose needs them.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -138,6 +140,13 @@ _M2Q = _m2q_map()
 _DIAG = np.array([0, 5, 10, 15])
 
 
+@functools.lru_cache(maxsize=16)
+def _arange4(n: int) -> np.ndarray:
+    r = 4 * np.arange(n)
+    r.flags.writeable = False
+    return r
+
+
 def matrix_to_quat(m):
     """Unit quaternions (..., 4) xyzw of rotation matrices (..., 3, 3) (Shepperd's method:
     the largest of |x|, |y|, |z|, |w| is found first, so every rotation is exact), w >= 0."""
@@ -149,7 +158,7 @@ def matrix_to_quat(m):
     aug[:, 9] = 1.0
     cand = aug @ _M2Q  # (n, 16): four candidates
     k = np.argmax(cand[:, _DIAG], axis=1)
-    q = cand.reshape(n, 4, 4)[np.arange(n), k]
+    q = cand.reshape(4 * n, 4).take(_arange4(n) + k, axis=0)  # row k of each matrix's four (take: no fancy index)
     q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
     return q.reshape(shape + (4,))
 

@@ -584,10 +584,11 @@ class FootIK:
         model_ms[:, self.leg8] = G.reshape(N, 8, 4, 4)
         # local rotations: parent^T @ child, as quaternions
         Rh = model_ms[:, self.upper_parents, :3, :3].reshape(-1, 3, 3)
-        parents = np.empty((self.F, 3, 3, 3))
-        parents[:, 0], parents[:, 1], parents[:, 2] = Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]
+        parents_t = np.empty((self.F, 3, 3, 3))  # made transposed: a product with a transposed view is slower
+        parents_t[:, 0], parents_t[:, 1], parents_t[:, 2] = (Rh.transpose(0, 2, 1), G[:, 0, :3, :3].transpose(0, 2, 1),
+                                                             G[:, 1, :3, :3].transpose(0, 2, 1))
         children = G[:, :3, :3, :3]
-        q = fm.matrix_to_quat(parents.transpose(0, 1, 3, 2) @ children)  # (F, 3, 4)
+        q = fm.matrix_to_quat(parents_t @ children)  # (F, 3, 4)
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
         cols = self.local_cols
         if keep is not None:
@@ -769,7 +770,7 @@ class FootIK:
         # 1. locks: a planted foot (curve <= lockThreshold) keeps where it stands; it lets go
         #    when its curve rises past unlockThreshold or the animation has carried it too far
         lock_ok = p.f_stance_locking & ~fresh if any_fresh else p.f_stance_locking
-        dxz = a[:, [0, 2]] - self.lock_xz
+        dxz = a[:, 0:3:2] - self.lock_xz  # (x and z: a view, not a fancy-indexed copy)
         far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
@@ -820,7 +821,7 @@ class FootIK:
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         # ... or whose toes have moved about its ankle (a heel coming up carries the sole
         #     forward: its front may come over the next step's riser)
-        rel = hd[:, [0, 2]]
+        rel = hd[:, 0:3:2]
         d_rel = rel - self.lock_rel
         moved = np.add.reduce(d_rel * d_rel, axis=1) > TOE_MOVE ** 2
         reuse = stay & p.f_reuse & ~turned & ~moved
@@ -962,7 +963,8 @@ class FootIK:
             goals = live.copy()
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < self.blend_t) & p.f_stance_locking
-        if unlocking.any():
+        n_unl = np.count_nonzero(unlocking)
+        if n_unl:
             tb = _clip(self.unlock_t / self.blend_t, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
@@ -975,16 +977,21 @@ class FootIK:
             moved[:, 1] += up
             goals = np.where(unlocking[:, None], moved, goals)
             self.stepping[:] = (unlocking & ((up > 0.0) | self.turn_step)).reshape(-1, 2)
-            rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
+            if n_unl * 2 <= F:  # (row by row the same arithmetic: only the rows that unlock)
+                ix = np.flatnonzero(unlocking)
+                rots = r_goal.copy()
+                rots[ix] = fm.lerp_rotation(self.lock_rot[ix], r_goal[ix], b[ix])
+            else:
+                rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
             self.stepping[:] = False
         any_new = new_lock.any()
         if any_new:
-            self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+            self.lock_xz = np.where(new_lock[:, None], goals[:, 0:3:2], self.lock_xz)
         if hold is not None:
             self.hold_xz = hold  # (only a held foot's is read)
         if any_new:  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
-            self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.hold_xz)
+            self.hold_xz = np.where(new_lock[:, None], goals[:, 0:3:2], self.hold_xz)
             self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
             if tip_ws is None:
                 tip_ws = self._toe_end(fr, r_goal, p)
@@ -1073,7 +1080,7 @@ class FootIK:
         u = _clip(-100.0 * (sole0_y[:, 0, 1] - sole0_y[:, 0, 0]), 0.0, 1.0)  # 1: the heel is 1 cm up
         piv = self.f_sole_mid + self.f_sole_half * u[:, None]  # foot local (F, 3)
         move = _mv(r_goal - self.hold_rot, piv)
-        out = self.hold_xz - move[:, [0, 2]]
+        out = self.hold_xz - move[:, 0:3:2]
         if tip is None:
             return out
         # ... and its toes' end does not come forward into what was ahead of it when it touched
@@ -1349,7 +1356,7 @@ class _Frame:
         self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.root = W[:, 1, 3]
         self.root_f = np.repeat(self.root, 2)
-        self.root_xz = W[:, [0, 2], 3]
+        self.root_xz = W[:, 0:3:2, 3]
 
     @functools.cached_property
     def yaw_f(self):
