@@ -494,7 +494,7 @@ class FootIK:
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
         wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
         if wgt is not None:
-            if not (wgt > 0.0).any():
+            if not np.count_nonzero(wgt > 0.0):
                 self.fresh[:] = True
                 return
             if (wgt >= 1.0).all():  # all at full weight: exactly as without a weight (x 1.0)
@@ -510,7 +510,7 @@ class FootIK:
             goals, rots, rw, hips, poles = self._full(fr, c, dy, p, dt)
         self.casts = self.caster.casts - cast0
         if wgt is not None:
-            rw = rw * np.repeat(wgt, 2)
+            rw = rw * wgt.repeat(2)
             hips = hips * wgt
         self.goal_ws[:] = goals.reshape(N, 2, 3)
         self.goal_rot_ws[:] = rots.reshape(N, 2, 3, 3)
@@ -526,7 +526,7 @@ class FootIK:
         R, Rf_w, t_f = fr.R, fr.Rf, fr.t_f
         # 1. the body moves with the hips: one model-space translation of the hips' subtree
         shift = R[:, 1, :] * hips[:, None]  # world up in model space, times the offset
-        shift_f = np.repeat(shift, 2, axis=0)
+        shift_f = shift.repeat(2, axis=0)
         P = fr.P + shift_f[:, None, :]  # leg joint positions after the shift (F, 4, 3)
         Rm = fr.Rm  # leg joint model rotations (F, 4, 3, 3)
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
@@ -554,9 +554,9 @@ class FootIK:
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
         zero = None if wgt is None else wgt <= 0.0
-        if zero is not None and not zero.any():  # no character at weight 0: nothing kept
+        if zero is not None and not np.count_nonzero(zero):  # no character at weight 0: nothing kept
             zero = None
-        keep = None if zero is None else np.repeat(zero, 2)
+        keep = None if zero is None else zero.repeat(2)
         G = fr.G.copy()
         G[:, 0, :3, :3], G[:, 1, :3, :3], G[:, 2, :3, :3], G[:, 3, :3, :3] = R_up, R_lo, R_ft, R_to
         G[:, 0, :3, 3], G[:, 1, :3, 3], G[:, 2, :3, 3], G[:, 3, :3, 3] = hip, knee_n, ank_n, toe_n
@@ -620,7 +620,7 @@ class FootIK:
         vn = np.sqrt(np.add.reduce(v * v, axis=-1))
         bad = vn <= 1e-9
         v = v / np.maximum(vn, 1e-12)[:, None]
-        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
+        if np.count_nonzero(bad):  # a hint along the hip-goal line: bend about the knee's own axis
             v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
         s = 0.5 * (l0 + l1 + Le)
         a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
@@ -661,7 +661,7 @@ class FootIK:
         o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
                                       (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        idx = None if need.all() else np.flatnonzero(need).tolist()
+        idx = None if need.all() else need.nonzero()[0].tolist()
         a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
         return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
@@ -699,8 +699,8 @@ class FootIK:
     def _thesis(self, fr, c, p, dt):
         F = self.F
         a, toe = fr.a, fr.toe
-        fresh = np.repeat(self.fresh, 2)
-        s_foot = _rate(np.repeat(p.foot_speed, 2), dt)
+        fresh = self.fresh.repeat(2)
+        s_foot = _rate(p.foot_speed.repeat(2), dt)
         qc = fr.q_char_f  # the character's rotation, as the boxes' (F, 4)
         need = np.ones(F, dtype=bool)
         # 1. box casts down from the ankle and from the toes
@@ -765,7 +765,7 @@ class FootIK:
         F = self.F
         fresh_n = self.fresh
         any_fresh = bool(fresh_n.any())  # (after the first frame, mostly none: the np.where on it skipped)
-        fresh = np.repeat(fresh_n, 2) if any_fresh else None
+        fresh = fresh_n.repeat(2) if any_fresh else None
         a, toe = fr.a, fr.toe
         # 1. locks: a planted foot (curve <= lockThreshold) keeps where it stands; it lets go
         #    when its curve rises past unlockThreshold or the animation has carried it too far
@@ -787,21 +787,21 @@ class FootIK:
         rf = fr.Rf_anim  # the animated foot's rotation, turned to a held heading below
         go = None
         yaw_held = stay & p.f_steps if p.any_steps else None
-        if yaw_held is not None and yaw_held.any():
+        if yaw_held is not None and np.count_nonzero(yaw_held):
             cs, sn = heading_turn(hx, hz, self.hold_h, yaw_held)  # the turn to the held heading
             dist = np.hypot(a[:, 0] - self.hold_xz[:, 0], a[:, 2] - self.hold_xz[:, 1])
             urge = step_urge(dist, np.arctan2(sn, cs), p.f_step_dist, p.f_step_angle)
             want = yaw_held & (c <= p.f_lock) & (urge > 1.0)
-            if want.any():
+            if np.count_nonzero(want):
                 go = step_starts(yaw_held, np.where(want, urge, 0.0))
-                if go.any():
+                if np.count_nonzero(go):
                     stay = stay & ~go
                     cs, sn = np.where(go, 1.0, cs), np.where(go, 0.0, sn)
             # the held heading (no turn for the other feet), and the toes turned with it; no
             # more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that cannot
             # step (the other being in the air) turns on its middle beyond that
             over = cs < p.f_hold_cos
-            if over.any():
+            if np.count_nonzero(over):
                 cs, sn = np.where(over, p.f_hold_cos, cs), np.where(over, np.copysign(p.f_hold_sin, sn), sn)
             R_psi = yaw_rotations(cs, sn)
             hx, hz = hx * cs + hz * sn, hz * cs - hx * sn
@@ -809,7 +809,7 @@ class FootIK:
             hd = _mv(R_psi, hd)
             rf = R_psi @ rf
         let_go = self.locked & ~stay
-        if let_go.any():  # a turn step takes stepTime, any other letting-go unlockBlendTime
+        if np.count_nonzero(let_go):  # a turn step takes stepTime, any other letting-go unlockBlendTime
             self.turn_step = np.where(let_go, False if go is None else go, self.turn_step)
             self.blend_t = np.where(let_go, np.where(self.turn_step, p.f_step_time, p.f_blend_time), self.blend_t)
             self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
@@ -839,7 +839,7 @@ class FootIK:
         q_yaw = q2[:F]
         lift = p.f_raise
         o2 = np.concatenate((a, toe))
-        if stay.any():  # a held foot looks where it is held, not where the animation has it
+        if np.count_nonzero(stay):  # a held foot looks where it is held, not where the animation has it
             o2[:F, 0] = np.where(stay, self.lock_xz[:, 0], o2[:F, 0])
             o2[:F, 2] = np.where(stay, self.lock_xz[:, 1], o2[:F, 2])
             o2[F:, 0] = np.where(stay, self.lock_xz[:, 0] + rel[:, 0], o2[F:, 0])
@@ -951,8 +951,8 @@ class FootIK:
         # (the animation's pitch and turn of a held foot roll it about its contact, not about
         #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
         tip_ws = hold = None
-        if stay.any():
-            if (stay & (self.hold_room < math.inf)).any():  # something ahead of a held foot's toes
+        if np.count_nonzero(stay):
+            if np.count_nonzero(stay & (self.hold_room < math.inf)):  # something ahead of a held foot's toes
                 tip_ws = self._toe_end(fr, r_goal, p)
             hold = self._roll_held(stay, r_goal, sole0_y, tip_ws)
             held = np.empty((F, 3))
@@ -978,7 +978,7 @@ class FootIK:
             goals = np.where(unlocking[:, None], moved, goals)
             self.stepping[:] = (unlocking & ((up > 0.0) | self.turn_step)).reshape(-1, 2)
             if n_unl * 2 <= F:  # (row by row the same arithmetic: only the rows that unlock)
-                ix = np.flatnonzero(unlocking)
+                ix = unlocking.nonzero()[0]
                 rots = r_goal.copy()
                 rots[ix] = fm.lerp_rotation(self.lock_rot[ix], r_goal[ix], b[ix])
             else:
@@ -996,7 +996,7 @@ class FootIK:
             if tip_ws is None:
                 tip_ws = self._toe_end(fr, r_goal, p)
             self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
-            ix = np.flatnonzero(new_lock)
+            ix = new_lock.nonzero()[0]
             org = goals[ix] + tip_ws[ix]
             org[:, 1] += TIP_PROBE_UP
             dirs = np.zeros((len(ix), 3))
@@ -1007,7 +1007,7 @@ class FootIK:
             self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
         self.hold_rot = r_goal  # (only a held foot's is read, and one that locks now has r_goal)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
-        if fresh_g.any():
+        if np.count_nonzero(fresh_g):
             self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
             self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
             self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
@@ -1035,8 +1035,8 @@ class FootIK:
         #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
         self._toe_keep = None
         pivot = held_now & p.f_overext
-        if pivot.any():
-            turned = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+        if np.count_nonzero(pivot):
+            turned = self._heel_off(fr, goals, rots, hh.repeat(2), reach, h, pivot, p, dt)
             if turned is not None:  # (none out of reach: goals, rots and the hips as they are)
                 goals, rots = turned
                 hh = self.hips_y.copy()
@@ -1097,7 +1097,7 @@ class FootIK:
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
         the hips offset of each character (N,); updates the follower's state."""
         base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
-        base_f = np.repeat(base, 2)
+        base_f = base.repeat(2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
         grounded = np.minimum(goals[:, 1], flat + offs)
@@ -1121,7 +1121,7 @@ class FootIK:
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
         moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
-        if moving.any():
+        if np.count_nonzero(moving):
             m = np.nonzero(moving)[0]
             org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
@@ -1202,9 +1202,9 @@ class FootIK:
         hip = fr.hip + UP * hips_f[:, None]
         dg = goals - hip
         out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
-        if not out.any():
+        if not np.count_nonzero(out):
             return None
-        ix = np.flatnonzero(out)  # (the few feet out of reach: the rest on them alone)
+        ix = out.nonzero()[0]  # (the few feet out of reach: the rest on them alone)
         g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
         if len(ix) <= _FEW_HEEL_OFF:  # one or two feet, most frames: Python floats
             new_goal, R, stuck = _heel_off_few(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
@@ -1215,7 +1215,7 @@ class FootIK:
         goals[ix] = new_goal
         rots = rots.copy()
         rots[ix] = R @ rt
-        if stuck.any():  # the hips come no higher than the turned foot can be reached from
+        if np.count_nonzero(stuck):  # the hips come no higher than the turned foot can be reached from
             gs = goals[ix]
             dx, dz = gs[:, 0] - hp[:, 0], gs[:, 2] - hp[:, 2]
             room = np.sqrt(np.maximum(rc * rc - dx * dx - dz * dz, 0.0))
@@ -1223,7 +1223,7 @@ class FootIK:
             top[ix] = np.where(stuck, gs[:, 1] + room - hp[:, 1] + hips_f[ix], np.inf)
             top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
             lower = top < self.hips_y
-            if lower.any():  # (the follower's speed becomes the move it made: no second jolt)
+            if np.count_nonzero(lower):  # (the follower's speed becomes the move it made: no second jolt)
                 was = self.hips_y - self.hips_v * dt
                 self.hips_v = np.where(lower, (top - was) / dt, self.hips_v)
                 self.hips_y = np.where(lower, top, self.hips_y)
