@@ -86,6 +86,34 @@ def _clip(x, lo, hi):
     return np.minimum(np.maximum(x, lo), hi)
 
 
+def _dot3(a, b):
+    """np.add.reduce(a * b, axis=-1) for (..., 3) arrays, written out: the same sum in the same
+    order ((x + y) + z, what the reduction does), without a reduction's ~1.5 us of overhead
+    on the foot IK's small arrays."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _sq2(d):
+    """np.add.reduce(d * d, axis=1) for (K, 2) arrays, written out (the same sum)."""
+    x, z = d[:, 0], d[:, 1]
+    return x * x + z * z
+
+
+def _pair_min(x):
+    """np.minimum.reduce(x.reshape(-1, 2), axis=1): each character's lower of its two feet."""
+    return np.minimum(x[0::2], x[1::2])
+
+
+def _pair_max(x):
+    """np.maximum.reduce(x.reshape(-1, 2), axis=1)."""
+    return np.maximum(x[0::2], x[1::2])
+
+
+def _all(b) -> bool:
+    """b.all() for a bool array (count_nonzero: 0.3 against 0.9 us)."""
+    return np.count_nonzero(b) == b.size
+
+
 def _stack(xs, axis=-1):
     """np.stack(xs, axis=-1) for arrays of one shape (the first's; the others may broadcast
     to it), without np.stack's checks."""
@@ -604,7 +632,7 @@ class FootIK:
         """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
         hip = P[:, 0]
         d = goal - hip
-        L = np.sqrt(np.add.reduce(d * d, axis=-1))
+        L = np.sqrt(_dot3(d, d))
         u = d / np.maximum(L, 1e-12)[:, None]
         l0, l1 = self.f_l0, self.f_l1
         chain = l0 + l1
@@ -616,8 +644,8 @@ class FootIK:
         Le = _clip(Ls, np.abs(l0 - l1), chain)
         reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
         axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
-        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
-        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
+        v = poles - _dot3(poles, u)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(_dot3(v, v))
         bad = vn <= 1e-9
         v = v / np.maximum(vn, 1e-12)[:, None]
         if np.count_nonzero(bad):  # a hint along the hip-goal line: bend about the knee's own axis
@@ -636,7 +664,7 @@ class FootIK:
         axis_n[0] = fm.cross(u, v)  # the chain's plane normal: the new knee axis (both bones')
         axis_n[1] = axis_n[0]
         bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
-        ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
+        ax_o = fm.normalize(axis_o - _dot3(axis_o, bone_o)[..., None] * bone_o)
         d = fm.basis(bone_n, axis_n) @ fm.basis_rows(bone_o, ax_o)  # new @ old^T
         R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
         return R[0], R[1], knee_n, ank_n, reached
@@ -645,7 +673,7 @@ class FootIK:
     @staticmethod
     def _weighted_rotation(r_fk, r_goal, w):
         """r_fk toward r_goal by w (F,): exact at 0 and 1, the matrix nlerp between."""
-        if (w >= 1.0).all():
+        if _all(w >= 1.0):
             return r_goal
         mixed = fm.lerp_rotation(r_fk, r_goal, w)
         return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
@@ -661,7 +689,7 @@ class FootIK:
         o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
                                       (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        idx = None if need.all() else need.nonzero()[0].tolist()
+        idx = None if _all(need) else need.nonzero()[0].tolist()
         a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
         return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
@@ -771,7 +799,7 @@ class FootIK:
         #    when its curve rises past unlockThreshold or the animation has carried it too far
         lock_ok = p.f_stance_locking & ~fresh if any_fresh else p.f_stance_locking
         dxz = a[:, 0:3:2] - self.lock_xz  # (x and z: a view, not a fancy-indexed copy)
-        far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
+        far = _sq2(dxz) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
@@ -779,7 +807,7 @@ class FootIK:
         okh = hxz > 1e-4
         m = np.maximum(hxz, 1e-12)
         hx, hz = hd[:, 0] / m, hd[:, 2] / m
-        if not okh.all():  # a foot pointing straight down: the character's forward
+        if not _all(okh):  # a foot pointing straight down: the character's forward
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
         # turn steps (anim/foot_step.py): a held foot keeps its heading as well; one the
@@ -823,7 +851,7 @@ class FootIK:
         #     forward: its front may come over the next step's riser)
         rel = hd[:, 0:3:2]
         d_rel = rel - self.lock_rel
-        moved = np.add.reduce(d_rel * d_rel, axis=1) > TOE_MOVE ** 2
+        moved = _sq2(d_rel) > TOE_MOVE ** 2
         reuse = stay & p.f_reuse & ~turned & ~moved
         need = ~reuse
         # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
@@ -862,7 +890,7 @@ class FootIK:
             n2z = np.where(h2[:, None], n2, 0.0)
             nsum = n2z[:F] + n2z[F:]
             side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-            up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
+            up_n = nsum[:, 1] > 0.5 * np.sqrt(_dot3(nsum, nsum))
             roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)),
                             0.0)
             roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
@@ -882,14 +910,17 @@ class FootIK:
         ny = np.where(hA, nA[:, 1], 1.0)
         o2r = o2.reshape(2, F, 3)  # the ankle's contact plane under the ankle box (0) and the toes box (1)
         plane2 = wA[:, 1] - (nA[:, 0] * (o2r[:, :, 0] - wA[:, 0]) + nA[:, 2] * (o2r[:, :, 2] - wA[:, 2])) / ny
+        dn = np.abs(nA - nT)
+        on_plane = np.abs(plane2 - g2.reshape(2, F)) < 1e-3
         planar = (both & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
-                  & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
-                  & np.logical_and.reduce(np.abs(plane2 - g2.reshape(2, F)) < 1e-3, axis=0))
+                  & (np.maximum(np.maximum(dn[:, 0], dn[:, 1]), dn[:, 2]) < 1e-4)
+                  & on_plane[0] & on_plane[1])
         box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
         tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
         # the turned box's bottom face is the sole's plane: the sole's middle rests where the
         #    centre of that face is at impact (against an edge as well as on a surface)
-        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(np.multiply.reduce(np.cos(ang_s), axis=1))
+        cos_s = np.cos(ang_s)
+        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(cos_s[:, 0] * cos_s[:, 1])
                       * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
@@ -932,7 +963,7 @@ class FootIK:
         w_at = wy[:, None] * p.f_half_x  # the sides: the ankle box's and the toes box's half width
         e = np.fmax(g3[:, 0:2] - sy, g3[:, 3:5] - back_tip) + w_at
         support = np.fmax(np.fmax(e[:, 0], e[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + w_at[:, 0])
-        flat = fr.root_f - np.minimum.reduce(sole0_y[:, 0], axis=1)
+        flat = fr.root_f - np.minimum(sole0_y[:, 0, 0], sole0_y[:, 0, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
@@ -1042,7 +1073,7 @@ class FootIK:
                 hh = self.hips_y.copy()
                 self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
                 self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
-        if p.f_hints.all():  # (the other branch only where some character has no hints)
+        if _all(p.f_hints):  # (the other branch only where some character has no hints)
             poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
         else:
             poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
@@ -1096,7 +1127,7 @@ class FootIK:
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
         the hips offset of each character (N,); updates the follower's state."""
-        base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
+        base = _pair_min(offs) + p.hips_offset
         base_f = base.repeat(2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
@@ -1108,9 +1139,9 @@ class FootIK:
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
         # (room: how far the hips could still rise before a foot is out of reach)
-        room_up = -np.maximum.reduce(np.where(p.f_overext, drop, -np.inf).reshape(-1, 2), axis=1)
+        room_up = -_pair_max(np.where(p.f_overext, drop, -np.inf))
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
-        drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
+        drop = _pair_max(drop)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
         # next foot lands about there, so the hips start down before a step down, not after
         root_xz = fr.root_xz
@@ -1120,20 +1151,20 @@ class FootIK:
             vel = np.where(fresh_n[:, None], 0.0, vel)
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
-        moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
+        moving = p.f_overext[::2] & (_sq2(ahead - root_xz) > 1e-6)
         if np.count_nonzero(moving):
             m = np.nonzero(moving)[0]
             org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
             ta = self.caster.down_tois(org, (1.5 * p.max_step[m]).tolist(), [p.f_filter[2 * i] for i in m.tolist()])
             self.cast_seconds += time.perf_counter() - t0
-            ga = org[:, 1] - ta + (flat - fr.root_f).reshape(-1, 2)[m].max(axis=1)  # an ankle standing there
+            ga = org[:, 1] - ta + _pair_max(flat - fr.root_f)[m]  # an ankle standing there
             hm = hip.reshape(-1, 2, 3)[m]
             hz2 = (hm[..., 0] - org[:, None, 0]) ** 2 + (hm[..., 2] - org[:, None, 2]) ** 2
             rm = reach.reshape(-1, 2)[m]
             need_d = hm[..., 1] - ga[:, None] - np.sqrt(np.maximum(rm * rm - hz2, 0.0))
             need_d = np.where(np.isfinite(ta)[:, None] & (hz2 < rm * rm), need_d, 0.0)
-            drop[m] = np.maximum(drop[m], np.maximum.reduce(need_d, axis=1))
+            drop[m] = np.maximum(drop[m], np.maximum(need_d[:, 0], need_d[:, 1]))
             self._ahead = (org, ta)
         else:
             self._ahead = None
@@ -1201,7 +1232,7 @@ class FootIK:
         Returns the new (goals, rots), None where no foot is out of reach."""
         hip = fr.hip + UP * hips_f[:, None]
         dg = goals - hip
-        out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
+        out = pivot & (_dot3(dg, dg) > reach * reach)
         if not np.count_nonzero(out):
             return None
         ix = out.nonzero()[0]  # (the few feet out of reach: the rest on them alone)
@@ -1221,7 +1252,7 @@ class FootIK:
             room = np.sqrt(np.maximum(rc * rc - dx * dx - dz * dz, 0.0))
             top = np.full(self.F, np.inf)
             top[ix] = np.where(stuck, gs[:, 1] + room - hp[:, 1] + hips_f[ix], np.inf)
-            top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
+            top = _pair_min(top)
             lower = top < self.hips_y
             if np.count_nonzero(lower):  # (the follower's speed becomes the move it made: no second jolt)
                 was = self.hips_y - self.hips_v * dt
