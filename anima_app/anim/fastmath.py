@@ -36,12 +36,23 @@ def stack3(a, b, c):
 
 
 def dot(a, b):
+    if a.shape[-1] == 3 and b.shape[-1] == 3:  # written out: the reduction's sum, in its order
+        return _dot3(a, b)
     return np.add.reduce(a * b, axis=-1)
+
+
+def _dot3(a, b):
+    """np.add.reduce(a * b, axis=-1) of (..., 3) arrays written out: the same sum in the same
+    order ((x + y) + z), without a short reduction's ~1.5 us of overhead."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def normalize(v, fallback=None):
     """Unit vectors (..., 3); zero vectors become ``fallback`` (default: left as zero)."""
-    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
+    if v.shape[-1] == 3:
+        n = np.sqrt(_dot3(v, v))[..., None]
+    else:
+        n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
     out = v / np.maximum(n, 1e-12)
     if fallback is not None:
         out = np.where(n > 1e-9, out, fallback)
@@ -159,7 +170,8 @@ def matrix_to_quat(m):
     cand = aug @ _M2Q  # (n, 16): four candidates
     k = np.argmax(cand[:, _DIAG], axis=1)
     q = cand.reshape(4 * n, 4).take(_arange4(n) + k, axis=0)  # row k of each matrix's four (take: no fancy index)
-    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    q *= (np.where(w < 0.0, -1.0, 1.0) / np.sqrt(x * x + y * y + z * z + w * w))[:, None]  # (the reduction's sum)
     return q.reshape(shape + (4,))
 
 
