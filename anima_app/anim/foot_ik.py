@@ -1011,7 +1011,8 @@ class FootIK:
             if n_unl * 2 <= F:  # (row by row the same arithmetic: only the rows that unlock)
                 ix = unlocking.nonzero()[0]
                 rots = r_goal.copy()
-                rots[ix] = fm.lerp_rotation(self.lock_rot[ix], r_goal[ix], b[ix])
+                lerp = fm.lerp_rotation_few if n_unl <= _FEW_FEET else fm.lerp_rotation
+                rots[ix] = lerp(self.lock_rot[ix], r_goal[ix], b[ix])
             else:
                 rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:

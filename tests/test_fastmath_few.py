@@ -1,0 +1,55 @@
+"""The foot IK's written-out sums and Python-float paths against numpy's reductions: bitwise."""
+
+import numpy as np
+
+from anima_app.anim import fastmath as fm
+from anima_app.anim import foot_ik as fik
+
+
+def _rotations(rng, n):
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return fm.quat_to_matrix(q)
+
+
+def test_lerp_rotation_few_is_the_batched_blend_bitwise():
+    rng = np.random.default_rng(7)
+    a, b = _rotations(rng, 300), _rotations(rng, 300)
+    t = rng.uniform(size=300)
+    t[:5] = (0.0, 1.0, 0.5, 1e-9, 1.0 - 1e-9)
+    b[10] = a[10]  # the same rotation
+    b[11] = -a[11]  # through a degenerate middle (a column of zeros)
+    t[11] = 0.5
+    assert np.array_equal(fm.lerp_rotation_few(a, b, t), fm.lerp_rotation(a, b, t))
+    assert fm.lerp_rotation_few(a[:0], b[:0], t[:0]).shape == (0, 3, 3)
+
+
+def test_written_out_sums_are_the_reductions_bitwise():
+    rng = np.random.default_rng(8)
+    for shape in ((64, 3), (2, 64, 3), (7, 3)):
+        x = rng.normal(size=shape) * 10.0 ** rng.uniform(-4, 4, size=shape)
+        y = rng.normal(size=shape)
+        assert np.array_equal(fik._dot3(x, y), np.add.reduce(x * y, axis=-1))
+        assert np.array_equal(fm.dot(x, y), np.add.reduce(x * y, axis=-1))
+        assert np.array_equal(fm.normalize(x), x / np.maximum(np.sqrt(np.add.reduce(x * x, axis=-1, keepdims=True)),
+                                                                1e-12))
+    d = rng.normal(size=(64, 2)) * 10.0 ** rng.uniform(-4, 4, size=(64, 2))
+    assert np.array_equal(fik._sq2(d), np.add.reduce(d * d, axis=1))
+    v = rng.normal(size=64)
+    v[3] = np.nan
+    assert np.array_equal(fik._pair_min(v), np.minimum.reduce(v.reshape(-1, 2), axis=1), equal_nan=True)
+    assert np.array_equal(fik._pair_max(v), np.maximum.reduce(v.reshape(-1, 2), axis=1), equal_nan=True)
+    b = rng.uniform(size=64) > 0.3
+    assert fik._all(b) == b.all() and fik._all(np.ones(5, bool)) and not fik._all(np.zeros(5, bool))
+
+
+def test_matrix_to_quat_norm_is_the_reduction():
+    rng = np.random.default_rng(9)
+    m = _rotations(rng, 500)
+    flat = m.reshape(-1, 9)
+    aug = np.concatenate((flat, np.ones((500, 1))), axis=1)
+    cand = aug @ fm._M2Q
+    k = np.argmax(cand[:, fm._DIAG], axis=1)
+    q = cand.reshape(500, 4, 4)[np.arange(500), k]
+    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
+    assert np.array_equal(fm.matrix_to_quat(m), q)
