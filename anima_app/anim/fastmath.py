@@ -169,7 +169,7 @@ def matrix_to_quat(m):
     aug[:, :9] = flat
     aug[:, 9] = 1.0
     cand = aug @ _M2Q  # (n, 16): four candidates
-    k = np.argmax(cand[:, _DIAG], axis=1)
+    k = cand[:, 0::5].argmax(axis=1)  # the diagonal (_DIAG) as a view, not a fancy copy
     q = cand.reshape(4 * n, 4).take(_arange4(n) + k, axis=0)  # row k of each matrix's four (take: no fancy index)
     x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
     q *= (np.where(w < 0.0, -1.0, 1.0) / np.sqrt(x * x + y * y + z * z + w * w))[:, None]  # (the reduction's sum)

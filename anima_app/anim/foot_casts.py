@@ -54,7 +54,7 @@ class FootCaster:
 
     def box_rows(self, centers: np.ndarray, rotations: np.ndarray, shapes: list, options: list, filters: list,
                  idx=None, retry=None):
-        """Downward box casts for the rows ``idx`` (None: all K) of centers (K, 3) and
+        """Downward box casts for the rows ``idx`` (a list or an index array; None: all K) of centers (K, 3) and
         rotations (K, 4); the others are misses, not cast. ``retry`` (K options, K lifts) casts
         a row that starts inside something (time of impact <= 0) again from its lift lower
         with the retry options; its time of impact is then counted from the first origin
@@ -63,6 +63,8 @@ class FootCaster:
         K = len(shapes)
         if idx is not None and K > _FEW_ROWS:  # many rows, some asked for
             return self._box_rows_some(centers, rotations, shapes, options, filters, idx, retry)
+        if isinstance(idx, np.ndarray):
+            idx = idx.tolist()
         cast = self.qp.cast_shape
         index_of = self.world._index_of
         cl = centers.tolist()
@@ -109,7 +111,11 @@ class FootCaster:
         cast = self.qp.cast_shape
         index_of = self.world._index_of
         # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
-        rows, cl, ql = idx, centers[idx].tolist(), rotations[idx].tolist()
+        if isinstance(idx, np.ndarray):  # (an index array: take, no list -> array conversion)
+            ia, rows = idx, idx.tolist()
+        else:
+            ia, rows = np.asarray(idx, dtype=np.intp), idx
+        cl, ql = centers.take(ia, axis=0).tolist(), rotations.take(ia, axis=0).tolist()
         flat = []  # the rows cast, one after the other (np.array of a flat list: half the cost of rows)
         n = 0
         for i, c, q in zip(rows, cl, ql):
@@ -138,8 +144,8 @@ class FootCaster:
         self.casts += n
         got = np.array(flat, dtype=np.float64).reshape(-1, 8)
         out = self._misses(K)  # the rows not asked for are misses
-        if len(idx):
-            out[idx] = got
+        if len(rows):
+            out[ia] = got
         return out
 
     def _misses(self, K: int) -> np.ndarray:

@@ -689,7 +689,9 @@ class FootIK:
         o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
                                       (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        idx = None if _all(need) else need.nonzero()[0].tolist()
+        idx = need.nonzero()[0]
+        if len(idx) == len(need):
+            idx = None
         a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
         return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
