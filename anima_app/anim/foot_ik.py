@@ -870,10 +870,9 @@ class FootIK:
         lift = p.f_raise
         o2 = np.concatenate((a, toe))
         if np.count_nonzero(stay):  # a held foot looks where it is held, not where the animation has it
-            o2[:F, 0] = np.where(stay, self.lock_xz[:, 0], o2[:F, 0])
-            o2[:F, 2] = np.where(stay, self.lock_xz[:, 1], o2[:F, 2])
-            o2[F:, 0] = np.where(stay, self.lock_xz[:, 0] + rel[:, 0], o2[F:, 0])
-            o2[F:, 2] = np.where(stay, self.lock_xz[:, 1] + rel[:, 1], o2[F:, 2])
+            held_xz = o2.reshape(2, F, 3)[:, :, 0:3:2]  # (the ankles' x, z and the toes')
+            np.copyto(held_xz[0], self.lock_xz, where=stay[:, None])
+            np.copyto(held_xz[1], self.lock_xz + rel, where=stay[:, None])
         o2[:, 1] += p.f2_raise
         oa, ot = o2[:F], o2[F:]
         t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
@@ -988,10 +987,9 @@ class FootIK:
             if np.count_nonzero(stay & (self.hold_room < math.inf)):  # something ahead of a held foot's toes
                 tip_ws = self._toe_end(fr, r_goal, p)
             hold = self._roll_held(stay, r_goal, sole0_y, tip_ws)
-            held = np.empty((F, 3))
-            held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
-            held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
-            goals = np.where(stay[:, None], held, live)
+            goals = live.copy()  # a held foot: its rolled ankle, on its ground (where found)
+            np.copyto(goals[:, 0:3:2], hold, where=stay[:, None])
+            np.copyto(goals[:, 1], support + lifted * fade, where=stay & found)
         else:
             goals = live.copy()
         rots = r_goal
