@@ -53,3 +53,17 @@ def test_matrix_to_quat_norm_is_the_reduction():
     q = cand.reshape(500, 4, 4)[np.arange(500), k]
     q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
     assert np.array_equal(fm.matrix_to_quat(m), q)
+
+
+def test_tilt_quat_on_a_few_rows_is_the_batched_rows():
+    """The mid-foot box's quaternion is made only for the rows cast (few: Python floats)."""
+    rng = np.random.default_rng(10)
+    F = 64
+    yaw = rng.uniform(-3.1, 3.1, F)
+    h = np.zeros((F, 3))
+    h[:, 0], h[:, 2] = np.sin(yaw), np.cos(yaw)
+    ang = rng.normal(size=(F, 2)) * 0.3
+    full = fik._tilt_quat(h, ang[:, 0], ang[:, 1], yaw)
+    for k in (1, 3, fik._FEW_FEET, fik._FEW_FEET + 1, 31):
+        ix = np.sort(rng.choice(F, k, replace=False))
+        assert np.array_equal(fik._tilt_quat(h[ix], ang[ix, 0], ang[ix, 1], yaw[ix]), full[ix])

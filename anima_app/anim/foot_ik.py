@@ -916,8 +916,15 @@ class FootIK:
         planar = (both & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
                   & (np.maximum(np.maximum(dn[:, 0], dn[:, 1]), dn[:, 2]) < 1e-4)
                   & on_plane[0] & on_plane[1])
-        box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
-        tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
+        mid = need & ~planar
+        im = mid.nonzero()[0]
+        if 2 * len(im) < F:  # the box turned to the ground only where it is cast (row by row the same)
+            box_q = np.zeros((F, 4))
+            if len(im):
+                box_q[im] = _tilt_quat(h[im], ang_s[im, 0], ang_s[im, 1], yaw[im])
+        else:
+            box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
+        tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, mid, p.any_raised)
         # the turned box's bottom face is the sole's plane: the sole's middle rests where the
         #    centre of that face is at impact (against an edge as well as on a surface)
         cos_s = np.cos(ang_s)
