@@ -7,6 +7,9 @@ quaternions (..., 4) xyzw are made only where a pose needs them.
 
 from __future__ import annotations
 
+import functools
+import math
+
 import numpy as np
 
 
@@ -34,12 +37,23 @@ def stack3(a, b, c):
 
 
 def dot(a, b):
+    if a.shape[-1] == 3 and b.shape[-1] == 3:  # written out: the reduction's sum, in its order
+        return _dot3(a, b)
     return np.add.reduce(a * b, axis=-1)
+
+
+def _dot3(a, b):
+    """np.add.reduce(a * b, axis=-1) of (..., 3) arrays written out: the same sum in the same
+    order ((x + y) + z), without a short reduction's ~1.5 us of overhead."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def normalize(v, fallback=None):
     """Unit vectors (..., 3); zero vectors become ``fallback`` (default: left as zero)."""
-    n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
+    if v.shape[-1] == 3:
+        n = np.sqrt(_dot3(v, v))[..., None]
+    else:
+        n = np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
     out = v / np.maximum(n, 1e-12)
     if fallback is not None:
         out = np.where(n > 1e-9, out, fallback)
@@ -138,6 +152,13 @@ _M2Q = _m2q_map()
 _DIAG = np.array([0, 5, 10, 15])
 
 
+@functools.lru_cache(maxsize=16)
+def _arange4(n: int) -> np.ndarray:
+    r = 4 * np.arange(n)
+    r.flags.writeable = False
+    return r
+
+
 def matrix_to_quat(m):
     """Unit quaternions (..., 4) xyzw of rotation matrices (..., 3, 3) (Shepperd's method:
     the largest of |x|, |y|, |z|, |w| is found first, so every rotation is exact), w >= 0."""
@@ -148,9 +169,10 @@ def matrix_to_quat(m):
     aug[:, :9] = flat
     aug[:, 9] = 1.0
     cand = aug @ _M2Q  # (n, 16): four candidates
-    k = np.argmax(cand[:, _DIAG], axis=1)
-    q = cand.reshape(n, 4, 4)[np.arange(n), k]
-    q *= (np.where(q[:, 3] < 0.0, -1.0, 1.0) / np.sqrt(np.add.reduce(q * q, axis=1)))[:, None]
+    k = cand[:, 0::5].argmax(axis=1)  # the diagonal (_DIAG) as a view, not a fancy copy
+    q = cand.reshape(4 * n, 4).take(_arange4(n) + k, axis=0)  # row k of each matrix's four (take: no fancy index)
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    q *= (np.where(w < 0.0, -1.0, 1.0) / np.sqrt(x * x + y * y + z * z + w * w))[:, None]  # (the reduction's sum)
     return q.reshape(shape + (4,))
 
 
@@ -160,6 +182,27 @@ def orthonormalize(m):
     b = m[..., :, 1]
     b = normalize(b - dot(a, b)[..., None] * a)
     return basis(a, b)
+
+
+def lerp_rotation_few(a, b, t):
+    """lerp_rotation for a few rotations on Python floats (the batched path's per-call cost
+    on strided columns is ~22 us whatever the count): the same arithmetic in the same order,
+    only the two columns Gram-Schmidt reads lerped (bitwise equal: tests/test_fastmath_few.py)."""
+    out = np.empty((len(t), 3, 3))
+    sqrt = math.sqrt
+    for k, (ra, rb, tk) in enumerate(zip(a.tolist(), b.tolist(), t.tolist())):
+        (a00, a01, _), (a10, a11, _), (a20, a21, _) = ra
+        (b00, b01, _), (b10, b11, _), (b20, b21, _) = rb
+        x0, y0, z0 = a00 + (b00 - a00) * tk, a10 + (b10 - a10) * tk, a20 + (b20 - a20) * tk
+        x1, y1, z1 = a01 + (b01 - a01) * tk, a11 + (b11 - a11) * tk, a21 + (b21 - a21) * tk
+        n = max(sqrt(x0 * x0 + y0 * y0 + z0 * z0), 1e-12)
+        ax, ay, az = x0 / n, y0 / n, z0 / n
+        d = ax * x1 + ay * y1 + az * z1
+        bx, by, bz = x1 - d * ax, y1 - d * ay, z1 - d * az
+        n = max(sqrt(bx * bx + by * by + bz * bz), 1e-12)
+        bx, by, bz = bx / n, by / n, bz / n
+        out[k] = ((ax, bx, ay * bz - az * by), (ay, by, az * bx - ax * bz), (az, bz, ax * by - ay * bx))
+    return out
 
 
 def lerp_rotation(a, b, t):

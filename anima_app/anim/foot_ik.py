@@ -86,6 +86,34 @@ def _clip(x, lo, hi):
     return np.minimum(np.maximum(x, lo), hi)
 
 
+def _dot3(a, b):
+    """np.add.reduce(a * b, axis=-1) for (..., 3) arrays, written out: the same sum in the same
+    order ((x + y) + z, what the reduction does), without a reduction's ~1.5 us of overhead
+    on the foot IK's small arrays."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _sq2(d):
+    """np.add.reduce(d * d, axis=1) for (K, 2) arrays, written out (the same sum)."""
+    x, z = d[:, 0], d[:, 1]
+    return x * x + z * z
+
+
+def _pair_min(x):
+    """np.minimum.reduce(x.reshape(-1, 2), axis=1): each character's lower of its two feet."""
+    return np.minimum(x[0::2], x[1::2])
+
+
+def _pair_max(x):
+    """np.maximum.reduce(x.reshape(-1, 2), axis=1)."""
+    return np.maximum(x[0::2], x[1::2])
+
+
+def _all(b) -> bool:
+    """b.all() for a bool array (count_nonzero: 0.3 against 0.9 us)."""
+    return np.count_nonzero(b) == b.size
+
+
 def _stack(xs, axis=-1):
     """np.stack(xs, axis=-1) for arrays of one shape (the first's; the others may broadcast
     to it), without np.stack's checks."""
@@ -494,7 +522,7 @@ class FootIK:
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
         wgt = None if weight is None else _clip(np.asarray(weight, dtype=np.float64).reshape(N), 0.0, 1.0)
         if wgt is not None:
-            if not (wgt > 0.0).any():
+            if not np.count_nonzero(wgt > 0.0):
                 self.fresh[:] = True
                 return
             if (wgt >= 1.0).all():  # all at full weight: exactly as without a weight (x 1.0)
@@ -510,7 +538,7 @@ class FootIK:
             goals, rots, rw, hips, poles = self._full(fr, c, dy, p, dt)
         self.casts = self.caster.casts - cast0
         if wgt is not None:
-            rw = rw * np.repeat(wgt, 2)
+            rw = rw * wgt.repeat(2)
             hips = hips * wgt
         self.goal_ws[:] = goals.reshape(N, 2, 3)
         self.goal_rot_ws[:] = rots.reshape(N, 2, 3, 3)
@@ -526,7 +554,7 @@ class FootIK:
         R, Rf_w, t_f = fr.R, fr.Rf, fr.t_f
         # 1. the body moves with the hips: one model-space translation of the hips' subtree
         shift = R[:, 1, :] * hips[:, None]  # world up in model space, times the offset
-        shift_f = np.repeat(shift, 2, axis=0)
+        shift_f = shift.repeat(2, axis=0)
         P = fr.P + shift_f[:, None, :]  # leg joint positions after the shift (F, 4, 3)
         Rm = fr.Rm  # leg joint model rotations (F, 4, 3, 3)
         # 2. the leg: analytic two-bone solution for a hinge knee, in model space
@@ -554,9 +582,9 @@ class FootIK:
         self.reached[:] = reached.reshape(N, 2)
         # 4. write: characters with weight 0 keep FK exactly
         zero = None if wgt is None else wgt <= 0.0
-        if zero is not None and not zero.any():  # no character at weight 0: nothing kept
+        if zero is not None and not np.count_nonzero(zero):  # no character at weight 0: nothing kept
             zero = None
-        keep = None if zero is None else np.repeat(zero, 2)
+        keep = None if zero is None else zero.repeat(2)
         G = fr.G.copy()
         G[:, 0, :3, :3], G[:, 1, :3, :3], G[:, 2, :3, :3], G[:, 3, :3, :3] = R_up, R_lo, R_ft, R_to
         G[:, 0, :3, 3], G[:, 1, :3, 3], G[:, 2, :3, 3], G[:, 3, :3, 3] = hip, knee_n, ank_n, toe_n
@@ -584,10 +612,11 @@ class FootIK:
         model_ms[:, self.leg8] = G.reshape(N, 8, 4, 4)
         # local rotations: parent^T @ child, as quaternions
         Rh = model_ms[:, self.upper_parents, :3, :3].reshape(-1, 3, 3)
-        parents = np.empty((self.F, 3, 3, 3))
-        parents[:, 0], parents[:, 1], parents[:, 2] = Rh, G[:, 0, :3, :3], G[:, 1, :3, :3]
+        parents_t = np.empty((self.F, 3, 3, 3))  # made transposed: a product with a transposed view is slower
+        parents_t[:, 0], parents_t[:, 1], parents_t[:, 2] = (Rh.transpose(0, 2, 1), G[:, 0, :3, :3].transpose(0, 2, 1),
+                                                             G[:, 1, :3, :3].transpose(0, 2, 1))
         children = G[:, :3, :3, :3]
-        q = fm.matrix_to_quat(parents.transpose(0, 1, 3, 2) @ children)  # (F, 3, 4)
+        q = fm.matrix_to_quat(parents_t @ children)  # (F, 3, 4)
         q = q.reshape(N, 2, 3, 4).transpose(0, 2, 1, 3).reshape(N, 6, 4)  # upper L R, lower L R, foot L R
         cols = self.local_cols
         if keep is not None:
@@ -603,7 +632,7 @@ class FootIK:
         """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
         hip = P[:, 0]
         d = goal - hip
-        L = np.sqrt(np.add.reduce(d * d, axis=-1))
+        L = np.sqrt(_dot3(d, d))
         u = d / np.maximum(L, 1e-12)[:, None]
         l0, l1 = self.f_l0, self.f_l1
         chain = l0 + l1
@@ -615,11 +644,11 @@ class FootIK:
         Le = _clip(Ls, np.abs(l0 - l1), chain)
         reached = ~soft & (L <= chain * (1.0 + 1e-9)) & (L >= np.abs(l0 - l1) * (1.0 - 1e-9))
         axis_o = _mv(Rm[:, 1], self.f_mid_axis)  # the knee's bend axis now
-        v = poles - np.add.reduce(poles * u, axis=-1)[:, None] * u  # the hint, across the hip-goal line
-        vn = np.sqrt(np.add.reduce(v * v, axis=-1))
+        v = poles - _dot3(poles, u)[:, None] * u  # the hint, across the hip-goal line
+        vn = np.sqrt(_dot3(v, v))
         bad = vn <= 1e-9
         v = v / np.maximum(vn, 1e-12)[:, None]
-        if bad.any():  # a hint along the hip-goal line: bend about the knee's own axis
+        if np.count_nonzero(bad):  # a hint along the hip-goal line: bend about the knee's own axis
             v = np.where(bad[:, None], fm.normalize(fm.cross(axis_o, u), FWD), v)
         s = 0.5 * (l0 + l1 + Le)
         a_hip = 2.0 * np.arctan2(np.sqrt(np.maximum((s - l0) * (s - Le), 0.0)),
@@ -635,7 +664,7 @@ class FootIK:
         axis_n[0] = fm.cross(u, v)  # the chain's plane normal: the new knee axis (both bones')
         axis_n[1] = axis_n[0]
         bone_o = (P[:, 1:3] - P[:, 0:2]).transpose(1, 0, 2) / self.f_l01  # (knee - hip) / l0, (ank - knee) / l1
-        ax_o = fm.normalize(axis_o - np.add.reduce(axis_o * bone_o, axis=-1)[..., None] * bone_o)
+        ax_o = fm.normalize(axis_o - _dot3(axis_o, bone_o)[..., None] * bone_o)
         d = fm.basis(bone_n, axis_n) @ fm.basis_rows(bone_o, ax_o)  # new @ old^T
         R = d @ Rm[:, 0:2].transpose(1, 0, 2, 3)
         return R[0], R[1], knee_n, ank_n, reached
@@ -644,7 +673,7 @@ class FootIK:
     @staticmethod
     def _weighted_rotation(r_fk, r_goal, w):
         """r_fk toward r_goal by w (F,): exact at 0 and 1, the matrix nlerp between."""
-        if (w >= 1.0).all():
+        if _all(w >= 1.0):
             return r_goal
         mixed = fm.lerp_rotation(r_fk, r_goal, w)
         return np.where((w >= 1.0)[:, None, None], r_goal, np.where((w <= 0.0)[:, None, None], r_fk, mixed))
@@ -660,7 +689,9 @@ class FootIK:
         o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
                                       (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
-        idx = None if need.all() else np.flatnonzero(need).tolist()
+        idx = need.nonzero()[0]
+        if len(idx) == len(need):
+            idx = None
         a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
         return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
@@ -698,8 +729,8 @@ class FootIK:
     def _thesis(self, fr, c, p, dt):
         F = self.F
         a, toe = fr.a, fr.toe
-        fresh = np.repeat(self.fresh, 2)
-        s_foot = _rate(np.repeat(p.foot_speed, 2), dt)
+        fresh = self.fresh.repeat(2)
+        s_foot = _rate(p.foot_speed.repeat(2), dt)
         qc = fr.q_char_f  # the character's rotation, as the boxes' (F, 4)
         need = np.ones(F, dtype=bool)
         # 1. box casts down from the ankle and from the toes
@@ -763,13 +794,14 @@ class FootIK:
     def _full(self, fr, c, step_dy, p, dt):
         F = self.F
         fresh_n = self.fresh
-        fresh = np.repeat(fresh_n, 2)
+        any_fresh = bool(fresh_n.any())  # (after the first frame, mostly none: the np.where on it skipped)
+        fresh = fresh_n.repeat(2) if any_fresh else None
         a, toe = fr.a, fr.toe
         # 1. locks: a planted foot (curve <= lockThreshold) keeps where it stands; it lets go
         #    when its curve rises past unlockThreshold or the animation has carried it too far
-        lock_ok = p.f_stance_locking & ~fresh
-        dxz = a[:, [0, 2]] - self.lock_xz
-        far = np.add.reduce(dxz * dxz, axis=1) > p.f_lock_dist ** 2
+        lock_ok = p.f_stance_locking & ~fresh if any_fresh else p.f_stance_locking
+        dxz = a[:, 0:3:2] - self.lock_xz  # (x and z: a view, not a fancy-indexed copy)
+        far = _sq2(dxz) > p.f_lock_dist ** 2
         stay = self.locked & lock_ok & (c < p.f_unlock) & ~far
         # the foot's heading now (a locked foot that turns more than ~8 degrees looks again)
         hd = toe - a
@@ -777,7 +809,7 @@ class FootIK:
         okh = hxz > 1e-4
         m = np.maximum(hxz, 1e-12)
         hx, hz = hd[:, 0] / m, hd[:, 2] / m
-        if not okh.all():  # a foot pointing straight down: the character's forward
+        if not _all(okh):  # a foot pointing straight down: the character's forward
             hx = np.where(okh, hx, fr.fwd_f[:, 0])
             hz = np.where(okh, hz, fr.fwd_f[:, 2])
         # turn steps (anim/foot_step.py): a held foot keeps its heading as well; one the
@@ -785,21 +817,21 @@ class FootIK:
         rf = fr.Rf_anim  # the animated foot's rotation, turned to a held heading below
         go = None
         yaw_held = stay & p.f_steps if p.any_steps else None
-        if yaw_held is not None and yaw_held.any():
+        if yaw_held is not None and np.count_nonzero(yaw_held):
             cs, sn = heading_turn(hx, hz, self.hold_h, yaw_held)  # the turn to the held heading
             dist = np.hypot(a[:, 0] - self.hold_xz[:, 0], a[:, 2] - self.hold_xz[:, 1])
             urge = step_urge(dist, np.arctan2(sn, cs), p.f_step_dist, p.f_step_angle)
             want = yaw_held & (c <= p.f_lock) & (urge > 1.0)
-            if want.any():
+            if np.count_nonzero(want):
                 go = step_starts(yaw_held, np.where(want, urge, 0.0))
-                if go.any():
+                if np.count_nonzero(go):
                     stay = stay & ~go
                     cs, sn = np.where(go, 1.0, cs), np.where(go, 0.0, sn)
             # the held heading (no turn for the other feet), and the toes turned with it; no
             # more than HOLD_YAW_MAX stepAngle from the animated heading: a foot that cannot
             # step (the other being in the air) turns on its middle beyond that
             over = cs < p.f_hold_cos
-            if over.any():
+            if np.count_nonzero(over):
                 cs, sn = np.where(over, p.f_hold_cos, cs), np.where(over, np.copysign(p.f_hold_sin, sn), sn)
             R_psi = yaw_rotations(cs, sn)
             hx, hz = hx * cs + hz * sn, hz * cs - hx * sn
@@ -807,19 +839,21 @@ class FootIK:
             hd = _mv(R_psi, hd)
             rf = R_psi @ rf
         let_go = self.locked & ~stay
-        if let_go.any():  # a turn step takes stepTime, any other letting-go unlockBlendTime
+        if np.count_nonzero(let_go):  # a turn step takes stepTime, any other letting-go unlockBlendTime
             self.turn_step = np.where(let_go, False if go is None else go, self.turn_step)
             self.blend_t = np.where(let_go, np.where(self.turn_step, p.f_step_time, p.f_blend_time), self.blend_t)
-        self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+            self.unlock_t = np.where(let_go, 0.0, self.unlock_t + dt)
+        else:
+            self.unlock_t = self.unlock_t + dt
         # (a foot that let go locks again once it is back on its live goal: locking during the
         #  blend would hold it where it let go, and it would let go again at once)
         new_lock = lock_ok & ~self.locked & (c <= p.f_lock) & (self.unlock_t >= self.blend_t)
         turned = hx * self.lock_h[:, 0] + hz * self.lock_h[:, 1] < 0.99
         # ... or whose toes have moved about its ankle (a heel coming up carries the sole
         #     forward: its front may come over the next step's riser)
-        rel = hd[:, [0, 2]]
+        rel = hd[:, 0:3:2]
         d_rel = rel - self.lock_rel
-        moved = np.add.reduce(d_rel * d_rel, axis=1) > TOE_MOVE ** 2
+        moved = _sq2(d_rel) > TOE_MOVE ** 2
         reuse = stay & p.f_reuse & ~turned & ~moved
         need = ~reuse
         # 2. box casts from the ankle and the toes, raised by half the step reach, the boxes
@@ -835,11 +869,10 @@ class FootIK:
         q_yaw = q2[:F]
         lift = p.f_raise
         o2 = np.concatenate((a, toe))
-        if stay.any():  # a held foot looks where it is held, not where the animation has it
-            o2[:F, 0] = np.where(stay, self.lock_xz[:, 0], o2[:F, 0])
-            o2[:F, 2] = np.where(stay, self.lock_xz[:, 1], o2[:F, 2])
-            o2[F:, 0] = np.where(stay, self.lock_xz[:, 0] + rel[:, 0], o2[F:, 0])
-            o2[F:, 2] = np.where(stay, self.lock_xz[:, 1] + rel[:, 1], o2[F:, 2])
+        if np.count_nonzero(stay):  # a held foot looks where it is held, not where the animation has it
+            held_xz = o2.reshape(2, F, 3)[:, :, 0:3:2]  # (the ankles' x, z and the toes')
+            np.copyto(held_xz[0], self.lock_xz, where=stay[:, None])
+            np.copyto(held_xz[1], self.lock_xz + rel, where=stay[:, None])
         o2[:, 1] += p.f2_raise
         oa, ot = o2[:F], o2[F:]
         t2, w2, n2, c2 = self._box_casts(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
@@ -858,7 +891,7 @@ class FootIK:
             n2z = np.where(h2[:, None], n2, 0.0)
             nsum = n2z[:F] + n2z[F:]
             side_n = -nsum[:, 0] * hz + nsum[:, 2] * hx  # normal . (h x up)
-            up_n = nsum[:, 1] > 0.5 * np.sqrt(np.add.reduce(nsum * nsum, axis=-1))
+            up_n = nsum[:, 1] > 0.5 * np.sqrt(_dot3(nsum, nsum))
             roll = np.where(up_n if p.all_roll else p.f_roll & up_n, np.arctan2(side_n, np.maximum(nsum[:, 1], 1e-9)),
                             0.0)
             roll = _clip(roll, -p.f_max_rot, p.f_max_rot)
@@ -868,7 +901,7 @@ class FootIK:
         s_near = 1.0 - (1.0 - s) * _clip(c * 4.0, 0.0, 1.0)
         s = s_near if p.all_adaptive else np.where(p.f_adaptive, s_near, s)
         ang = _stack((pitch, roll), axis=-1)
-        prev_ang = np.where(fresh[:, None], ang, self.ang_s)
+        prev_ang = np.where(fresh[:, None], ang, self.ang_s) if any_fresh else self.ang_s
         ang_s = np.where(reuse[:, None], self.ang_s, prev_ang + (ang - prev_ang) * s[:, None])
         # 4. cast again from mid-foot with the box turned to the ground. Where both hits lie on
         #    one plane of one collider (same normal, the toes' height on the ankle's plane) the
@@ -878,14 +911,24 @@ class FootIK:
         ny = np.where(hA, nA[:, 1], 1.0)
         o2r = o2.reshape(2, F, 3)  # the ankle's contact plane under the ankle box (0) and the toes box (1)
         plane2 = wA[:, 1] - (nA[:, 0] * (o2r[:, :, 0] - wA[:, 0]) + nA[:, 2] * (o2r[:, :, 2] - wA[:, 2])) / ny
+        dn = np.abs(nA - nT)
+        on_plane = np.abs(plane2 - g2.reshape(2, F)) < 1e-3
         planar = (both & (cA == cT) & (cA >= 0) & (nA[:, 1] > 0.5)
-                  & (np.maximum.reduce(np.abs(nA - nT), axis=1) < 1e-4)
-                  & np.logical_and.reduce(np.abs(plane2 - g2.reshape(2, F)) < 1e-3, axis=0))
-        box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
-        tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, need & ~planar, p.any_raised)
+                  & (np.maximum(np.maximum(dn[:, 0], dn[:, 1]), dn[:, 2]) < 1e-4)
+                  & on_plane[0] & on_plane[1])
+        mid = need & ~planar
+        im = mid.nonzero()[0]
+        if 2 * len(im) < F:  # the box turned to the ground only where it is cast (row by row the same)
+            box_q = np.zeros((F, 4))
+            if len(im):
+                box_q[im] = _tilt_quat(h[im], ang_s[im, 0], ang_s[im, 1], yaw[im])
+        else:
+            box_q = _tilt_quat(h, ang_s[:, 0], ang_s[:, 1], yaw)
+        tM, wM, nM, _ = self._box_casts(om, box_q, p.f_ankle_shape, p, mid, p.any_raised)
         # the turned box's bottom face is the sole's plane: the sole's middle rests where the
         #    centre of that face is at impact (against an edge as well as on a surface)
-        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(np.multiply.reduce(np.cos(ang_s), axis=1))
+        cos_s = np.cos(ang_s)
+        gM = np.where(tM < math.inf, om[:, 1] - tM - np.abs(cos_s[:, 0] * cos_s[:, 1])
                       * p.f_ankle_half[:, 1], np.nan)
         gM = np.where(planar & need, 0.5 * (gA + gT), gM)  # a plane's height at the middle
         # a locked foot's ground is what it found when it locked (static world: exact)
@@ -928,12 +971,12 @@ class FootIK:
         w_at = wy[:, None] * p.f_half_x  # the sides: the ankle box's and the toes box's half width
         e = np.fmax(g3[:, 0:2] - sy, g3[:, 3:5] - back_tip) + w_at
         support = np.fmax(np.fmax(e[:, 0], e[:, 1]), g3[:, 2] - 0.5 * (sy[:, 0] + sy[:, 1]) + w_at[:, 0])
-        flat = fr.root_f - np.minimum.reduce(sole0_y[:, 0], axis=1)
+        flat = fr.root_f - np.minimum(sole0_y[:, 0, 0], sole0_y[:, 0, 1])
         found = np.isfinite(support)
         target = np.where(found, support - flat, 0.0)  # the ground offset
         # 7. smoothing: footIKSpeed in the swing; near the ground (adaptive) the foot follows
         #    the ground exactly, so that it lands where the ground is
-        prev_y = np.where(fresh, target, self.y_s)
+        prev_y = np.where(fresh, target, self.y_s) if any_fresh else self.y_s
         y = prev_y + (target - prev_y) * s
         live = a + UP * y[:, None]
         # (never below the ground: an animated foot that sinks into its own floor, as the
@@ -947,19 +990,19 @@ class FootIK:
         # (the animation's pitch and turn of a held foot roll it about its contact, not about
         #  the ankle, which slid the sole ~1 cm a stance: see _roll_held)
         tip_ws = hold = None
-        if stay.any():
-            if (stay & (self.hold_room < math.inf)).any():  # something ahead of a held foot's toes
+        if np.count_nonzero(stay):
+            if np.count_nonzero(stay & (self.hold_room < math.inf)):  # something ahead of a held foot's toes
                 tip_ws = self._toe_end(fr, r_goal, p)
             hold = self._roll_held(stay, r_goal, sole0_y, tip_ws)
-            held = np.empty((F, 3))
-            held[:, 0], held[:, 2] = hold[:, 0], hold[:, 1]
-            held[:, 1] = np.where(found, support + lifted * fade, live[:, 1])
-            goals = np.where(stay[:, None], held, live)
+            goals = live.copy()  # a held foot: its rolled ankle, on its ground (where found)
+            np.copyto(goals[:, 0:3:2], hold, where=stay[:, None])
+            np.copyto(goals[:, 1], support + lifted * fade, where=stay & found)
         else:
             goals = live.copy()
         rots = r_goal
         unlocking = ~stay & (self.unlock_t < self.blend_t) & p.f_stance_locking
-        if unlocking.any():
+        n_unl = np.count_nonzero(unlocking)
+        if n_unl:
             tb = _clip(self.unlock_t / self.blend_t, 0.0, 1.0)
             b = tb * tb * (3.0 - 2.0 * tb)
             moved = self.lock_pos + (live - self.lock_pos) * b[:, None]
@@ -972,19 +1015,27 @@ class FootIK:
             moved[:, 1] += up
             goals = np.where(unlocking[:, None], moved, goals)
             self.stepping[:] = (unlocking & ((up > 0.0) | self.turn_step)).reshape(-1, 2)
-            rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
+            if n_unl * 2 <= F:  # (row by row the same arithmetic: only the rows that unlock)
+                ix = unlocking.nonzero()[0]
+                rots = r_goal.copy()
+                lerp = fm.lerp_rotation_few if n_unl <= _FEW_FEET else fm.lerp_rotation
+                rots[ix] = lerp(self.lock_rot[ix], r_goal[ix], b[ix])
+            else:
+                rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
             self.stepping[:] = False
-        self.lock_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.lock_xz)
+        any_new = new_lock.any()
+        if any_new:
+            self.lock_xz = np.where(new_lock[:, None], goals[:, 0:3:2], self.lock_xz)
         if hold is not None:
             self.hold_xz = hold  # (only a held foot's is read)
-        if new_lock.any():  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
-            self.hold_xz = np.where(new_lock[:, None], goals[:, [0, 2]], self.hold_xz)
+        if any_new:  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+            self.hold_xz = np.where(new_lock[:, None], goals[:, 0:3:2], self.hold_xz)
             self.hold_h = np.where(new_lock[:, None], _stack((hx, hz), axis=-1), self.hold_h)
             if tip_ws is None:
                 tip_ws = self._toe_end(fr, r_goal, p)
             self.hold_tip = np.where(new_lock, np.hypot(tip_ws[:, 0], tip_ws[:, 2]), self.hold_tip)
-            ix = np.flatnonzero(new_lock)
+            ix = new_lock.nonzero()[0]
             org = goals[ix] + tip_ws[ix]
             org[:, 1] += TIP_PROBE_UP
             dirs = np.zeros((len(ix), 3))
@@ -995,14 +1046,16 @@ class FootIK:
             self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
         self.hold_rot = r_goal  # (only a held foot's is read, and one that locks now has r_goal)
         fresh_g = new_lock | (stay & ~reuse)  # locked feet that looked again keep what they saw
-        self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
-        self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
-        self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
+        if np.count_nonzero(fresh_g):
+            self.lock_g = np.where(fresh_g[:, None], g3, self.lock_g)
+            self.lock_h = np.where(fresh_g[:, None], _stack((hx, hz), axis=-1), self.lock_h)
+            self.lock_rel = np.where(fresh_g[:, None], rel, self.lock_rel)
         held_now = stay | new_lock
         self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)  # where a letting-go starts
         self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
         self.locked = held_now
-        self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
+        if any_new:
+            self.unlock_t = np.where(new_lock, np.inf, self.unlock_t)
         offs = goals[:, 1] - a[:, 1]  # each foot's applied offset
         self.y_s[:] = np.where(stay, offs, y)
         self.ang_s[:] = ang_s
@@ -1021,14 +1074,14 @@ class FootIK:
         #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
         self._toe_keep = None
         pivot = held_now & p.f_overext
-        if pivot.any():
-            turned = self._heel_off(fr, goals, rots, np.repeat(hh, 2), reach, h, pivot, p, dt)
+        if np.count_nonzero(pivot):
+            turned = self._heel_off(fr, goals, rots, hh.repeat(2), reach, h, pivot, p, dt)
             if turned is not None:  # (none out of reach: goals, rots and the hips as they are)
                 goals, rots = turned
                 hh = self.hips_y.copy()
                 self.lock_pos = np.where(held_now[:, None], goals, self.lock_pos)
                 self.lock_rot = np.where(held_now[:, None, None], rots, self.lock_rot)
-        if p.f_hints.all():  # (the other branch only where some character has no hints)
+        if _all(p.f_hints):  # (the other branch only where some character has no hints)
             poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
         else:
             poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
@@ -1066,7 +1119,7 @@ class FootIK:
         u = _clip(-100.0 * (sole0_y[:, 0, 1] - sole0_y[:, 0, 0]), 0.0, 1.0)  # 1: the heel is 1 cm up
         piv = self.f_sole_mid + self.f_sole_half * u[:, None]  # foot local (F, 3)
         move = _mv(r_goal - self.hold_rot, piv)
-        out = self.hold_xz - move[:, [0, 2]]
+        out = self.hold_xz - move[:, 0:3:2]
         if tip is None:
             return out
         # ... and its toes' end does not come forward into what was ahead of it when it touched
@@ -1082,8 +1135,8 @@ class FootIK:
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
         """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
         the hips offset of each character (N,); updates the follower's state."""
-        base = np.minimum.reduce(offs.reshape(-1, 2), axis=1) + p.hips_offset
-        base_f = np.repeat(base, 2)
+        base = _pair_min(offs) + p.hips_offset
+        base_f = base.repeat(2)
         hip = fr.hip.copy()
         hip[:, 1] += base_f
         grounded = np.minimum(goals[:, 1], flat + offs)
@@ -1094,29 +1147,32 @@ class FootIK:
         drop = np.maximum(np.where(inside, hip[:, 1] - goals[:, 1] - room, hip[:, 1] - goals[:, 1]),
                           np.where(inside, hip[:, 1] - grounded - room, hip[:, 1] - grounded))
         # (room: how far the hips could still rise before a foot is out of reach)
-        room_up = -np.maximum.reduce(np.where(p.f_overext, drop, -np.inf).reshape(-1, 2), axis=1)
+        room_up = -_pair_max(np.where(p.f_overext, drop, -np.inf))
         drop = np.where(p.f_overext, np.maximum(drop, 0.0), 0.0)
-        drop = np.maximum.reduce(drop.reshape(-1, 2), axis=1)
+        drop = _pair_max(drop)
         # the ground ahead on the character's path (hipsLookAhead seconds at its speed): the
         # next foot lands about there, so the hips start down before a step down, not after
         root_xz = fr.root_xz
-        vel = np.where(fresh_n[:, None], 0.0, (root_xz - self.prev_root_xz) / dt)
+        any_fresh = fresh_n.any()
+        vel = (root_xz - self.prev_root_xz) / dt
+        if any_fresh:
+            vel = np.where(fresh_n[:, None], 0.0, vel)
         self.prev_root_xz[:] = root_xz
         ahead = root_xz + vel * p.hipsLookAhead[:, None]
-        moving = p.f_overext[::2] & (np.add.reduce((ahead - root_xz) ** 2, axis=1) > 1e-6)
-        if moving.any():
+        moving = p.f_overext[::2] & (_sq2(ahead - root_xz) > 1e-6)
+        if np.count_nonzero(moving):
             m = np.nonzero(moving)[0]
             org = _stack((ahead[m, 0], fr.root[m] + 0.5 * p.max_step[m], ahead[m, 1]), axis=-1)
             t0 = time.perf_counter()
             ta = self.caster.down_tois(org, (1.5 * p.max_step[m]).tolist(), [p.f_filter[2 * i] for i in m.tolist()])
             self.cast_seconds += time.perf_counter() - t0
-            ga = org[:, 1] - ta + (flat - fr.root_f).reshape(-1, 2)[m].max(axis=1)  # an ankle standing there
+            ga = org[:, 1] - ta + _pair_max(flat - fr.root_f)[m]  # an ankle standing there
             hm = hip.reshape(-1, 2, 3)[m]
             hz2 = (hm[..., 0] - org[:, None, 0]) ** 2 + (hm[..., 2] - org[:, None, 2]) ** 2
             rm = reach.reshape(-1, 2)[m]
             need_d = hm[..., 1] - ga[:, None] - np.sqrt(np.maximum(rm * rm - hz2, 0.0))
             need_d = np.where(np.isfinite(ta)[:, None] & (hz2 < rm * rm), need_d, 0.0)
-            drop[m] = np.maximum(drop[m], np.maximum.reduce(need_d, axis=1))
+            drop[m] = np.maximum(drop[m], np.maximum(need_d[:, 0], need_d[:, 1]))
             self._ahead = (org, ta)
         else:
             self._ahead = None
@@ -1125,12 +1181,14 @@ class FootIK:
         # hips move beyond FK_HIPS_FREE in the frame (a blend that jumps when the speed drops), into
         # the offset, which then eases back
         fk_h = fr.hips_ws_y - fr.root
-        d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h)
+        d_fk = np.where(fresh_n, 0.0, fk_h - self.prev_fk_h) if any_fresh else fk_h - self.prev_fk_h
         self.prev_fk_h[:] = fk_h
         excess = np.sign(d_fk) * np.maximum(np.abs(d_fk) - FK_HIPS_FREE, 0.0)
-        prev_h = np.where(fresh_n, h_target, self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0))
+        prev_h = self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0)
+        if any_fresh:
+            prev_h = np.where(fresh_n, h_target, prev_h)
         want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
-        hv = np.where(fresh_n, want, self.hips_v)
+        hv = np.where(fresh_n, want, self.hips_v) if any_fresh else self.hips_v
         acc = p.hipsMaxAccel * dt
         hv = hv + _clip(want - hv, -acc, acc)
         # rising, no faster than stops at hipsMaxAccel where the legs' reach ends (an eased
@@ -1182,10 +1240,10 @@ class FootIK:
         Returns the new (goals, rots), None where no foot is out of reach."""
         hip = fr.hip + UP * hips_f[:, None]
         dg = goals - hip
-        out = pivot & (np.add.reduce(dg * dg, axis=1) > reach * reach)
-        if not out.any():
+        out = pivot & (_dot3(dg, dg) > reach * reach)
+        if not np.count_nonzero(out):
             return None
-        ix = np.flatnonzero(out)  # (the few feet out of reach: the rest on them alone)
+        ix = out.nonzero()[0]  # (the few feet out of reach: the rest on them alone)
         g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
         if len(ix) <= _FEW_HEEL_OFF:  # one or two feet, most frames: Python floats
             new_goal, R, stuck = _heel_off_few(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
@@ -1196,15 +1254,15 @@ class FootIK:
         goals[ix] = new_goal
         rots = rots.copy()
         rots[ix] = R @ rt
-        if stuck.any():  # the hips come no higher than the turned foot can be reached from
+        if np.count_nonzero(stuck):  # the hips come no higher than the turned foot can be reached from
             gs = goals[ix]
             dx, dz = gs[:, 0] - hp[:, 0], gs[:, 2] - hp[:, 2]
             room = np.sqrt(np.maximum(rc * rc - dx * dx - dz * dz, 0.0))
             top = np.full(self.F, np.inf)
             top[ix] = np.where(stuck, gs[:, 1] + room - hp[:, 1] + hips_f[ix], np.inf)
-            top = np.minimum.reduce(top.reshape(-1, 2), axis=1)
+            top = _pair_min(top)
             lower = top < self.hips_y
-            if lower.any():  # (the follower's speed becomes the move it made: no second jolt)
+            if np.count_nonzero(lower):  # (the follower's speed becomes the move it made: no second jolt)
                 was = self.hips_y - self.hips_v * dt
                 self.hips_v = np.where(lower, (top - was) / dt, self.hips_v)
                 self.hips_y = np.where(lower, top, self.hips_y)
@@ -1337,7 +1395,7 @@ class _Frame:
         self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.root = W[:, 1, 3]
         self.root_f = np.repeat(self.root, 2)
-        self.root_xz = W[:, [0, 2], 3]
+        self.root_xz = W[:, 0:3:2, 3]
 
     @functools.cached_property
     def yaw_f(self):
