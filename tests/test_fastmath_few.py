@@ -67,3 +67,16 @@ def test_tilt_quat_on_a_few_rows_is_the_batched_rows():
     for k in (1, 3, fik._FEW_FEET, fik._FEW_FEET + 1, 31):
         ix = np.sort(rng.choice(F, k, replace=False))
         assert np.array_equal(fik._tilt_quat(h[ix], ang[ix, 0], ang[ix, 1], yaw[ix]), full[ix])
+
+
+def test_product_with_a_transposed_copy_is_the_product_with_the_view():
+    """The foot IK multiplies by transposed copies (faster than by a transposed view): the same bits."""
+    rng = np.random.default_rng(11)
+    for F in (2, 18, 64, 200):
+        r = rng.normal(size=(F, 3, 3))
+        G = rng.normal(size=(F, 4, 4, 4))  # strided rotations, as the leg joints' model matrices
+        P = rng.normal(size=(F, 4, 3))
+        for a in (G[:, 2, :3, :3], r[::-1]):
+            at = a.transpose(0, 2, 1)
+            assert np.array_equal(r @ at.copy(), r @ at)
+            assert np.array_equal(P @ at.copy(), P @ at)

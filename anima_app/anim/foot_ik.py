@@ -570,7 +570,7 @@ class FootIK:
         #    animated (FK) foot, so that a bent knee does not tip the foot
         goal_rot = Rf_w.transpose(0, 2, 1) @ rots
         R_ft = self._weighted_rotation(Rm[:, 2], goal_rot, rw)
-        to_toe = R_ft @ Rm[:, 2].transpose(0, 2, 1)  # the foot's delta carries the toes
+        to_toe = R_ft @ Rm[:, 2].transpose(0, 2, 1).copy()  # the delta carries the toes (a copy: faster)
         R_to = to_toe @ Rm[:, 3]
         keep_toes = getattr(self, "_toe_keep", None) if self.method == "full" else None
         if keep_toes is not None:  # heel-off: the toes keep their turn from before the foot's pivot
@@ -1105,7 +1105,7 @@ class FootIK:
         """The toes' end (F, 3) from the ankle: the toes box's front on the sole, carried by
         the animated toes, turned with the foot's goal ``r_goal``."""
         tip_a = (fr.toe - fr.a) + _mv(fr.R_f @ fr.Rm[:, 3], self.f_ball_t + self.f_fwd_t * p.f_toes_half[:, 2, None])
-        return _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1), tip_a)
+        return _mv(r_goal @ fr.Rf_anim.transpose(0, 2, 1).copy(), tip_a)  # (a copy: faster)
 
     def _roll_held(self, stay, r_goal, sole0_y, tip):
         """The ankle (xz, (F, 2)) of each held foot (``stay``; the other rows are not used)
@@ -1298,7 +1298,7 @@ def _heel_off_numpy(g, rt, rf, toe_a, h, hp, rc):
     g (K, 3), goal rotations rt and animated foot rotations rf (K, 3, 3), the animated toes
     from the ankle toe_a, headings h, hips hp (K, 3), reaches rc (K,). Returns the new goals
     (K, 3), the turns (K, 3, 3) and where even the largest turn does not reach (K,)."""
-    delta = rt @ rf.transpose(0, 2, 1)  # the foot's goal turn from the animated foot
+    delta = rt @ rf.transpose(0, 2, 1).copy()  # the goal turn (a copy: faster)
     pt = g + _mv(delta, toe_a)  # the toes joint at the goal: the pivot
     side = np.zeros((len(g), 3))
     side[:, 0], side[:, 2] = -h[:, 2], h[:, 0]  # h x up
@@ -1390,7 +1390,7 @@ class _Frame:
         self.R = W[:, :3, :3]
         self.R_f = self.Rf = np.repeat(self.R, 2, axis=0)  # world <- model rotation per foot
         self.t_f = np.repeat(W[:, :3, 3], 2, axis=0)
-        self.Pw = self.P @ self.R_f.transpose(0, 2, 1) + self.t_f[:, None, :]
+        self.Pw = self.P @ self.R_f.transpose(0, 2, 1).copy() + self.t_f[:, None, :]  # (a copy: faster)
         self.hip, self.a, self.toe = self.Pw[:, 0], self.Pw[:, 2], self.Pw[:, 3]
         self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.root = W[:, 1, 3]
