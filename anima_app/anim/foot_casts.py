@@ -62,63 +62,43 @@ class FootCaster:
         collider (the world's element index, -1 for a miss), NaN where missed."""
         K = len(shapes)
         if idx is not None and K > _FEW_ROWS:  # many rows, some asked for
-            return self._box_rows_some(centers, rotations, shapes, options, filters, idx, retry)
-        if isinstance(idx, np.ndarray):
-            idx = idx.tolist()
-        cast = self.qp.cast_shape
-        index_of = self.world._index_of
-        cl = centers.tolist()
-        ql = rotations.tolist()
-        flat = []  # the rows one after the other (np.array of a flat list: half the cost of rows)
-        n = 0
-        j = 0  # the next row to write
-        for i in (range(K) if idx is None else idx):
-            if i > j:
-                flat += _MISS * (i - j)
-            j = i + 1
-            q = ql[i]
-            h = cast((cl[i], q), _DOWN, shapes[i], options[i], filters[i])
-            n += 1
-            if h is None:
-                flat += _MISS
-                continue
-            hit = h[1]
-            t = hit.time_of_impact
-            if t <= 0.0 and retry is not None:
-                lift = retry[1][i]
-                x, y, z = cl[i]
-                h = cast(((x, y - lift, z), q), _DOWN, shapes[i], retry[0][i], filters[i])
-                n += 1
-                if h is None:
-                    flat += _MISS
-                    continue
-                hit = h[1]
-                t = hit.time_of_impact
-                t = (math.inf if t <= 0.0 else t) + lift
-            flat.append(t)
-            flat += hit.witness1.to_tuple()
-            flat += hit.normal1.to_tuple()
-            flat.append(index_of.get(h[0], -2))
-        if K > j:
-            flat += _MISS * (K - j)
-        self.casts += n
+            # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
+            if isinstance(idx, np.ndarray):  # (an index array: take, no list -> array conversion)
+                ia, rows = idx, idx.tolist()
+            else:
+                ia, rows = np.asarray(idx, dtype=np.intp), idx
+            cl, ql = centers.take(ia, axis=0).tolist(), rotations.take(ia, axis=0).tolist()
+            got = np.array(self._cast_rows(rows, cl, ql, shapes, options, filters, retry, None),
+                           dtype=np.float64).reshape(-1, 8)
+            out = self._misses(K)  # the rows not asked for are misses
+            if len(rows):
+                out[ia] = got
+            return out
+        cl, ql = centers.tolist(), rotations.tolist()
+        if idx is None:
+            rows = range(K)
+        else:
+            rows = idx.tolist() if isinstance(idx, np.ndarray) else idx
+            cl, ql = [cl[i] for i in rows], [ql[i] for i in rows]
+        # (few rows: the misses between the rows cast are written in the same flat list)
+        flat = self._cast_rows(rows, cl, ql, shapes, options, filters, retry, K)
         return np.array(flat, dtype=np.float64).reshape(K, 8)
 
-    def _box_rows_some(self, centers, rotations, shapes, options, filters, idx, retry):
-        """box_rows for many rows of which ``idx`` are cast: only those rows are made lists
-        and converted back, into an array of misses."""
-        K = len(shapes)
+    def _cast_rows(self, rows, cl, ql, shapes, options, filters, retry, K) -> list:
+        """The downward box casts of ``rows`` (centers ``cl`` and rotations ``ql`` as lists, one
+        per row cast), as one flat list of 8 floats a row (np.array of a flat list: half the
+        cost of rows). ``K``: also the misses of the rows not cast, up to K rows in all (rows
+        ascending); None: only the rows cast."""
         cast = self.qp.cast_shape
         index_of = self.world._index_of
-        # (only the rows cast are made Python lists: tolist costs ~20 ns a float)
-        if isinstance(idx, np.ndarray):  # (an index array: take, no list -> array conversion)
-            ia, rows = idx, idx.tolist()
-        else:
-            ia, rows = np.asarray(idx, dtype=np.intp), idx
-        cl, ql = centers.take(ia, axis=0).tolist(), rotations.take(ia, axis=0).tolist()
-        flat = []  # the rows cast, one after the other (np.array of a flat list: half the cost of rows)
+        flat = []
         n = 0
+        j = 0  # the next row to write (K given)
         for i, c, q in zip(rows, cl, ql):
+            if K is not None:
+                if i > j:
+                    flat += _MISS * (i - j)
+                j = i + 1
             h = cast((c, q), _DOWN, shapes[i], options[i], filters[i])
             n += 1
             if h is None:
@@ -141,12 +121,10 @@ class FootCaster:
             flat += hit.witness1.to_tuple()
             flat += hit.normal1.to_tuple()
             flat.append(index_of.get(h[0], -2))
+        if K is not None and K > j:
+            flat += _MISS * (K - j)
         self.casts += n
-        got = np.array(flat, dtype=np.float64).reshape(-1, 8)
-        out = self._misses(K)  # the rows not asked for are misses
-        if len(rows):
-            out[ia] = got
-        return out
+        return flat
 
     def _misses(self, K: int) -> np.ndarray:
         """A fresh (K, 8) array of misses (copied from a cached one)."""
