@@ -48,7 +48,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -73,17 +72,13 @@ def _require_panda3d() -> None:
 
 
 def resolve_character(name: str) -> Path:
-    p = Path(name)
-    if p.is_file():
-        return p.resolve()
-    roots = [Path.cwd().parent / "shared", Path("/work/shared")]
-    if os.environ.get("ANIMA_SHARED"):
-        roots.insert(0, Path(os.environ["ANIMA_SHARED"]))
-    for root in roots:
-        cand = root / "assets" / "external" / p.name
-        if cand.is_file():
-            return cand.resolve()
-    sys.exit(f"character not found: {name}")
+    """The character file, found where ``anima bench crowd`` finds it (bench/crowd.py)."""
+    from ..crowd import resolve_character as find
+
+    p = find(name)
+    if not p.is_file():
+        sys.exit(f"character not found: {name}")
+    return p.resolve()
 
 
 def parse_counts(text: str) -> list[int]:
