@@ -169,6 +169,43 @@ def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitc
     r.release()
 
 
+def test_sky_table_is_drawn_before_the_shadow_maps(gl_ctx, target):
+    """The sky's table is the first thing a frame draws, before the shadow maps. On
+    llvmpipe a draw that samples a texture drawn earlier in the same frame waits until the
+    rasteriser has finished that texture (and everything queued before it): with the table
+    drawn after the shadow maps, the sky draw at the end of the frame waited for the whole
+    lit pass, 8 ms of a 640x360 game frame on a 2-core machine, and the frame lost its
+    overlap with the next step. Drawn first, it is done long before the sky reads it."""
+    r = Renderer(gl_ctx)
+    order = []
+
+    class Recorder:
+        def __init__(self, inner, name):
+            self.inner, self.name = inner, name
+
+        def render(self, *a, **k):
+            order.append(self.name)
+            return self.inner.render(*a, **k)
+
+    lut_vao = r._sky_lut_vao
+    r._sky_lut_vao = Recorder(lut_vao, "sky table")
+    shadows_update = r.shadows.update
+    r.shadows.update = lambda *a, **k: (order.append("shadow maps"), shadows_update(*a, **k))[1]
+    static = r.upload_static([ground(40, (0.5, 0.5, 0.5)), box("b", (-1, 0, -1), (1, 1, 1), (0.9, 0.1, 0.1))])
+    mover = MeshInstance(r.upload_mesh(box("m", (-0.3, 0, -0.3), (0.3, 1.5, 0.3), (0.2, 0.2, 0.9))),
+                         np.eye(4))
+    for x in (2.0, 3.0):   # two frames, the eye higher in the second: the table is redrawn
+        mover.model[0, 3] = x
+        cam = CameraView.look((0.0, 3.0 + x, 8.0), (0, 0, 0), aspect=W / H)
+        img = render(r, target, FrameView(cam, env(), static, dynamic=[mover], ground_height=0.0))
+    assert order == ["sky table", "shadow maps"] * 2
+    assert img.std() > 5   # a frame was drawn
+    r._sky_lut_vao = lut_vao
+    mover.mesh.release()
+    static.release()
+    r.release()
+
+
 def test_fog_pulls_far_ground_toward_the_fog_colour(renderer, target):
     floor = (0.35, 0.45, 0.25)
     static = renderer.upload_static([ground(600, floor)])

@@ -2,6 +2,9 @@
 
 Passes of one frame (``Renderer.draw``):
 
+0. the sky's colour table (``sky_lut.frag``), first: on llvmpipe a draw that samples a
+   texture drawn earlier in the frame waits until the rasteriser has finished it and all
+   queued before it, so the table is drawn before everything it would otherwise wait on;
 1. shadows: fit the two sun cascades, re-render a cascade's static depth only if its key
    changed, draw dynamic casters into a copy (``anima_app.render.shadow``);
 2. lit pass: dynamic objects and characters, then the static scene (one draw of the
@@ -235,6 +238,7 @@ class Renderer:
         dynamic = [*view.dynamic, *view.characters]
         static = view.static
         shadows_on = bool(view.shadows and static is not None and (static.shadow_index_count or dynamic))
+        self._update_sky_lut(view)   # first: the sky draw at the end must not wait for it (pass 0)
         if shadows_on:
             before = sum(self.shadows.static_renders)
             self.shadows.update(view.camera, view.environment.sun_direction, static,
@@ -242,7 +246,6 @@ class Renderer:
             stats.shadow_static_renders = sum(self.shadows.static_renders) - before
         self._shadows_on = shadows_on
         self.frame_lit_defines = self.lit_defines if shadows_on else self.unshadowed_defines
-        self._update_sky_lut(view)
         if not target.use():
             return stats
         ctx.enable(moderngl.DEPTH_TEST)
