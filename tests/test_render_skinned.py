@@ -368,6 +368,71 @@ def test_far_instances_and_the_whole_scene_cascade_use_coarser_levels(gl_ctx, co
     assert (diff > 40).mean() < 0.002, "levels of detail should change only a few edge pixels"
 
 
+def test_shadows_use_the_coarser_of_the_texel_and_the_pixel_where_they_fall(gl_ctx, cowboy):
+    """Shadow pass: an instance's level of detail is picked by the larger of the cascade's
+    texel and the screen pixel at the nearest point of its shadow (its sphere swept along
+    the light), so a far character's shadow is drawn coarser than a fine cascade alone
+    would ask, and a near one stays at the full mesh."""
+    from anima_app.render.camera import CameraView
+
+    joints = _posed(cowboy, "Walk")
+    places = ((0.0, 0.0), (4.0, -40.0))
+    views = [View(world_matrix(20.0, (x, 0.0, z)), joints, cowboy) for x, z in places]
+    cam = CameraView.look([0, 1.6, 3.0], [0, 1.0, -10.0], fov_y_deg=50, aspect=2.0, near=0.1, far=300)
+    sun = np.array([-0.4, -0.8, 0.45]) / np.linalg.norm([-0.4, -0.8, 0.45])
+    r = Renderer(gl_ctx)
+    cr = CharacterRenderer(r)
+    frame = cr.frame(views, camera=cam, pixel_height=160)[0]
+    px = frame.shadow_pixel_ws(sun)
+    c, rad = frame.bounds
+    per_metre = 2.0 * np.tan(np.radians(25.0)) / 160.0
+    sphere = (np.linalg.norm(c - cam.eye, axis=1) - rad) * per_metre
+    assert np.all(px <= sphere + 1e-9)                       # the shadow may lie nearer than the body
+    assert np.all(px >= sphere - 10.0 * rad * per_metre)     # but within the sweep's reach
+    assert frame.shadow_pixel_ws(None) is None
+
+    class Cascade:   # what draw_shadow asks of the shadow maps: a fine texel, this sun
+        sun_direction = sun
+
+        def __init__(self, sun_direction):
+            self.sun_direction = sun_direction
+
+        def cascade_texel_ws(self):
+            return 0.002
+
+        def instances_in_cascade(self, caster):
+            return None
+
+    batch = frame.batches[0]
+    drawn = []
+
+    class Recorder:
+        def __init__(self, ibo):
+            self.ibo = ibo
+
+        def render(self, mode, vertices, instances=1):
+            drawn.append((cr.shadow_program["u_row_base"].value, instances, vertices))
+
+    gpu = batch.gpu
+    real_vao = gpu.vao
+    gpu.vao = lambda prog, ibo=None: Recorder(ibo)
+    try:
+        frame.draw_shadow(Cascade(sun), np.eye(4))
+        with_pixels = dict((row, n) for row, _, n in drawn)
+        drawn.clear()
+        frame.draw_shadow(Cascade(None), np.eye(4))   # no sun: the texel alone
+        texel_only = dict((row, n) for row, _, n in drawn)
+    finally:
+        gpu.vao = real_vao
+    full = gpu.shadow_count
+    near_row, far_row = sorted(with_pixels)
+    assert with_pixels[near_row] == full                     # 3 m away: the full mesh
+    assert texel_only == {0: full} or set(texel_only.values()) == {full}
+    assert with_pixels[far_row] <= gpu.lod(2)[2] < full      # 40 m away: level 2 or coarser
+    cr.release()
+    r.release()
+
+
 def _vertex_shades(idx, slots=256, segment=1024):
     """Vertex-shader runs of an index stream through a direct-mapped cache of ``slots``
     shaded vertices, emptied every ``segment`` indices (llvmpipe's vertex splitter)."""

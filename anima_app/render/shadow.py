@@ -146,6 +146,7 @@ class ShadowMaps:
         self._reach: list[np.ndarray] | None = None  # per cascade: which caster spheres reach it
         self._slices: dict[int, slice] = {}          # id(caster) -> its spheres in _reach
         self._cascade = 0                            # the cascade being drawn
+        self.sun_direction: np.ndarray | None = None   # the last update's (the light's travel)
         self.skip_covered = True   # leave casters whose shadow lies wholly in cascade 0 out of cascade 1
 
     def _depth_texture(self, size) -> moderngl.Texture:
@@ -209,6 +210,7 @@ class ShadowMaps:
     def update(self, camera: CameraView, sun_direction, static, dynamic=()) -> None:
         """Bring both cascades up to date for this frame (see the class docstring)."""
         fits = self.fit(camera, sun_direction, static)
+        self.sun_direction = np.asarray(sun_direction, float)   # (casters pick their detail by it)
         light_key = tuple(np.round(np.asarray(sun_direction, float), 9).tolist())
         ctx = self.ctx
         ctx.enable(moderngl.DEPTH_TEST)

@@ -462,13 +462,40 @@ class CharacterFrame:
     culls_by_cascade = True   # draw_shadow draws only shadows.instances_in_cascade(self)
 
     def __init__(self, owner: CharacterRenderer, batches: list[_Batch], casts_shadow: bool = True,
-                 bounds: tuple[np.ndarray, np.ndarray] | None = None):
+                 bounds: tuple[np.ndarray, np.ndarray] | None = None, screen: tuple | None = None):
         self.owner = owner
         self.batches = batches
         self.casts_shadow = casts_shadow
         self.bounds = bounds
+        self.screen = screen   # (eye, near plane, pixel size per metre of distance), or None
+        self._shadow_pixels: tuple | None = None
         self.instances = sum(b.count for b in batches)
         self.triangles = sum(b.count * b.gpu.triangle_count for b in batches)
+
+    def shadow_pixel_ws(self, sun_direction) -> np.ndarray | None:
+        """Per palette row, the world size of a screen pixel at the nearest point of the
+        instance's shadow: its bounding sphere swept along the light until the sphere's top
+        has dropped to its bottom (where the ground is, roughly), capped at 10 radii for a
+        low sun. None without the frame's camera and pixel size, or without bounds.
+
+        An instance's shadow is drawn at the coarsest level of detail whose cube is no
+        larger than this nor than a texel of the cascade: a finer shadow could not show on
+        screen there. Computed once a frame (both cascades ask)."""
+        if self.screen is None or self.bounds is None or sun_direction is None:
+            return None
+        key = tuple(np.asarray(sun_direction, float).tolist())
+        if self._shadow_pixels is not None and self._shadow_pixels[0] == key:
+            return self._shadow_pixels[1]
+        eye, near_plane, per_metre = self.screen
+        c, r = self.bounds
+        light = np.asarray(sun_direction, float)
+        light = light / max(float(np.linalg.norm(light)), 1e-12)
+        reach = np.minimum(2.0 * r / max(-light[1], 1e-6), 10.0 * r)   # the sweep's length
+        t = np.clip((np.asarray(eye, float) - c) @ light, 0.0, reach)   # the nearest point on it
+        d = np.linalg.norm(c + t[:, None] * light - eye, axis=1)
+        px = np.maximum(d - r, near_plane) * per_metre
+        self._shadow_pixels = (key, px)
+        return px
 
     def shadow_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """World-space spheres (centres (N, 3), radii (N,)) around every instance, shown or
@@ -486,12 +513,16 @@ class CharacterFrame:
         mask = pick(self) if pick is not None else None
         texel = getattr(shadows, "cascade_texel_ws", None)
         texel = texel() if texel is not None and o.lod else None
+        pixels = self.shadow_pixel_ws(getattr(shadows, "sun_direction", None)) if texel is not None else None
         for b in self.batches:
             if b.gpu.ibo is None:
                 continue
             reach = np.ones(b.count, bool) if mask is None else mask[b.row:b.row + b.count]
-            level = b.gpu.lod_level(b.scale, texel) if texel is not None and b.scale is not None \
-                else np.zeros(b.count, np.intp)
+            if texel is not None and b.scale is not None:
+                size = texel if pixels is None else np.maximum(texel, pixels[b.row:b.row + b.count])
+                level = b.gpu.lod_level(b.scale, size)
+            else:
+                level = np.zeros(b.count, np.intp)
             for lv in np.unique(level[reach]).tolist():
                 ibo, count = (b.gpu.ibo, b.gpu.shadow_count) if lv == 0 else b.gpu.lod(lv)[::2]
                 if ibo is None:
@@ -618,7 +649,9 @@ class CharacterRenderer:
         view frustum are left out of the lit pass (they still cast shadows). With the
         target's ``pixel_height`` too, each is drawn at the coarsest level of detail whose
         cube is no larger than a pixel at its nearest point (``SkinnedModel.lod``), unless
-        it has hidden joints. The shadow passes pick levels by their cascade's texel.
+        it has hidden joints. The shadow passes pick levels by their cascade's texel, or by
+        the pixel where the instance's shadow lies when that is larger
+        (``CharacterFrame.shadow_pixel_ws``).
         """
         import time
 
@@ -684,7 +717,11 @@ class CharacterRenderer:
         bounds = None
         if spheres:
             bounds = (np.concatenate([c for c, _ in spheres]), np.concatenate([r for _, r in spheres]))
-        return [CharacterFrame(self, batches, casts_shadow, bounds)]
+        screen = None
+        if self.lod and camera is not None and pixel_height:
+            screen = (np.asarray(camera.eye, float), float(camera.near),
+                      2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height))
+        return [CharacterFrame(self, batches, casts_shadow, bounds, screen)]
 
     def capture(self, view) -> tuple[np.ndarray, np.ndarray]:
         """GPU-skinned world positions and normals (V, 3) of one character, through transform
