@@ -330,6 +330,22 @@ def test_levels_of_detail_move_no_vertex_further_than_their_cube(name, chars):
     assert counts[2] < 0.5 * counts[0]   # level 2 (a 32nd of the height) halves the triangles at least
 
 
+def test_levels_of_detail_are_made_with_the_upload(gl_ctx, cowboy):
+    """Every level of detail is made when the model is uploaded (each takes milliseconds:
+    made on first use, it was a hitch in play the first time a character walked away);
+    with levels of detail off, none is made."""
+    r = Renderer(gl_ctx)
+    on, off = CharacterRenderer(r), CharacterRenderer(r)
+    off.lod = False
+    gpu = on.upload(cowboy)
+    assert sorted(gpu._lods) == list(range(1, len(gpu.lod_cells) + 1)) and len(gpu.lod_cells) == 3
+    assert all(gpu._lods[k][2] > 0 for k in gpu._lods)
+    assert off.upload(cowboy)._lods == {}
+    on.release()
+    off.release()
+    r.release()
+
+
 def test_far_instances_and_the_whole_scene_cascade_use_coarser_levels(gl_ctx, cowboy):
     """Lit pass: an instance 40 m away is drawn at a coarser level than one 3 m away; the
     image with levels of detail differs from the full meshes' only in a few edge pixels."""

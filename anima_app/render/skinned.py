@@ -612,6 +612,9 @@ class CharacterRenderer:
             if gpu is not None:   # (a cached model keeps its Model alive, so ids are not reused)
                 gpu.release()
             gpu = SkinnedModel(self, model)
+            if self.lod:   # every level now, with the upload: made on first use in play, each
+                for level in range(1, len(gpu.lod_cells) + 1):   # was a 7-10 ms hitch
+                    gpu.lod(level)
             self._models[id(model)] = gpu
         return gpu
 
