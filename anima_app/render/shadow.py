@@ -211,7 +211,7 @@ class ShadowMaps:
         """Bring both cascades up to date for this frame (see the class docstring)."""
         fits = self.fit(camera, sun_direction, static)
         self.sun_direction = np.asarray(sun_direction, float)   # (casters pick their detail by it)
-        light_key = tuple(np.round(np.asarray(sun_direction, float), 9).tolist())
+        light_key = tuple(np.round(self.sun_direction, 9).tolist())
         ctx = self.ctx
         ctx.enable(moderngl.DEPTH_TEST)
         ctx.disable(moderngl.CULL_FACE | moderngl.BLEND)

@@ -666,6 +666,10 @@ class CharacterRenderer:
             self.last_update_s = time.perf_counter() - t0
             return []
         planes = frustum_planes(camera.view_proj) if camera is not None else None
+        # world size of a pixel per metre of distance (the lit pass's and the shadows' detail)
+        per_metre = None
+        if self.lod and camera is not None and pixel_height:
+            per_metre = 2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height)
         plans = []
         rows = 0
         width = 0
@@ -687,10 +691,9 @@ class CharacterRenderer:
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
             level = np.zeros(len(group), np.intp)
-            if self.lod and sph is not None and camera is not None and pixel_height:
+            if per_metre is not None and sph is not None:
                 near = np.maximum(np.linalg.norm(sph[0] - camera.eye, axis=1) - sph[1], camera.near)
-                pixel = 2.0 * near * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height)
-                level = gpu.lod_level(scale, pixel)
+                level = gpu.lod_level(scale, near * per_metre)
                 level[[bool(h) for h in hidden]] = 0
             order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i], level[i]))
             if spheres is not None:
@@ -720,10 +723,7 @@ class CharacterRenderer:
         bounds = None
         if spheres:
             bounds = (np.concatenate([c for c, _ in spheres]), np.concatenate([r for _, r in spheres]))
-        screen = None
-        if self.lod and camera is not None and pixel_height:
-            screen = (np.asarray(camera.eye, float), float(camera.near),
-                      2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height))
+        screen = None if per_metre is None else (np.asarray(camera.eye, float), float(camera.near), per_metre)
         return [CharacterFrame(self, batches, casts_shadow, bounds, screen)]
 
     def capture(self, view) -> tuple[np.ndarray, np.ndarray]:
