@@ -173,10 +173,12 @@ def test_walking_character_keeps_its_feet_contact_shadow(gl_ctx):
 
 
 def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_result(gl_ctx):
-    """Three townsfolk, one 20 m away (outside the near cascade): the near cascade draws only
-    the two that reach it and equals a full copy with all drawn; the whole-scene cascade draws
-    only the far one (the near two's shadows fall wholly where cascade 0 is sampled), and the
-    lit image is the same as with every character drawn into both cascades."""
+    """Four townsfolk: two near, one 20 m away in view (outside the near cascade) and one out
+    of view whose shadow falls out of view too. The near cascade draws only the two that
+    reach it and equals a full copy with all drawn; the whole-scene cascade draws only the far
+    one in view (the near two's shadows fall wholly where cascade 0 is sampled, the last's
+    nowhere in view), and the lit image is the same as with every character drawn into both
+    cascades."""
     from anima_app.anim.skinning import pose_model
     from anima_app.assets.gltf import load_gltf
     from anima_app.commands.shot_character import ground_plane
@@ -197,8 +199,8 @@ def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_re
         for k in range(3):
             joints = pose_model(model, clip, 0.3 * k)
             views = []
-            # the far one first: the palette rows put the instances in view first
-            for x, z in ((20.0 + k, -12.0), (-0.8 + 0.3 * k, 0.0), (0.9, -0.5 * k)):
+            # the one out of view first: the palette rows put the instances in view first
+            for x, z in ((20.0 + k, -12.0), (-0.8 + 0.3 * k, 0.0), (0.9, -0.5 * k), (2.0 + 0.5 * k, -16.0)):
                 w = np.eye(4)
                 w[:3, 3] = (x, 0.0, z)
                 views.append(_View(w, joints, model))
@@ -208,15 +210,70 @@ def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_re
             img_b = b.render(FrameView(camera=cam, environment=env, static=grounds[1], characters=fb))
             sa = a.renderer.shadows
             sa._cascade = 0
-            assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, False]   # near cascade: 2
+            assert sa.instances_in_cascade(fa[0]).tolist() == [True, True, False, False]   # near cascade: 2
             sa._cascade = 1
-            assert sa.instances_in_cascade(fa[0]).tolist() == [False, False, True]  # the whole scene
+            assert sa.instances_in_cascade(fa[0]).tolist() == [False, False, True, False]  # the far one in view
             da, db = _depth(sa.texture), _depth(b.renderer.shadows.texture)
             n = da.shape[0]
             assert np.array_equal(da[:, :n], db[:, :n]), f"frame {k}: near cascade"
             assert not np.array_equal(da[:, n:], db[:, n:]), "the near two are not in cascade 1"
             assert np.array_equal(img_a, img_b), f"frame {k}: the lit image changed"
         assert sa.full_copies == 1
+        for c in chars:
+            c.release()
+        for g in grounds:
+            g.release()
+
+
+def test_casters_out_of_view_are_drawn_only_where_their_shadow_falls_in_view(gl_ctx):
+    """A low sun, two townsfolk out of view on either side: the one whose long shadow reaches
+    into the view is drawn into the shadow maps (its sphere alone is out of the frustum: it is
+    not in the lit pass), the one whose shadow falls away from the view is drawn into
+    neither cascade. The lit image equals the one with every caster drawn, and differs from
+    the one without characters (the kept shadow is seen)."""
+    from anima_app.anim.skinning import pose_model
+    from anima_app.assets.gltf import load_gltf
+    from anima_app.commands.shot_character import ground_plane
+    from anima_app.render.camera import frustum_planes, spheres_in_frustum
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.skinned import CharacterRenderer
+
+    model = load_gltf(ROOT / "scenes" / "characters" / "townswoman.glb")
+    clip = model.clips[0] if model.clips else None
+    low_sun = np.array([-0.9, -0.3, -0.3])   # travelling to -x: shadows 3 body heights long
+    env = Environment(sun_direction=low_sun)
+    cam = CameraView.look((0.0, 1.6, 4.0), (0.0, 0.8, 0.0), aspect=160 / 120)
+    settings = RenderSettings(shadows=ShadowSettings(size=512))
+    joints = pose_model(model, clip, 0.2)
+    views = []
+    for x in (6.0, -10.0):   # right of the view (shadow toward it), left (shadow away)
+        w = np.eye(4)
+        w[:3, 3] = (x, 0.0, 0.0)
+        views.append(_View(w, joints, model))
+    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl_ctx) as a, \
+            HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl_ctx) as b:
+        posts = [box("post", (-18, 0, -18), (-17.6, 1, -17.6), (0.7, 0.6, 0.5)),   # (the shadowed volume)
+                 box("far post", (18, 0, 6), (18.4, 1, 6.4), (0.7, 0.6, 0.5))]
+        grounds = [hr.renderer.upload_static([ground_plane(40.0), *posts]) for hr in (a, b)]
+        chars = [CharacterRenderer(hr.renderer) for hr in (a, b)]
+        fa = chars[0].frame(views, camera=cam)
+        assert sum(r.count for r in fa[0].batches[0].runs) == 0, "both are out of the lit pass"
+        fb = [Unbounded(f) for f in chars[1].frame(views, camera=cam)]
+        img_a = a.render(FrameView(camera=cam, environment=env, static=grounds[0], characters=fa))
+        img_b = b.render(FrameView(camera=cam, environment=env, static=grounds[1], characters=fb))
+        bare = b.render(FrameView(camera=cam, environment=env, static=grounds[1]))
+        sa = a.renderer.shadows
+        centres, radii = fa[0].shadow_bounds()
+        assert not spheres_in_frustum(centres, radii, frustum_planes(cam.view_proj)).any()
+        reach = [None, None]
+        for i in (0, 1):
+            sa._cascade = i
+            reach[i] = sa.instances_in_cascade(fa[0]).tolist()
+        assert reach[0][0] or reach[1][0], reach        # the long shadow reaches the view...
+        assert not (reach[0][1] or reach[1][1]), reach  # ...the other's does not
+        assert np.array_equal(img_a, img_b), "the lit image changed"
+        assert (np.abs(img_a.astype(int) - bare.astype(int)).max(axis=2) > 8).sum() > 40, \
+            "the shadow reaching into the view is not seen"
         for c in chars:
             c.release()
         for g in grounds:

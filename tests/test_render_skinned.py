@@ -283,8 +283,7 @@ def test_bounding_spheres_hold_every_posed_vertex(name, chars):
 
 
 def test_instances_outside_the_view_are_culled_from_the_lit_pass_only(gl_ctx, cowboy):
-    from anima_app.render.camera import CameraView
-    from anima_app.render.skinned import frustum_planes, spheres_in_frustum
+    from anima_app.render.camera import CameraView, frustum_planes, spheres_in_frustum
 
     cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=2.0, near=0.1, far=300)
     planes = frustum_planes(cam.view_proj)

@@ -110,3 +110,26 @@ class CameraView:
                 for sy in (-1, 1):
                     out.append(inv @ np.array([sx * tx * d, sy * ty * d, -d, 1.0]))
         return np.array(out)[:, :3]
+
+
+def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
+    """(6, 4) unit planes (n, d) of a clip matrix's frustum; inside: n . p + d >= 0."""
+    m = np.asarray(view_proj, dtype=np.float64)
+    planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2], m[3] - m[2]])
+    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
+
+def spheres_in_frustum(centres: np.ndarray, radii: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(N,) bool: the sphere is not entirely outside any frustum plane (conservative)."""
+    dist = centres @ planes[:, :3].T + planes[:, 3]
+    return np.all(dist >= -radii[:, None], axis=1)
+
+
+def swept_spheres_in_frustum(centres: np.ndarray, radii: np.ndarray, direction, lengths: np.ndarray,
+                             planes: np.ndarray) -> np.ndarray:
+    """(N,) bool: the sphere swept ``lengths`` (N,) along the unit ``direction`` (a capsule)
+    is not entirely outside any frustum plane (conservative: as ``spheres_in_frustum`` for
+    the capsule's two end spheres against each plane)."""
+    d0 = centres @ planes[:, :3].T + planes[:, 3]                     # (N, 6) at the start
+    d1 = d0 + lengths[:, None] * (planes[:, :3] @ np.asarray(direction, np.float64))[None, :]
+    return np.all(np.maximum(d0, d1) >= -radii[:, None], axis=1)

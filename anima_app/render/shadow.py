@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
-from .camera import CameraView, orthographic
+from .camera import CameraView, frustum_planes, orthographic, swept_spheres_in_frustum
 from .shaders import ShaderLibrary
 
 
@@ -148,6 +148,8 @@ class ShadowMaps:
         self._cascade = 0                            # the cascade being drawn
         self.sun_direction: np.ndarray | None = None   # the last update's (the light's travel)
         self.skip_covered = True   # leave casters whose shadow lies wholly in cascade 0 out of cascade 1
+        self.cull_by_view = True   # leave casters whose shadow cannot fall in the camera's view out of both
+        self._view: tuple | None = None   # this frame's (frustum planes, lowest receiver height)
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -211,6 +213,7 @@ class ShadowMaps:
         """Bring both cascades up to date for this frame (see the class docstring)."""
         fits = self.fit(camera, sun_direction, static)
         self.sun_direction = np.asarray(sun_direction, float)   # (casters pick their detail by it)
+        self._view = (frustum_planes(camera.view_proj), float(static.bounds[0][1]))
         light_key = tuple(np.round(self.sun_direction, 9).tolist())
         ctx = self.ctx
         ctx.enable(moderngl.DEPTH_TEST)
@@ -271,6 +274,10 @@ class ShadowMaps:
         centres = np.concatenate([c for c, _ in spheres])
         radii = np.concatenate([r for _, r in spheres]) * (1.0 + self.settings.caster_pad)
         n = self.settings.size
+        cull = np.concatenate(culls)
+        seen = self.shadow_in_view(centres, radii) if self.cull_by_view else None
+        if seen is not None:
+            seen |= ~cull   # (casters that cannot leave instances out are drawn whole)
         out, reach = [], []
         inner0 = np.zeros(centres.shape[0], bool)   # wholly inside cascade 0 (set by cascade 0)
         for cascade in self.cascades:
@@ -281,6 +288,8 @@ class ShadowMaps:
             hi = np.ceil((uv + half) * n).astype(np.int64) + 2
             lo, hi = np.clip(lo, 0, n), np.clip(hi, 0, n)
             keep = (hi > lo).all(axis=1)
+            if seen is not None:
+                keep &= seen
             if cascade.index == 1:
                 # A caster's shadow falls along the light: at its own light-space x, y. Where
                 # that square lies wholly inside cascade 0, clear of the hand-over band (and
@@ -288,7 +297,7 @@ class ShadowMaps:
                 # cascade 0 (shadows.glsl), so cascade 1 need not draw it: the lit image is
                 # the same, texel for texel.
                 if self.skip_covered:
-                    keep &= ~(np.concatenate(culls) & inner0)
+                    keep &= ~(cull & inner0)
             else:
                 margin = CASCADE_BLEND + (2.0 + 2.0 * self.settings.normal_offset) / n
                 inner0 = ((uv - half) >= margin).all(axis=1) & ((uv + half) <= 1.0 - margin).all(axis=1)
@@ -296,6 +305,26 @@ class ShadowMaps:
             out.append(_merge_rects(np.concatenate([lo[keep], hi[keep]], axis=1)))
         self._reach = reach
         return out
+
+    def shadow_in_view(self, centres: np.ndarray, radii: np.ndarray) -> np.ndarray | None:
+        """(K,) bool: the shadow of the sphere can fall inside this frame's view frustum.
+
+        A sphere darkens only the points it passes over when swept along the light, down to
+        the lowest receiver (the static scene's lowest vertex): a capsule. Where that capsule
+        lies wholly outside one of the camera's frustum planes, no fragment of the lit pass
+        can sample the caster's depth, so neither cascade draws it (a townsman behind the
+        camera with his shadow behind it too). The radius is widened by the lookups' reach
+        (normal offset, filter taps, the depth's linear filter): 8 texels of the coarser
+        cascade. None: no view this frame (everything is drawn)."""
+        if self._view is None or self.sun_direction is None:
+            return None
+        planes, floor = self._view
+        light = self.sun_direction / max(float(np.linalg.norm(self.sun_direction)), 1e-12)
+        down = -float(light[1])
+        pad = radii + 8.0 * max(c.texel_ws for c in self.cascades)
+        drop = centres[:, 1] - floor + pad   # how far the sphere falls to pass the lowest receiver
+        lengths = drop / down if down > 1e-3 else np.full(len(radii), 1.0e4)
+        return swept_spheres_in_frustum(centres, pad, light, np.clip(lengths, 0.0, 1.0e4), planes)
 
     def instances_in_cascade(self, caster) -> np.ndarray | None:
         """For a caster drawing several instances: which of its ``shadow_bounds`` spheres

@@ -56,6 +56,7 @@ import moderngl
 import numpy as np
 
 from ..mathx import quat
+from .camera import frustum_planes, spheres_in_frustum
 from .shadow import _mat
 
 SKINNING_MODES = ("lbs", "dqs")
@@ -127,19 +128,6 @@ def hidden_joint_mask(skeleton, hidden) -> np.ndarray:
         if parents[i] >= 0 and mask[parents[i]]:
             mask[i] = True
     return mask
-
-
-def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
-    """(6, 4) unit planes (n, d) of a clip matrix's frustum; inside: n . p + d >= 0."""
-    m = np.asarray(view_proj, dtype=np.float64)
-    planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2], m[3] - m[2]])
-    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
-
-
-def spheres_in_frustum(centres: np.ndarray, radii: np.ndarray, planes: np.ndarray) -> np.ndarray:
-    """(N,) bool: the sphere is not entirely outside any frustum plane (conservative)."""
-    dist = centres @ planes[:, :3].T + planes[:, 3]
-    return np.all(dist >= -radii[:, None], axis=1)
 
 
 def palettes_lbs(world: np.ndarray, joints_ms: np.ndarray, entry_joint: np.ndarray,
