@@ -270,6 +270,21 @@ class Player:
         )
 
 
+def facing_matrices(positions, yaws) -> np.ndarray:
+    """``facing_matrix`` of N characters at once: (N, 4, 4) from positions (N, 3) and yaws
+    (N,), the same values (the sines and cosines from ``math``, as there)."""
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    n = pos.shape[0]
+    cs = np.array([(math.cos(y), math.sin(y)) for y in np.asarray(yaws, dtype=np.float64).reshape(n).tolist()])
+    m = np.zeros((n, 4, 4))
+    if n:
+        c, s = cs[:, 0], cs[:, 1]
+        m[:, 0, 0], m[:, 0, 2], m[:, 2, 0], m[:, 2, 2] = c, s, -s, c
+        m[:, 1, 1] = m[:, 3, 3] = 1.0
+        m[:, :3, 3] = pos
+    return m
+
+
 def facing_matrix(position, yaw: float) -> np.ndarray:
     """The character's model matrix: at ``position`` (feet), turned by ``yaw`` about +Y
     (its +Z forward axis onto the heading of ``yaw``)."""

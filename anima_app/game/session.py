@@ -48,7 +48,7 @@ from ..physics.character import CharacterBodies, CharacterController, Controller
 from ..physics.world import PhysicsWorld
 from .aim import AIM_FADE_S, AimState, ArmAim, barrel_errors, camera_target
 from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
-from .player import AnimatorParams, MovementSettings, Player, facing_matrix, wrap_angle
+from .player import AnimatorParams, MovementSettings, Player, facing_matrices, facing_matrix, wrap_angle
 
 if TYPE_CHECKING:
     from .animation import CharacterAnimation
@@ -326,7 +326,7 @@ class GameSession:
         """(N, 4, 4) model matrices (feet at the origin, +Z forward) of every character."""
         pos = self.character_positions(alpha)
         yaw = self.character_facing(alpha)
-        return np.stack([facing_matrix(p, y) for p, y in zip(pos, yaw)]) if len(pos) else np.zeros((0, 4, 4))
+        return facing_matrices(pos, yaw)
 
     def _eye_ws(self) -> np.ndarray:
         i = self.player.row

@@ -28,25 +28,28 @@ def look_at(eye, target, up=WORLD_UP) -> np.ndarray:
     """View matrix of a camera at ``eye`` looking at ``target`` (4x4 float64).
 
     ``up`` is a hint; when the view direction is (nearly) parallel to it, +Z or +X is used
-    instead, so looking straight down still gives a valid matrix.
+    instead, so looking straight down still gives a valid matrix. (Written on Python floats:
+    once a frame, and numpy's cross and norm cost ~100 us of 3-vectors here.)
     """
-    eye = np.asarray(eye, dtype=np.float64)
-    target = np.asarray(target, dtype=np.float64)
-    f = target - eye
-    if not np.all(np.isfinite(f)) or np.linalg.norm(f) < 1e-9:
-        raise AnimaError(f"camera eye {eye.tolist()} and look-at point {target.tolist()} must differ")
-    f = _unit(f)
-    up = np.asarray(up, dtype=np.float64)
-    for hint in (up, np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])):
-        s = np.cross(f, hint)
-        if np.linalg.norm(s) > 1e-6:
+    ex, ey, ez = (float(v) for v in np.asarray(eye, dtype=np.float64).reshape(3))
+    tx, ty, tz = (float(v) for v in np.asarray(target, dtype=np.float64).reshape(3))
+    fx, fy, fz = tx - ex, ty - ey, tz - ez
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if not math.isfinite(n) or n < 1e-9:
+        raise AnimaError(f"camera eye {[ex, ey, ez]} and look-at point {[tx, ty, tz]} must differ")
+    fx, fy, fz = fx / n, fy / n, fz / n
+    ux, uy, uz = (float(v) for v in np.asarray(up, dtype=np.float64).reshape(3))
+    for hx, hy, hz in ((ux, uy, uz), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)):
+        sx, sy, sz = fy * hz - fz * hy, fz * hx - fx * hz, fx * hy - fy * hx   # f x hint
+        sn = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if sn > 1e-6:
             break
-    s = _unit(s)
-    u = np.cross(s, f)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = s, u, -f
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m
+    sx, sy, sz = sx / sn, sy / sn, sz / sn
+    vx, vy, vz = sy * fz - sz * fy, sz * fx - sx * fz, sx * fy - sy * fx       # s x f
+    return np.array([[sx, sy, sz, -(sx * ex + sy * ey + sz * ez)],
+                     [vx, vy, vz, -(vx * ex + vy * ey + vz * ez)],
+                     [-fx, -fy, -fz, fx * ex + fy * ey + fz * ez],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def perspective(fov_y_deg: float, aspect: float, near: float, far: float) -> np.ndarray:

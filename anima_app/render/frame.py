@@ -64,6 +64,29 @@ class Environment:
         if self.fog_end <= self.fog_start:
             raise ValueError(f"fog_end ({self.fog_end}) must be greater than fog_start ({self.fog_start})")
 
+    def light_uniforms(self) -> tuple:
+        """The lighting uniforms in linear RGB as plain tuples: (sun direction, sun radiance,
+        ambient sky, ambient ground, fog colour, fog range, sky ground). Converted once and
+        kept while the values stay the same (the lit pass sets them on several programs a
+        frame; each conversion costs tens of microseconds of numpy)."""
+        key = (self.sun_direction.tobytes(), self.sun_color.tobytes(), self.sun_intensity,
+               self.ambient_sky.tobytes(), self.ambient_ground.tobytes(), self.ambient_intensity,
+               self.fog_color.tobytes(), self.fog_start, self.fog_end, self.sky_ground.tobytes())
+        cached = self.__dict__.get("_light_uniforms")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        from .color import srgb_to_linear as lin
+
+        values = (tuple(self.sun_direction.tolist()),
+                  tuple((lin(self.sun_color) * self.sun_intensity).tolist()),
+                  tuple((lin(self.ambient_sky) * self.ambient_intensity).tolist()),
+                  tuple((lin(self.ambient_ground) * self.ambient_intensity).tolist()),
+                  tuple(lin(self.fog_color).tolist()),
+                  (self.fog_start, self.fog_end),
+                  tuple(lin(self.sky_ground).tolist()))
+        object.__setattr__(self, "_light_uniforms", (key, values))
+        return values
+
     @classmethod
     def from_scene(cls, env: Any) -> Environment:
         """From a scene file's environment (``SceneDef.environment``: .sun, .sky, .ambient, .fog)."""

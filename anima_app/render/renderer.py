@@ -334,7 +334,7 @@ class Renderer:
         _set_env(prog, env, view.camera.eye)
         _set(prog, "u_sky_zenith_srgb", tuple(env.sky_zenith.tolist()))
         _set(prog, "u_sky_horizon_srgb", tuple(env.sky_horizon.tolist()))
-        _set(prog, "u_sky_ground", tuple(srgb_to_linear(env.sky_ground).tolist()))
+        _set(prog, "u_sky_ground", env.light_uniforms()[6])
         _set(prog, "u_horizon_fog", float(self.settings.horizon_fog))
         _set(prog, "u_ground_height", ground)
         _set(prog, "u_lut_width", float(SKY_LUT_WIDTH))
@@ -415,11 +415,11 @@ def _set(prog: moderngl.Program, name: str, value) -> None:
 
 
 def _set_env(prog: moderngl.Program, env: Environment, eye) -> None:
-    lin = srgb_to_linear
+    sun, radiance, amb_sky, amb_ground, fog, fog_range, _ = env.light_uniforms()
     _set(prog, "u_eye", tuple(np.asarray(eye, float).tolist()))
-    _set(prog, "u_sun_dir", tuple(env.sun_direction.tolist()))
-    _set(prog, "u_sun_radiance", tuple((lin(env.sun_color) * env.sun_intensity).tolist()))
-    _set(prog, "u_ambient_sky", tuple((lin(env.ambient_sky) * env.ambient_intensity).tolist()))
-    _set(prog, "u_ambient_ground", tuple((lin(env.ambient_ground) * env.ambient_intensity).tolist()))
-    _set(prog, "u_fog_color", tuple(lin(env.fog_color).tolist()))
-    _set(prog, "u_fog_range", (env.fog_start, env.fog_end))
+    _set(prog, "u_sun_dir", sun)
+    _set(prog, "u_sun_radiance", radiance)
+    _set(prog, "u_ambient_sky", amb_sky)
+    _set(prog, "u_ambient_ground", amb_ground)
+    _set(prog, "u_fog_color", fog)
+    _set(prog, "u_fog_range", fog_range)
