@@ -45,6 +45,7 @@ import numpy as np
 from ..errors import AnimaError
 from ..input import InputState
 from ..physics.character import CharacterBodies, CharacterController, ControllerSettings
+from ..physics.contacts import keep_apart
 from ..physics.world import PhysicsWorld
 from .aim import AIM_FADE_S, AimState, ArmAim, barrel_errors, camera_target
 from .camera import FIRST_PERSON, CameraMode, CameraPose, CameraRig, CameraSettings
@@ -124,6 +125,9 @@ class GameSession:
         self.prev_facing = self.facing.copy()
         self._translations = np.zeros((len(self.bodies), 3))
         self.townsfolk: Townsfolk | None = None
+        self.characters_collide = True          # keep the capsules out of each other (physics/contacts.py)
+        self.contacts = 0                       # character pairs in contact in the last step
+        self._sidestep = np.zeros(len(self.bodies), dtype=bool)
         self.aim = AimState()
         self.aim_weights = np.zeros(2)          # left, right: the raise fading in and out
         self._aim_ramp = np.zeros(2)
@@ -158,6 +162,8 @@ class GameSession:
         if folk.rows.size and (folk.rows.max() >= n or np.any(folk.rows == self.player.row)):
             raise ValueError(f"townsfolk rows {folk.rows.tolist()} must be new rows of the bodies (N = {n})")
         self.townsfolk = folk
+        self._sidestep = np.zeros(n, dtype=bool)
+        self._sidestep[folk.rows] = True          # townsfolk step around whom they meet
         facing = np.zeros(n)
         facing[: self.facing.shape[0]] = self.facing
         facing[folk.rows] = folk.facing
@@ -208,7 +214,12 @@ class GameSession:
         if folk is not None:
             folk.begin_step(bodies, tr, dt)
             self.facing[folk.rows] = folk.facing
-        # 4. move every character: the player and the townsfolk in one batch
+        # 4. move every character: the player and the townsfolk in one batch, kept out of
+        #    each other first (the controller moves against the scene only)
+        if self.characters_collide and len(bodies) > 1:
+            cs = self.controller.settings
+            side = self._sidestep if self._sidestep.shape[0] == len(bodies) else None
+            self.contacts = keep_apart(bodies.position, tr, cs.radius, cs.height, sidestep=side)
         self.controller.move(bodies, tr, dt)
         # 5. landing, ceilings
         player.end_step(bodies)
