@@ -228,9 +228,11 @@ class SkinnedModel:
         """World-space spheres (centres (N, 3), radii (N,)) holding each posed instance: the
         palette joints' box plus how far the mesh reaches beyond its joints (at rest).
         ``scale``: the instances' ``instance_scale(world)``, if the caller has it."""
-        pj = np.einsum("nij,npj->npi", world[:, :3, :], joints_ms[:, self.entry_joint][..., 3])
+        jt = joints_ms[:, self.entry_joint][..., :3, 3]                           # (N, P, 3)
+        pj = jt @ world[:, :3, :3].transpose(0, 2, 1) + world[:, None, :3, 3]     # world space
         centre = 0.5 * (pj.min(axis=1) + pj.max(axis=1))
-        r = np.linalg.norm(pj - centre[:, None], axis=2).max(axis=1)
+        d = pj - centre[:, None]
+        r = np.sqrt((d * d).sum(axis=2).max(axis=1))
         if scale is None:
             scale = instance_scale(world)
         return centre, r + self.reach * scale
@@ -275,10 +277,12 @@ class SkinnedModel:
     def lod_level(self, scale: np.ndarray, size_ws: np.ndarray) -> np.ndarray:
         """Per instance, the coarsest level whose cube (times the instance's ``scale``) is no
         larger than ``size_ws`` (a texel or a pixel there, world units); 0: the full mesh."""
-        level = np.zeros(np.shape(scale), np.intp)
-        for k, cell in enumerate(self.lod_cells, start=1):
-            level[cell * np.asarray(scale) <= size_ws] = k
-        return level
+        if not self.lod_cells:
+            return np.zeros(np.shape(scale), np.intp)
+        # (the cells grow with the level: the levels that fit are a prefix, so count them)
+        cells = np.asarray(self.lod_cells)
+        fits = cells * np.asarray(scale, np.float64)[..., None] <= np.asarray(size_ws, np.float64)[..., None]
+        return fits.sum(axis=-1, dtype=np.intp)
 
     def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
@@ -358,7 +362,8 @@ class SkinnedModel:
 
 def instance_scale(world: np.ndarray) -> np.ndarray:
     """(N,) each model matrix's largest axis scale (the largest column norm of its 3x3)."""
-    return np.linalg.norm(world[:, :3, :3], axis=1).max(axis=1)
+    m = world[:, :3, :3]
+    return np.sqrt((m * m).sum(axis=1).max(axis=1))
 
 
 def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
