@@ -29,6 +29,15 @@ SCENE = ROOT / "scenes" / "test_scene.json"
         (["--samples", "99"], "--samples: MSAA samples must be"),
         (["--fov", "0"], "--fov: the vertical field of view must be"),
         (["--scene", "no/such/scene.json"], "scene file not found"),
+        # an option of another way of shooting would do nothing: an error, not ignored
+        (["--npcs", "3"], "--npcs applies only with --script"),
+        (["--spawn", "1,0,2,90"], "--spawn applies only with --script"),
+        (["--frames", "10", "--strip"], "--frames, --strip apply only with --script"),
+        (["--camera", "foot"], "--camera applies only with --script"),
+        (["--clip", "Walk"], "--clip applies only with --character"),
+        (["--time", "1", "--script", "x.json"], "--time applies only with --character"),
+        (["--skinning", "dqs"], "--skinning applies with --character or --script"),
+        (["--script", "x.json", "--character", "y.glb"], "cannot be used together"),
     ],
 )
 def test_bad_options_are_clear_errors(argv, message, capsys):

@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from ..errors import AnimaError
 from .timing import format_table
 
 
@@ -113,7 +114,14 @@ def run(args: argparse.Namespace) -> dict:
     from ..anim.controller import AnimatorDef
     from ..resources import scene_path
 
-    counts = [int(x) for x in str(args.n).split(",") if x.strip()]
+    try:
+        counts = [int(x) for x in str(args.n).split(",") if x.strip()]
+    except ValueError:
+        raise AnimaError(f"--n: expected comma-separated whole numbers of characters, got {args.n!r}") from None
+    if not counts or not all(1 <= c <= 100_000 for c in counts):
+        raise AnimaError(f"--n: 1..100000 characters each, got {args.n!r}")
+    if args.frames < 1 or args.repeats < 1:
+        raise AnimaError(f"--frames and --repeats must be >= 1, got {args.frames} and {args.repeats}")
     skeleton, clips, label = load_character(args.character)
     bank = ClipBank.build(clips, skeleton)
     defn = AnimatorDef.load(scene_path(args.controller))

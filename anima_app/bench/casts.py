@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..errors import AnimaError
 from ..physics.world import CastResults, PhysicsWorld
 from ..scene import load_scene
 from .timing import format_table, repeat_timed
@@ -43,7 +44,7 @@ def _grid(scene, n: int) -> np.ndarray:
 
 def run(args: argparse.Namespace) -> dict:
     if args.points < 4 or args.repeats < 1:
-        raise SystemExit("anima bench casts: --points must be >= 4 and --repeats >= 1")
+        raise AnimaError("anima bench casts: --points must be >= 4 and --repeats >= 1")
     scene = load_scene(args.scene)
     world = PhysicsWorld.from_scene(scene)
     xz = _grid(scene, args.points)

@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from ..errors import AnimaError
 from ..physics.character import CharacterBodies, CharacterController, ControllerSettings, fall
 from ..physics.world import PhysicsWorld
 from ..scene import load_scene
@@ -48,7 +49,7 @@ class RouteWalkers:
     def __init__(self, scene, n: int):
         routes = [r for r in scene.routes.values()] or None
         if routes is None:
-            raise SystemExit("anima bench controller: the scene has no routes to walk")
+            raise AnimaError("anima bench controller: the scene has no routes to walk")
         self.paths = []
         self.target = np.zeros(n, int)
         self.stuck = np.zeros(n, int)
@@ -152,9 +153,9 @@ def run(args: argparse.Namespace) -> dict:
     try:
         counts = [int(c) for c in str(args.counts).split(",") if c.strip()]
     except ValueError:
-        raise SystemExit(f"anima bench controller: --counts must be integers, got {args.counts!r}") from None
+        raise AnimaError(f"anima bench controller: --counts must be integers, got {args.counts!r}") from None
     if not counts or min(counts) < 1 or max(counts) > 10000 or args.steps < 10:
-        raise SystemExit("anima bench controller: --counts 1..10000 each, --steps >= 10")
+        raise AnimaError("anima bench controller: --counts 1..10000 each, --steps >= 10")
     scene = load_scene(args.scene)
     world = PhysicsWorld.from_scene(scene)
     figures: dict = {"target_us": TARGET_US}

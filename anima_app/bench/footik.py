@@ -51,6 +51,7 @@ from ..anim.foot_ik_settings import METHODS
 from ..anim.grounding import ground_under, sole_gap, stance_slides, summarize
 from ..anim.leg_rig import SoleModel
 from ..anim.pose import Pose
+from ..errors import AnimaError
 from ..game.animation import CharacterAnimation
 from ..game.camera import CameraSettings
 from ..game.player import wrap_angle
@@ -419,7 +420,7 @@ def run_bench(scene_path: str, model: str, animator: str, names=None, max_second
     if names is not None:
         unknown = set(names) - {s.name for s in all_sc}
         if unknown:
-            raise SystemExit(f"anima bench footik: unknown scenario(s) {sorted(unknown)} "
+            raise AnimaError(f"anima bench footik: unknown scenario(s) {sorted(unknown)} "
                              f"(have {', '.join(s.name for s in all_sc)})")
     anim = MethodRows(world, model, animator)
     a0 = anim.model_of(0)
@@ -488,6 +489,10 @@ def _check(fig: dict) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
+    if not (math.isfinite(args.max_seconds) and args.max_seconds > 0.0):
+        raise AnimaError(f"--max-seconds must be a number of seconds > 0, got {args.max_seconds}")
+    if args.batch < 0:
+        raise AnimaError(f"--batch: characters in the batched timing, >= 0 (0: skip), got {args.batch}")
     names = None if args.scenarios == "all" else [s.strip() for s in args.scenarios.split(",") if s.strip()]
     print("anima bench footik: driving the player (one row per method) ...")
     fig = run_bench(args.scene, args.model, args.animator, names, args.max_seconds, args.batch, args.plot or None)

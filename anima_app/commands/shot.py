@@ -186,9 +186,34 @@ def render_view_to_png(hr: HeadlessRenderer, view: FrameView, out: str | Path) -
     return save_png(hr.render(view), out)
 
 
-def run(args: argparse.Namespace) -> int:
-    if getattr(args, "character", None) and getattr(args, "script", None):
+# options that belong to one way of shooting: given to another they would be ignored
+_SCRIPT_ONLY = (("frames", "--frames"), ("camera", "--camera"), ("strip", "--strip"), ("npcs", "--npcs"),
+                ("spawn", "--spawn"))
+_CHARACTER_ONLY = (("clip", "--clip"), ("time", "--time"), ("turntable", "--turntable"))
+
+
+def _check_mode_options(args: argparse.Namespace) -> None:
+    """An option of ``--script`` or ``--character`` given without it is an error (it would do
+    nothing), not silently ignored."""
+    def given(names):
+        return [flag for name, flag in names if getattr(args, name, None) not in (None, False)]
+
+    script, character = bool(getattr(args, "script", None)), bool(getattr(args, "character", None))
+    if script and character:
         raise AnimaError("anima shot: --character and --script cannot be used together")
+    for needed, on, names in (("--script (a scripted game session)", script, _SCRIPT_ONLY),
+                              ("--character", character, _CHARACTER_ONLY)):
+        flags = given(names)
+        if flags and not on:
+            verb = "applies" if len(flags) == 1 else "apply"
+            raise AnimaError(f"anima shot: {', '.join(flags)} {verb} only with {needed}")
+    if not (script or character) and getattr(args, "skinning", None) is not None:
+        raise AnimaError("anima shot: --skinning applies with --character or --script (the scene alone "
+                         "has no skinned characters)")
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_mode_options(args)
     if getattr(args, "character", None):
         from .shot_character import run_character
 

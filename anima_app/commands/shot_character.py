@@ -39,9 +39,10 @@ def add_character_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("character (instead of a scene)")
     g.add_argument("--character", metavar="FILE", help="a glTF/GLB character to pose and render")
     g.add_argument("--clip", metavar="NAME", help="clip to pose (default: the first clip)")
-    g.add_argument("--time", default="0", metavar="T", help="seconds into the clip (default 0)")
+    g.add_argument("--time", default=None, metavar="T", help="seconds into the clip (default 0)")
     g.add_argument("--turntable", action="store_true", help="four views (front, right, back, left) in one PNG")
-    g.add_argument("--skinning", default="lbs", choices=("lbs", "dqs"), help="GPU skinning method (default lbs)")
+    g.add_argument("--skinning", default=None, choices=("lbs", "dqs"),
+                   help="GPU skinning method (default lbs), with --character or --script")
 
 
 def load_character(path: str | Path):
@@ -230,10 +231,11 @@ def run_character(args: argparse.Namespace) -> int:
         raise AnimaError(f"--size: {full[0]} pixels are too narrow for {n_views} views")
     size = (full[0] // n_views, full[1])
     samples = resolve_quality(args)[1]
-    t = parse_time(args.time)
+    t = parse_time("0" if args.time is None else args.time)
     model = load_character(args.character)
     clip = find_clip(model, args.clip, args.character)
-    shot = render_character(model, clip, t, size, samples=samples, turntable=args.turntable, skinning=args.skinning)
+    shot = render_character(model, clip, t, size, samples=samples, turntable=args.turntable,
+                            skinning=args.skinning or "lbs")
     out = save_png(shot.rgb, args.out)
     what = f"clip {clip.name!r} at {t:g} s" if clip is not None else "rest pose"
     note = f", scaled x{shot.scale:.4g}" if shot.scale != 1.0 else ""

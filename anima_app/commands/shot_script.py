@@ -43,7 +43,7 @@ def add_script_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--camera", choices=sorted(CAMERAS), default=None,
                    help="the view the session starts in (default third; the script's F1 presses cycle on)")
     g.add_argument("--strip", action="store_true", help="several frames: one image, side by side")
-    g.add_argument("--npcs", metavar="N", default="0",
+    g.add_argument("--npcs", metavar="N", default=None,
                    help="townsfolk walking the scene's routes (default 0)")
     g.add_argument("--spawn", metavar="X,Y,Z,YAW", default=None,
                    help="where the player starts: feet and yaw in degrees (default: the scene's spawn)")
@@ -161,7 +161,7 @@ def run_script(args: argparse.Namespace) -> int:
     from ..render.quality import resolve_quality
 
     q, samples = resolve_quality(args)
-    npcs = parse_npcs(getattr(args, "npcs", 0))
+    npcs = parse_npcs(getattr(args, "npcs", None) or 0)
     scene_file = resolve_scene(args.scene)
     camera = None if args.camera is None else CAMERAS[args.camera]
     out = Path(args.out)
@@ -173,7 +173,7 @@ def run_script(args: argparse.Namespace) -> int:
         from ..render.skinned import CharacterRenderer
 
         scene_render = SceneRender.upload(hr.renderer, scene)
-        chars = CharacterRenderer(hr.renderer)
+        chars = CharacterRenderer(hr.renderer, skinning=getattr(args, "skinning", None) or "lbs")
         for f in frames:
             while session.steps < f:
                 session.step(inputs.state(session.steps))
