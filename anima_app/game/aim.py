@@ -139,7 +139,7 @@ class ArmAim:
         """Turn both arms (weights (2,): left, right; 0 leaves an arm as animated) so their
         barrels point at ``target_ms`` (3,), writing ``joints_ms`` (J, 4, 4) in place.
         Returns whether each arm could reach the aim (2,) bool."""
-        w = np.clip(np.asarray(weights, dtype=np.float64).reshape(2), 0.0, 1.0)
+        w = np.minimum(np.maximum(np.asarray(weights, dtype=np.float64).reshape(2), 0.0), 1.0)
         if not np.any(w > 0.0):
             return np.zeros(2, dtype=bool)
         up_m = joints_ms[self.upper]                                  # (2, 4, 4)
@@ -218,7 +218,7 @@ def barrel_errors(muzzles, barrels, target) -> np.ndarray:
     """(n,) degrees between each barrel's direction and the line from its muzzle to ``target``."""
     d = np.asarray(target, dtype=np.float64) - muzzles
     d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
-    return np.degrees(np.arccos(np.clip((d * barrels).sum(-1), -1.0, 1.0)))
+    return np.degrees(np.arccos(np.minimum(np.maximum((d * barrels).sum(-1), -1.0), 1.0)))
 
 
 def camera_target(world, eye, forward) -> tuple[np.ndarray, bool, float]:

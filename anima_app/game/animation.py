@@ -367,7 +367,7 @@ class CharacterAnimation:
             k = min(n, len(dy))
             self._step_dy[:k] = dy[:k]
         rate = dt / self.ik_fade_time if self.ik_fade_time > 0.0 else math.inf
-        self._weight += np.clip(np.where(self._grounded, 1.0, 0.0) - self._weight, -rate, rate)
+        self._weight += np.minimum(np.maximum(np.where(self._grounded, 1.0, 0.0) - self._weight, -rate), rate)
         self.ik_seconds = 0.0
         self.ik_casts = 0
         for g in self._groups.values():

@@ -249,7 +249,7 @@ class Townsfolk:
         sp = np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1])
         travel = np.arctan2(v[:, 0], v[:, 1])
         dyaw = (travel - self.facing + math.pi) % (2.0 * math.pi) - math.pi
-        turn = np.clip(dyaw, -self.turn_rate * dt, self.turn_rate * dt)
+        turn = np.minimum(np.maximum(dyaw, -self.turn_rate * dt), self.turn_rate * dt)   # (np.clip: slower)
         self.facing = np.where(sp > 0.05, (self.facing + turn + math.pi) % (2.0 * math.pi) - math.pi, self.facing)
         # 5. blocked: jump; no headway: give up on the waypoint
         made = np.sqrt((state[rows, 3] ** 2) + (state[rows, 5] ** 2))
@@ -260,7 +260,7 @@ class Townsfolk:
         self.blocked = np.where(slow, np.where(pushing, self.blocked + 1, self.blocked), 0)
         vs = state[rows, 9].copy()
         jump = self.blocked >= BLOCKED_STEPS
-        if self.jump_v > 0.0 and np.any(jump):
+        if self.jump_v > 0.0 and jump.any():
             vs[jump] = [self._hop_speed(pos[k], unit[k]) for k in np.flatnonzero(jump)]
             self.jumps[jump] += 1
             self.blocked[jump] = 0

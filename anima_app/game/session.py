@@ -273,7 +273,7 @@ class GameSession:
             w[:] = layers                      # the raise as the animator fades it in and out
         else:                                  # no animator: the same 0.15 s smoothstep fade
             r = self._aim_ramp
-            r += np.clip(held - r, -dt / AIM_FADE_S, dt / AIM_FADE_S)
+            r += np.minimum(np.maximum(held - r, -dt / AIM_FADE_S), dt / AIM_FADE_S)
             w[:] = r * r * (3.0 - 2.0 * r)
         cam = self.camera.current
         target, hit, dist = camera_target(self.world, cam.eye, cam.forward)

@@ -150,6 +150,7 @@ class ShadowMaps:
         self.skip_covered = True   # leave casters whose shadow lies wholly in cascade 0 out of cascade 1
         self.cull_by_view = True   # leave casters whose shadow cannot fall in the camera's view out of both
         self._view: tuple | None = None   # this frame's (frustum planes, lowest receiver height)
+        self._fit_cache: tuple | None = None   # (sun, static scene) -> what fit() needs of them
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -179,6 +180,30 @@ class ShadowMaps:
         static vertex (the receivers under the casters). Outside it nothing static casts.
         """
         st = self.settings
+        # the light's basis, the shadowed volume and the whole-scene cascade depend on the sun
+        # and the static scene only: made once for them (a light basis costs ~0.3 ms a frame
+        # of numpy in the game), kept while they stay the same
+        key = (np.asarray(sun_direction, np.float64).tobytes(), id(static), static.version)
+        if self._fit_cache is None or self._fit_cache[0] != key:
+            self._fit_cache = (key, self._fit_scene(sun_direction, static))
+        rot, d_near, d_far, whole = self._fit_cache[1]
+        out = []
+        # cascade 0: snapped sphere of the near view slice
+        split = min(st.near_split, camera.far)
+        centre, r = slice_bounding_sphere(camera, camera.near, split)
+        R = r / (1.0 - math.sqrt(2.0) / st.snap_steps)
+        step = 2.0 * R / st.snap_steps
+        c_ls = rot[:3, :3] @ centre
+        ix, iy = (round(v) for v in (c_ls[:2] / step).tolist())   # (half to even, as np.round)
+        cx, cy = ix * step, iy * step
+        proj0 = orthographic(cx - R, cx + R, cy - R, cy + R, d_near, d_far)
+        out.append((proj0 @ rot, 2.0 * R / st.size, d_far - d_near, (ix, iy, round(R, 6))))
+        out.append(whole)   # cascade 1: the whole scene
+        return out
+
+    def _fit_scene(self, sun_direction, static) -> tuple:
+        """(light basis, depth range near and far, cascade 1's fit) for a sun and a static scene."""
+        st = self.settings
         rot = light_basis(sun_direction)
         lo = np.asarray(static.caster_bounds[0], float) - [st.caster_margin_side, 0.0, st.caster_margin_side]
         hi = np.asarray(static.caster_bounds[1], float) + [st.caster_margin_side, st.caster_margin_up,
@@ -187,25 +212,12 @@ class ShadowMaps:
         corners = box_corners(lo, hi) @ rot[:3, :3].T       # light-space corners
         depth = -corners[:, 2]
         d_near, d_far = float(depth.min()) - 1.0, float(depth.max()) + 1.0
-        out = []
-        # cascade 0: snapped sphere of the near view slice
-        split = min(st.near_split, camera.far)
-        centre, r = slice_bounding_sphere(camera, camera.near, split)
-        R = r / (1.0 - math.sqrt(2.0) / st.snap_steps)
-        step = 2.0 * R / st.snap_steps
-        c_ls = rot[:3, :3] @ centre
-        ix, iy = (int(v) for v in np.round(c_ls[:2] / step))
-        cx, cy = ix * step, iy * step
-        proj0 = orthographic(cx - R, cx + R, cy - R, cy + R, d_near, d_far)
-        out.append((proj0 @ rot, 2.0 * R / st.size, d_far - d_near, (ix, iy, round(R, 6))))
-        # cascade 1: the whole scene
         x0, y0 = corners[:, :2].min(axis=0)
         x1, y1 = corners[:, :2].max(axis=0)
         side = max(x1 - x0, y1 - y0) * 1.02
         mx, my = (x0 + x1) / 2, (y0 + y1) / 2
         proj1 = orthographic(mx - side / 2, mx + side / 2, my - side / 2, my + side / 2, d_near, d_far)
-        out.append((proj1 @ rot, side / st.size, d_far - d_near, (round(side, 6),)))
-        return out
+        return rot, d_near, d_far, (proj1 @ rot, side / st.size, d_far - d_near, (round(side, 6),))
 
     # -- rendering -----------------------------------------------------------------------
 
@@ -286,7 +298,7 @@ class ShadowMaps:
             half = radii[:, None] * np.linalg.norm(vp[:2, :3], axis=1)[None, :] * 0.5
             lo = np.floor((uv - half) * n).astype(np.int64) - 2
             hi = np.ceil((uv + half) * n).astype(np.int64) + 2
-            lo, hi = np.clip(lo, 0, n), np.clip(hi, 0, n)
+            lo, hi = np.minimum(np.maximum(lo, 0), n), np.minimum(np.maximum(hi, 0), n)
             keep = (hi > lo).all(axis=1)
             if seen is not None:
                 keep &= seen
@@ -319,12 +331,14 @@ class ShadowMaps:
         if self._view is None or self.sun_direction is None:
             return None
         planes, floor = self._view
-        light = self.sun_direction / max(float(np.linalg.norm(self.sun_direction)), 1e-12)
-        down = -float(light[1])
+        x, y, z = self.sun_direction.tolist()
+        norm = max(math.sqrt(x * x + y * y + z * z), 1e-12)
+        light = (x / norm, y / norm, z / norm)
+        down = -light[1]
         pad = radii + 8.0 * max(c.texel_ws for c in self.cascades)
         drop = centres[:, 1] - floor + pad   # how far the sphere falls to pass the lowest receiver
-        lengths = drop / down if down > 1e-3 else np.full(len(radii), 1.0e4)
-        return swept_spheres_in_frustum(centres, pad, light, np.clip(lengths, 0.0, 1.0e4), planes)
+        lengths = np.minimum(np.maximum(drop / down, 0.0), 1.0e4) if down > 1e-3 else np.full(len(radii), 1.0e4)
+        return swept_spheres_in_frustum(centres, pad, light, lengths, planes)
 
     def instances_in_cascade(self, caster) -> np.ndarray | None:
         """For a caster drawing several instances: which of its ``shadow_bounds`` spheres

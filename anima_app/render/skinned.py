@@ -484,7 +484,7 @@ class CharacterFrame:
         light = np.asarray(sun_direction, float)
         light = light / max(float(np.linalg.norm(light)), 1e-12)
         reach = np.minimum(2.0 * r / max(-light[1], 1e-6), 10.0 * r)   # the sweep's length
-        t = np.clip((np.asarray(eye, float) - c) @ light, 0.0, reach)   # the nearest point on it
+        t = np.minimum(np.maximum((np.asarray(eye, float) - c) @ light, 0.0), reach)   # the nearest point on it
         d = np.linalg.norm(c + t[:, None] * light - eye, axis=1)
         px = np.maximum(d - r, near_plane) * per_metre
         self._shadow_pixels = (key, px)
