@@ -197,3 +197,31 @@ def test_fog_pulls_the_far_ground_to_the_fog_colour(headless, scene, scene_def):
     near = img[near_row, SIZE[0] // 3].astype(float)
     far = img[far_row, SIZE[0] // 3].astype(float)
     assert np.abs(far - colour).sum() < 0.5 * np.abs(near - colour).sum()
+
+
+@pytest.mark.parametrize("view", ["stairs", "uneven", "overview"])
+def test_static_parts_out_of_view_are_not_drawn_and_the_image_is_the_same(headless, scene, view):
+    """The lit pass draws only the static parts whose box is in the view (the uneven patch
+    in chunks): looking at the stairs it leaves the patch out; looking at the patch it draws
+    only some chunks of it; from the overview, everything. The image equals drawing all."""
+    r = headless.renderer
+    st = scene.static
+    assert len(st.part_first) > 25, "the uneven patch should be split into chunks"
+    assert np.array_equal(np.sort(st.part_first), st.part_first)
+    assert np.array_equal(st.part_first[1:], st.part_first[:-1] + st.part_count[:-1])   # contiguous parts
+    assert int(st.part_count.sum()) == st.index_count
+    cam, culled = shoot(headless, scene, view)
+    drawn = st.last_drawn_triangles
+    r.cull_static = False
+    try:
+        _, full = shoot(headless, scene, view)
+    finally:
+        r.cull_static = True
+    assert st.last_drawn_triangles == st.triangle_count
+    assert np.array_equal(culled, full), f"{view}: culling changed the image"
+    if view == "stairs":
+        assert drawn < 0.2 * st.triangle_count, drawn        # the 4608-triangle patch is out of view
+    elif view == "uneven":
+        assert 0.05 * st.triangle_count < drawn < st.triangle_count, drawn
+    else:
+        assert drawn > 0.5 * st.triangle_count, drawn

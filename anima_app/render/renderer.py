@@ -21,12 +21,14 @@ per-context :class:`ShaderLibrary`), the shadow maps, uploaded meshes.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 
 import moderngl
 import numpy as np
 
 from ..geometry import MeshData, merge
+from .camera import frustum_planes
 from .color import srgb_to_linear
 from .context import RenderTarget
 from .frame import Environment, FrameView
@@ -65,6 +67,15 @@ class GpuMesh:
     Shadow casters come first in the index buffer, so the depth pass draws the first
     ``shadow_index_count`` indices and the lit pass all ``index_count``. ``bounds`` and
     ``caster_bounds`` are the (min (3,), max (3,)) of all vertices and of the casters'.
+
+    The index buffer is made of parts, each with its box (``part_lo``, ``part_hi``, its
+    ``part_first`` index and ``part_count``): one per mesh, and a mesh of more than
+    ``CHUNK_TRIANGLES`` triangles (the uneven patch: 4608 of the test scene's 5320) split
+    into square chunks of about that many. ``draw_lit(program, planes)`` draws only the parts
+    whose box is not wholly outside a frustum plane, in runs of consecutive parts (the
+    triangles outside the view make no fragments: the image is the same; llvmpipe shades
+    every vertex drawn on the drawing thread, so a patch behind the camera costs its
+    vertices). ``last_drawn_triangles`` counts what the last lit draw drew.
     """
 
     def __init__(self, ctx: moderngl.Context, lit_prog, shadow_prog, meshes: list[MeshData], name: str):
@@ -72,6 +83,9 @@ class GpuMesh:
         casters = [m for m in meshes if m.cast_shadows]
         others = [m for m in meshes if not m.cast_shadows]
         merged = merge(name, casters + others)
+        parts = _parts(merged, casters + others)
+        self.part_lo, self.part_hi, self.part_first, self.part_count = parts
+        self.last_drawn_triangles = 0
         self.name = name
         self.version = next(_VERSION)
         self.index_count = int(merged.indices.size)
@@ -96,8 +110,10 @@ class GpuMesh:
         self._lit_prog = lit_prog
         self._vaos: dict[int, moderngl.VertexArray] = {}
 
-    def draw_lit(self, program: moderngl.Program | None = None) -> None:
-        """Draw all triangles with the lit program (or another one with the same inputs)."""
+    def draw_lit(self, program: moderngl.Program | None = None, planes: np.ndarray | None = None) -> None:
+        """Draw the triangles with the lit program (or another one with the same inputs):
+        all, or with ``planes`` ((6, 4) frustum planes, ``camera.frustum_planes``) the parts
+        whose box is in the view."""
         if not self.index_count:
             return
         vao = self.vao_lit
@@ -108,7 +124,15 @@ class GpuMesh:
                                              index_buffer=self.ibo, index_element_size=4)
                 self._vaos[program.glo] = vao
                 self._objects.insert(0, vao)
-        vao.render(moderngl.TRIANGLES, vertices=self.index_count)
+        if planes is None:
+            vao.render(moderngl.TRIANGLES, vertices=self.index_count)
+            self.last_drawn_triangles = self.triangle_count
+            return
+        drawn = 0
+        for first, count in _visible_runs(self.part_lo, self.part_hi, self.part_first, self.part_count, planes):
+            vao.render(moderngl.TRIANGLES, vertices=count, first=first)
+            drawn += count
+        self.last_drawn_triangles = drawn // 3
 
     def draw_depth(self) -> None:
         if self.shadow_index_count:
@@ -189,6 +213,7 @@ class Renderer:
                  shaders: ShaderLibrary | None = None):
         self.ctx = ctx
         self.settings = settings or RenderSettings()
+        self.cull_static = True   # draw only the static parts in the view (GpuMesh.draw_lit)
         self.shaders = shaders or ShaderLibrary(ctx)
         self.lit_defines = {"SHADOW_PCF_TAPS": self.settings.pcf_taps}
         self.lit_program = self.shaders.program("static.vert", "lit.frag", defines=self.lit_defines)
@@ -271,8 +296,8 @@ class Renderer:
                 d.draw_color(pc)
                 self._set_lit_uniforms(prog, view)  # a drawable may have used other programs
         if static is not None:
-            static.draw_lit(prog)
-            stats.triangles += static.triangle_count
+            static.draw_lit(prog, frustum_planes(view.camera.view_proj) if self.cull_static else None)
+            stats.triangles += static.last_drawn_triangles
         ctx.disable(moderngl.CULL_FACE)
 
         if view.lines is not None and len(view.lines):
@@ -392,6 +417,66 @@ class Renderer:
             self._line_vao.release()
             self._line_vbo.release()
         self.shaders.release()
+
+
+CHUNK_TRIANGLES = 512   # a static mesh with more triangles is split into square chunks of about this many
+
+
+def _parts(merged: MeshData, meshes: list[MeshData]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of a merged mesh (see ``GpuMesh``): boxes (P, 3) low and high, first index
+    and index count of each. A big mesh's triangles are reordered in ``merged.indices``
+    (in place, inside the mesh's own range) so that each chunk is one range."""
+    los, his, firsts, counts = [], [], [], []
+    start = 0
+    pos = merged.positions
+    for m in meshes:
+        n = int(m.indices.size)
+        tris = merged.indices[start:start + n].reshape(-1, 3)
+        if tris.shape[0] > CHUNK_TRIANGLES:
+            c = pos[tris].mean(axis=1)                                # centroids (T, 3)
+            lo, hi = c[:, [0, 2]].min(axis=0), c[:, [0, 2]].max(axis=0)
+            k = max(1, int(round(math.sqrt(tris.shape[0] / CHUNK_TRIANGLES))))
+            cell = np.minimum(((c[:, [0, 2]] - lo) / np.maximum(hi - lo, 1e-9) * k).astype(np.intp), k - 1)
+            key = cell[:, 0] * k + cell[:, 1]
+            order = np.argsort(key, kind="stable")
+            tris = tris[order]
+            merged.indices[start:start + n] = tris.reshape(-1)
+            key = key[order]
+            cuts = np.flatnonzero(np.diff(key)) + 1
+            groups = np.split(np.arange(tris.shape[0]), cuts)
+        else:
+            groups = [np.arange(tris.shape[0])]
+        for g in groups:
+            p = pos[tris[g].reshape(-1)]
+            los.append(p.min(axis=0))
+            his.append(p.max(axis=0))
+            firsts.append(start + 3 * int(g[0]))
+            counts.append(3 * len(g))
+        start += n
+    if not firsts:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return (np.array(los, np.float64), np.array(his, np.float64), np.array(firsts, np.int64),
+            np.array(counts, np.int64))
+
+
+def _visible_runs(lo: np.ndarray, hi: np.ndarray, first: np.ndarray, count: np.ndarray,
+                  planes: np.ndarray) -> list[tuple[int, int]]:
+    """(first index, index count) runs of the consecutive parts whose box is not wholly
+    outside one of the frustum planes (conservative)."""
+    if not len(first):
+        return []
+    n = planes[:, :3]
+    # each plane's farthest box corner along its normal: outside only if that is behind it
+    corner_d = np.where(n[None, :, :] >= 0.0, hi[:, None, :], lo[:, None, :])
+    seen = ((corner_d * n[None]).sum(axis=2) + planes[None, :, 3] >= 0.0).all(axis=1)
+    if seen.all():
+        return [(int(first[0]), int(first[-1] + count[-1] - first[0]))]
+    out = []
+    m = np.concatenate(([False], seen, [False]))
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    for a, b in zip(edges[::2].tolist(), edges[1::2].tolist()):
+        out.append((int(first[a]), int(first[b - 1] + count[b - 1] - first[a])))
+    return out
 
 
 def _bounds(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
