@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from render_meshes import box, ground
 
 from anima_app.render.camera import CameraView
@@ -86,6 +87,50 @@ def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
         sa.invalidate()
         a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], np.eye(4))]))
         assert sa.full_copies == 2
+        for s in (*scenes, *cubes):
+            s.release()
+
+
+def test_the_whole_scene_cascade_redraws_moving_casters_every_other_frame(gl):
+    """With ``far_dynamic_every=2`` (quality medium and low) the near cascade is exact every frame; the
+    whole-scene cascade is exact on every other frame and in between keeps the depth it
+    drew the frame before, texel for texel (a caster there is at most one frame late)."""
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.quality import QUALITIES
+
+    assert ShadowSettings().far_dynamic_every == 1 and QUALITIES["high"].settings.shadows.far_dynamic_every == 1
+    assert QUALITIES["low"].settings.shadows.far_dynamic_every == 2
+    for bad in (0, 9, 1.5):
+        with pytest.raises(ValueError, match="far_dynamic_every"):
+            ShadowSettings(far_dynamic_every=bad)
+    half = RenderSettings(shadows=ShadowSettings(size=512, far_dynamic_every=2))
+    exact = RenderSettings(shadows=ShadowSettings(size=512))
+    env = Environment(sun_direction=SUN)
+    cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
+    with HeadlessRenderer((160, 120), 0, settings=half, ctx=gl) as a, \
+            HeadlessRenderer((160, 120), 0, settings=exact, ctx=gl) as b:
+        scenes, cubes = [], []
+        for hr in (a, b):
+            post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
+            scenes.append(hr.renderer.upload_static([ground(16.0), post]))
+            cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+        sa, sb = a.renderer.shadows, b.renderer.shadows
+        n = 512
+        prev_far = None
+        for k, x in enumerate(np.linspace(-1.5, 2.0, 6)):
+            model = np.eye(4)
+            model[:3, 3] = (x, 0.0, 0.4 * k - 1.0)
+            a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], model)]))
+            b.render(FrameView(cam, env, scenes[1], dynamic=[MeshInstance(cubes[1], model)]))
+            da, db = _depth(sa.texture), _depth(sb.texture)
+            assert np.array_equal(da[:, :n], db[:, :n]), f"frame {k}: the near cascade is not exact"
+            if k % 2 == 0:
+                assert np.array_equal(da[:, n:], db[:, n:]), f"frame {k}: the far cascade was not redrawn"
+            else:
+                assert np.array_equal(da[:, n:], prev_far), f"frame {k}: the far cascade did not keep its depth"
+                assert not np.array_equal(da[:, n:], db[:, n:]), "the cube moved: one frame late differs"
+            prev_far = db[:, n:].copy()
+        assert sa.far_skips == 3 and sb.far_skips == 0
         for s in (*scenes, *cubes):
             s.release()
 

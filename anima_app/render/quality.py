@@ -32,8 +32,9 @@ class Quality:
 
 QUALITIES: dict[str, Quality] = {
     "high": Quality("high", 4, RenderSettings(pcf_taps=9)),
-    "medium": Quality("medium", 0, RenderSettings(pcf_taps=4)),
-    "low": Quality("low", 0, RenderSettings(pcf_taps=1, shadows=ShadowSettings(size=1024))),
+    # medium and low: the whole-scene cascade redraws the characters every other frame
+    "medium": Quality("medium", 0, RenderSettings(pcf_taps=4, shadows=ShadowSettings(far_dynamic_every=2))),
+    "low": Quality("low", 0, RenderSettings(pcf_taps=1, shadows=ShadowSettings(size=1024, far_dynamic_every=2))),
 }
 APP_DEFAULT = "low"      # `anima` and `anima bench frame` (the targets of issue 8 section 7)
 SHOT_DEFAULT = "high"    # `anima shot`, `anima bench render`, the golden images

@@ -47,6 +47,7 @@ class ShadowSettings:
     caster_margin_up: float = 3.0    # room above the static casters for dynamic ones (m)
     caster_margin_side: float = 3.0  # room beside them (m)
     caster_pad: float = 0.1          # dynamic casters' bounds are widened by this fraction (+2 texels)
+    far_dynamic_every: int = 1       # the whole-scene cascade redraws moving casters every this many frames
 
     def __post_init__(self):
         if self.size < 64 or self.size & (self.size - 1):
@@ -55,6 +56,8 @@ class ShadowSettings:
             raise ValueError("snap_steps must be >= 2 and divide the shadow map size")
         if not self.near_split > 0:
             raise ValueError("near_split must be > 0")
+        if not (isinstance(self.far_dynamic_every, int) and 1 <= self.far_dynamic_every <= 8):
+            raise ValueError(f"far_dynamic_every must be a whole number of frames 1..8, got {self.far_dynamic_every!r}")
 
 
 CASCADE_BLEND = 0.08   # shadows.glsl's hand-over band (uv of cascade 0) from cascade 0 to 1
@@ -151,6 +154,8 @@ class ShadowMaps:
         self.cull_by_view = True   # leave casters whose shadow cannot fall in the camera's view out of both
         self._view: tuple | None = None   # this frame's (frustum planes, lowest receiver height)
         self._fit_cache: tuple | None = None   # (sun, static scene) -> what fit() needs of them
+        self._far_phase = 0                    # frames since the whole-scene cascade last drew its casters
+        self.far_skips = 0                     # frames that kept the whole-scene cascade's casters
 
     def _depth_texture(self, size) -> moderngl.Texture:
         tex = self.ctx.depth_texture(size)
@@ -364,6 +369,14 @@ class ShadowMaps:
         keys = tuple(c.key for c in self.cascades)
         rects = self.caster_rects(casters)
         full = rects is None or self._frame_keys != keys
+        # the whole-scene cascade holds far casters, at texels of several cm: it keeps the
+        # last drawn frame's casters for far_dynamic_every - 1 frames (a caster walking at
+        # 1.4 m/s moves 2.3 cm a frame); cascade 0, the near and sharp one, is drawn every frame
+        every = self.settings.far_dynamic_every
+        keep_far = not full and every > 1 and self._far_phase % every != 0
+        self._far_phase = 1 if not keep_far else self._far_phase + 1
+        if keep_far:
+            self.far_skips += 1
         # start from the cached static depth, copied texel for texel: everywhere, or only
         # where the last frame's casters were and this frame's will be
         src = self.static_atlas
@@ -381,6 +394,8 @@ class ShadowMaps:
             self.copied_texels = 0
             for cascade in self.cascades:
                 i = cascade.index
+                if i == 1 and keep_far:
+                    continue   # (its casters' depth stays as drawn)
                 both = np.array([(x, y, x + w, y + h) for x, y, w, h in self._dirty[i] + rects[i]], np.int64)
                 for x, y, w, h in _merge_rects(both.reshape(-1, 4)):
                     ctx.scissor = (i * n + x, y, w, h)
@@ -391,13 +406,18 @@ class ShadowMaps:
         src.compare_func = "<="
         src.filter = (moderngl.LINEAR, moderngl.LINEAR)
         for cascade in self.cascades:
+            if cascade.index == 1 and keep_far:
+                continue
             ctx.viewport = (cascade.index * n, 0, n, n)
             self._cascade = cascade.index
             for d in casters:
                 d.draw_shadow(self, cascade.light_vp)
         self._frame_keys = keys
         # without bounds the casters' depth may be anywhere: the next frame copies it all
-        self._dirty = rects if rects is not None else [[(0, 0, n, n)], [(0, 0, n, n)]]
+        if rects is None:
+            self._dirty = [[(0, 0, n, n)], [(0, 0, n, n)]]
+        else:
+            self._dirty = [rects[0], self._dirty[1] if keep_far else rects[1]]
 
     @property
     def program(self) -> moderngl.Program:
