@@ -25,7 +25,12 @@ uniform float u_shadow_normal_offset; // normal offset at grazing light, in texe
 uniform float u_shadow_map_size;      // texels per side of one cascade
 uniform int u_shadows_enabled;
 
-const float CASCADE_BLEND = 0.08;     // width (uv of cascade 0) of the hand-over band
+// CASCADE_BLEND, the width (uv of cascade 0) of the hand-over band, is defined once in
+// anima_app/render/shaders.py (GLSL_CONSTANTS) and put into every stage: the shadow maps
+// leave casters out of cascade 1 by the same band.
+#ifndef CASCADE_BLEND
+#error "CASCADE_BLEND is defined by anima_app/render/shaders.py (GLSL_CONSTANTS)"
+#endif
 
 #ifndef SHADOW_PCF_TAPS
 #define SHADOW_PCF_TAPS 9

@@ -325,12 +325,26 @@ def test_casters_out_of_view_are_drawn_only_where_their_shadow_falls_in_view(gl_
             g.release()
 
 
-def test_the_cascade_hand_over_band_matches_the_shader():
-    """ShadowMaps leaves casters out of cascade 1 by shadows.glsl's hand-over band: one value."""
+def test_the_cascade_hand_over_band_is_one_value_for_python_and_the_shader(gl):
+    """ShadowMaps leaves casters out of cascade 1 by shadows.glsl's hand-over band: the shader
+    has no value of its own (it stops with an #error without the define), and every stage
+    the library builds gets the one from shaders.GLSL_CONSTANTS."""
     import re
 
     from anima_app.render import shadow
+    from anima_app.render.shaders import GLSL_CONSTANTS, ShaderError, ShaderLibrary, _with_defines, load_source
 
     src = (ROOT / "shaders" / "shadows.glsl").read_text()
-    m = re.search(r"const float CASCADE_BLEND = ([0-9.]+);", src)
-    assert m and float(m.group(1)) == shadow.CASCADE_BLEND
+    assert not re.search(r"CASCADE_BLEND\s*=", src), "shadows.glsl must not define its own band"
+    assert shadow.CASCADE_BLEND == GLSL_CONSTANTS["CASCADE_BLEND"]
+    stage = _with_defines(load_source("lit.frag"), {"SHADOW_PCF_TAPS": 1})
+    assert f"#define CASCADE_BLEND {GLSL_CONSTANTS['CASCADE_BLEND']}" in stage.text
+    ShaderLibrary(gl).program("static.vert", "lit.frag")   # compiles with it
+    saved = dict(GLSL_CONSTANTS)
+    try:
+        GLSL_CONSTANTS.pop("CASCADE_BLEND")
+        with pytest.raises(ShaderError, match="CASCADE_BLEND"):
+            ShaderLibrary(gl).program("static.vert", "lit.frag")
+    finally:
+        GLSL_CONSTANTS.clear()
+        GLSL_CONSTANTS.update(saved)

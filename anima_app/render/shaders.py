@@ -30,6 +30,14 @@ _LOG_LINE = re.compile(
 )
 
 
+# Constants the Python side and the shaders share, defined once here and put into every
+# stage as #defines (after #version): the shadow maps leave casters out of cascade 1 by the
+# same hand-over band that shadows.glsl blends across.
+GLSL_CONSTANTS: dict[str, object] = {
+    "CASCADE_BLEND": 0.08,   # width (uv of cascade 0) of the band where cascade 0 hands over to 1
+}
+
+
 class ShaderError(AnimaError):
     """A shader file is missing, has a bad ``#include``, or does not compile / link."""
 
@@ -120,7 +128,7 @@ class ShaderLibrary:
 
     ``program("static.vert", "lit.frag")`` compiles and links once and then returns the
     cached ``moderngl.Program``. ``defines`` (name -> value) are inserted after ``#version``
-    and are part of the cache key.
+    and are part of the cache key; ``GLSL_CONSTANTS`` are inserted into every stage.
     """
 
     def __init__(self, ctx: moderngl.Context, root: str | Path | None = None):
@@ -166,8 +174,7 @@ class ShaderLibrary:
 
 
 def _with_defines(src: ShaderSource, defines: dict[str, object] | None) -> ShaderSource:
-    if not defines:
-        return src
+    defines = {**GLSL_CONSTANTS, **(defines or {})}
     lines = src.text.splitlines()
     extra = [f"#define {k} {v}" for k, v in sorted(defines.items())]
     name = src.line_map[0][0]

@@ -32,7 +32,7 @@ import moderngl
 import numpy as np
 
 from .camera import CameraView, frustum_planes, orthographic, swept_spheres_in_frustum
-from .shaders import ShaderLibrary
+from .shaders import GLSL_CONSTANTS, ShaderLibrary
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class ShadowSettings:
             raise ValueError(f"far_dynamic_every must be a whole number of frames 1..8, got {self.far_dynamic_every!r}")
 
 
-CASCADE_BLEND = 0.08   # shadows.glsl's hand-over band (uv of cascade 0) from cascade 0 to 1
+CASCADE_BLEND = float(GLSL_CONSTANTS["CASCADE_BLEND"])   # shadows.glsl's hand-over band (one value, shaders.py)
 
 
 def light_basis(direction) -> np.ndarray:
