@@ -91,3 +91,27 @@ def test_inspector_widgets_change_the_player_foot_ik_and_save(gl, scene_def, tmp
         live.key("W", False)
         assert app.session.camera.yaw == yaw
         assert float(((app.session.player_position - start)[[0, 2]] ** 2).sum()) ** 0.5 > 0.3
+
+
+def test_the_inspector_switches_the_characters_contacts(gl, scene_def):
+    """The Debug section's "characters keep apart" checkbox reaches the session: off, the
+    step moves the characters without their contacts; on again, with them."""
+    from anima_app.app.game_app import CONTACTS_TOGGLE
+
+    live = LiveInput()
+    with HeadlessGame(SIZE, live, AppOptions(start=True, npcs=1), samples=0, ctx=gl, scene_def=scene_def) as g:
+        g.run(2)
+        app = g.app
+        assert app.session.characters_collide
+        live.key("TAB", True)
+        g.frame()
+        live.key("TAB", False)
+        g.frame()
+        g.frame()
+        x0, y0, x1, y1 = app.inspector.widget_rects[f"toggle:{CONTACTS_TOGGLE}"]
+        click(g, live, x0 + 6, (y0 + y1) / 2)
+        g.frame()   # (the next step takes it)
+        assert app.toggles[CONTACTS_TOGGLE] == [False] and not app.session.characters_collide
+        click(g, live, x0 + 6, (y0 + y1) / 2)
+        g.frame()
+        assert app.toggles[CONTACTS_TOGGLE] == [True] and app.session.characters_collide

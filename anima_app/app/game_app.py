@@ -46,6 +46,7 @@ from ..ui.menu import ControlsScreen, Menu
 HUD_KEY, DEBUG_KEY, INSPECTOR_KEY = "F2", "F3", "TAB"
 FULLSCREEN_KEY, SCREENSHOT_KEY = "F11", "F12"
 DEFAULT_SCREENSHOT_DIR = "screenshots"
+CONTACTS_TOGGLE = "characters keep apart"   # the inspector's switch of GameSession.characters_collide
 
 
 class HeadlessPlatform:
@@ -102,7 +103,8 @@ class GameApp:
         self.mode = "menu"
         self.session = None
         self.stats = FrameStats()
-        self.toggles = {"HUD (F2)": [bool(self.options.hud)], "foot-IK debug lines (F3)": [bool(self.options.debug)]}
+        self.toggles = {"HUD (F2)": [bool(self.options.hud)], "foot-IK debug lines (F3)": [bool(self.options.debug)],
+                        CONTACTS_TOGGLE: [True]}
         self.inspector_open = False
         self.imgui = None
         self.inspector = None
@@ -207,6 +209,7 @@ class GameApp:
                     k for k in inp.pressed if k == "ESCAPE"))
         if not inp.focused or not self.platform.mouse_captured and not self.inspector_open:
             game_inp = dataclasses.replace(game_inp, mouse_delta=(0.0, 0.0))
+        self.session.characters_collide = self.toggles[CONTACTS_TOGGLE][0]
         self.session.step(game_inp)
 
     def _set_debug(self, on: bool) -> None:
