@@ -663,34 +663,62 @@ class CharacterRenderer:
         per_metre = None
         if self.lod and camera is not None and pixel_height:
             per_metre = 2.0 * math.tan(math.radians(camera.fov_y_deg) / 2.0) / float(pixel_height)
+        # every instance at once where the models do not matter (in group order): the scales,
+        # the frustum test, the distance and the level of detail; per model only its joints'
+        # bounds and palettes (the models' joint counts differ)
+        groups = list(by_model.values())
+        gpus = [self.upload(g[0].model) for g in groups]
+        starts = np.cumsum([0] + [len(g) for g in groups]).tolist()
+        world_all = np.stack([np.asarray(v.world, np.float64) for g in groups for v in g])
+        scale_all = instance_scale(world_all)
+        joints_of, bounded = [], []
+        for k, (group, gpu) in enumerate(zip(groups, gpus)):
+            joints_of.append(np.stack([np.asarray(v.joints_ms) for v in group]))
+            if gpu.palette_size:
+                a, b = starts[k], starts[k + 1]
+                bounded.append((k, gpu.bounding_spheres(world_all[a:b], joints_of[k], scale_all[a:b])))
+        n_all = world_all.shape[0]
+        visible_all = np.ones(n_all, dtype=bool)
+        level_all = np.zeros(n_all, np.intp)
+        spheres: list[tuple[np.ndarray, np.ndarray]] | None = [] if len(bounded) == len(groups) else None
+        if bounded:   # (no joints: no bounds; the shadows copy all)
+            at = np.concatenate([np.arange(starts[k], starts[k + 1]) for k, _ in bounded])
+            centres = np.concatenate([c for _, (c, _) in bounded])
+            radii = np.concatenate([r for _, (_, r) in bounded])
+            if planes is not None:
+                visible_all[at] = spheres_in_frustum(centres, radii, planes)
+            if per_metre is not None:
+                d = centres - camera.eye
+                near = np.maximum(np.sqrt((d * d).sum(axis=1)) - radii, camera.near)
+                n_cells = max(len(gpus[k].lod_cells) for k, _ in bounded)
+                cells = np.full((len(at), max(n_cells, 1)), np.inf)
+                i = 0
+                for k, _ in bounded:
+                    c = gpus[k].lod_cells
+                    cells[i:i + starts[k + 1] - starts[k], :len(c)] = c
+                    i += starts[k + 1] - starts[k]
+                # (the levels that fit are a prefix: count them, as SkinnedModel.lod_level)
+                fits = cells * scale_all[at][:, None] <= (near * per_metre)[:, None]
+                level_all[at] = fits.sum(axis=1, dtype=np.intp)
+        sph_of = dict(bounded)
         plans = []
         rows = 0
         width = 0
-        spheres: list[tuple[np.ndarray, np.ndarray]] | None = []
-        for group in by_model.values():
-            gpu = self.upload(group[0].model)
-            world = np.stack([np.asarray(v.world, np.float64) for v in group])
-            joints = np.stack([np.asarray(v.joints_ms) for v in group])
-            scale = instance_scale(world)
-            if gpu.palette_size:
-                sph = gpu.bounding_spheres(world, joints, scale)
-            else:
-                sph, spheres = None, None   # (no joints: no bounds; the shadows copy all)
-            if planes is not None and sph is not None:
-                visible = spheres_in_frustum(*sph, planes)
-            else:
-                visible = np.ones(len(group), dtype=bool)
+        for k, (group, gpu) in enumerate(zip(groups, gpus)):
+            a, b = starts[k], starts[k + 1]
+            world, joints, scale = world_all[a:b], joints_of[k], scale_all[a:b]
+            visible = visible_all[a:b]
             # visible instances first: without hidden joints (one run), then one run per
             # hidden set; then the culled ones (drawn into the shadow maps only)
             hidden = [tuple(sorted(int(h) for h in (v.hidden_joints or ()))) for v in group]
-            level = np.zeros(len(group), np.intp)
-            if per_metre is not None and sph is not None:
-                near = np.maximum(np.linalg.norm(sph[0] - camera.eye, axis=1) - sph[1], camera.near)
-                level = gpu.lod_level(scale, near * per_metre)
+            level = level_all[a:b]
+            if any(hidden):
+                level = level.copy()
                 level[[bool(h) for h in hidden]] = 0
             order = sorted(range(len(group)), key=lambda i: (not visible[i], hidden[i], level[i]))
             if spheres is not None:
-                spheres.append((sph[0][order], sph[1][order]))   # sphere k: palette row k
+                c, r = sph_of[k]
+                spheres.append((c[order], r[order]))   # sphere k: palette row k
             plans.append((gpu, world[order], joints[order], [hidden[i] for i in order],
                           int(visible.sum()), rows, scale[order], level[order]))
             rows += len(group)
