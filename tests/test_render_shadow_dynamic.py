@@ -58,6 +58,24 @@ def test_merge_rects_covers_every_box_and_copies_no_more_than_the_boxes():
     assert (60, 60, 20, 20) in rects and (79, 79, 21, 21) in rects
 
 
+def _post_and_cube(*renderers):
+    """Per headless renderer: a static ground with a post, and a cube mesh to move."""
+    scenes, cubes = [], []
+    for hr in renderers:
+        post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
+        scenes.append(hr.renderer.upload_static([ground(16.0), post]))
+        cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+    return scenes, cubes
+
+
+def _cube_path():
+    """The moving cube's six model matrices, 0.7 m apart."""
+    for k, x in enumerate(np.linspace(-1.5, 2.0, 6)):
+        model = np.eye(4)
+        model[:3, 3] = (x, 0.0, 0.4 * k - 1.0)
+        yield model
+
+
 def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
     from anima_app.render.offscreen import HeadlessRenderer
 
@@ -66,15 +84,9 @@ def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
     cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
     with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as a, \
             HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as b:
-        scenes, cubes = [], []
-        for hr in (a, b):
-            post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
-            scenes.append(hr.renderer.upload_static([ground(16.0), post]))
-            cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+        scenes, cubes = _post_and_cube(a, b)
         sa, sb = a.renderer.shadows, b.renderer.shadows
-        for k, x in enumerate(np.linspace(-1.5, 2.0, 6)):
-            model = np.eye(4)
-            model[:3, 3] = (x, 0.0, 0.4 * k - 1.0)
+        for k, model in enumerate(_cube_path()):
             img_a = a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], model)]))
             img_b = b.render(FrameView(cam, env, scenes[1], dynamic=[Unbounded(MeshInstance(cubes[1], model))]))
             assert np.array_equal(_depth(sa.texture), _depth(sb.texture)), f"frame {k}: shadow atlases differ"
@@ -109,17 +121,11 @@ def test_the_whole_scene_cascade_redraws_moving_casters_every_other_frame(gl):
     cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
     with HeadlessRenderer((160, 120), 0, settings=half, ctx=gl) as a, \
             HeadlessRenderer((160, 120), 0, settings=exact, ctx=gl) as b:
-        scenes, cubes = [], []
-        for hr in (a, b):
-            post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
-            scenes.append(hr.renderer.upload_static([ground(16.0), post]))
-            cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+        scenes, cubes = _post_and_cube(a, b)
         sa, sb = a.renderer.shadows, b.renderer.shadows
         n = 512
         prev_far = None
-        for k, x in enumerate(np.linspace(-1.5, 2.0, 6)):
-            model = np.eye(4)
-            model[:3, 3] = (x, 0.0, 0.4 * k - 1.0)
+        for k, model in enumerate(_cube_path()):
             a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], model)]))
             b.render(FrameView(cam, env, scenes[1], dynamic=[MeshInstance(cubes[1], model)]))
             da, db = _depth(sa.texture), _depth(sb.texture)

@@ -288,9 +288,4 @@ def facing_matrices(positions, yaws) -> np.ndarray:
 def facing_matrix(position, yaw: float) -> np.ndarray:
     """The character's model matrix: at ``position`` (feet), turned by ``yaw`` about +Y
     (its +Z forward axis onto the heading of ``yaw``)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    m = np.eye(4)
-    m[0, 0], m[0, 2] = c, s
-    m[2, 0], m[2, 2] = -s, c
-    m[:3, 3] = position
-    return m
+    return facing_matrices(np.asarray(position, dtype=np.float64).reshape(1, 3), [float(yaw)])[0]

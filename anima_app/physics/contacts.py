@@ -67,10 +67,11 @@ def keep_apart(positions: np.ndarray, translations: np.ndarray, radius: float, h
     corr = np.zeros((n, 2))
     np.add.at(corr, i, np.stack((nx, nz), axis=1) * (cut_i + apart)[:, None])
     np.add.at(corr, j, -np.stack((nx, nz), axis=1) * (cut_j + apart)[:, None])
-    if sidestep is not None and np.any(sidestep):
+    walkers = None if sidestep is None else np.asarray(sidestep, bool)
+    if walkers is not None and walkers.any():
         side = np.zeros((n, 2))
         for a, sgn, cut in ((i, 1.0, cut_i), (j, -1.0, cut_j)):
-            ok = np.asarray(sidestep, bool)[a] & (cut > 0.0)
+            ok = walkers[a] & (cut > 0.0)
             if not ok.any():
                 continue
             ux, uz = -sgn * nx[ok], -sgn * nz[ok]        # toward the other

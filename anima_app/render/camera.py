@@ -136,3 +136,19 @@ def swept_spheres_in_frustum(centres: np.ndarray, radii: np.ndarray, direction, 
     d0 = centres @ planes[:, :3].T + planes[:, 3]                     # (N, 6) at the start
     d1 = d0 + lengths[:, None] * (planes[:, :3] @ np.asarray(direction, np.float64))[None, :]
     return np.all(np.maximum(d0, d1) >= -radii[:, None], axis=1)
+
+
+def boxes_in_frustum(lo: np.ndarray, hi: np.ndarray, planes: np.ndarray) -> np.ndarray:
+    """(N,) bool: the axis-aligned box (lo (N, 3), hi (N, 3)) is not wholly outside any
+    frustum plane (conservative): each plane's farthest corner along its normal is not behind it."""
+    n = planes[:, :3]
+    corner = np.where(n[None, :, :] >= 0.0, hi[:, None, :], lo[:, None, :])
+    return ((corner * n[None]).sum(axis=2) + planes[None, :, 3] >= 0.0).all(axis=1)
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of each run of consecutive True in a bool (N,) mask, end exclusive (the
+    instances or parts one draw call covers)."""
+    m = np.concatenate(([False], np.asarray(mask, bool), [False]))
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))

@@ -28,7 +28,7 @@ import moderngl
 import numpy as np
 
 from ..geometry import MeshData, merge
-from .camera import frustum_planes
+from .camera import boxes_in_frustum, frustum_planes, true_runs
 from .color import srgb_to_linear
 from .context import RenderTarget
 from .frame import Environment, FrameView
@@ -465,18 +465,8 @@ def _visible_runs(lo: np.ndarray, hi: np.ndarray, first: np.ndarray, count: np.n
     outside one of the frustum planes (conservative)."""
     if not len(first):
         return []
-    n = planes[:, :3]
-    # each plane's farthest box corner along its normal: outside only if that is behind it
-    corner_d = np.where(n[None, :, :] >= 0.0, hi[:, None, :], lo[:, None, :])
-    seen = ((corner_d * n[None]).sum(axis=2) + planes[None, :, 3] >= 0.0).all(axis=1)
-    if seen.all():
-        return [(int(first[0]), int(first[-1] + count[-1] - first[0]))]
-    out = []
-    m = np.concatenate(([False], seen, [False]))
-    edges = np.flatnonzero(m[1:] != m[:-1])
-    for a, b in zip(edges[::2].tolist(), edges[1::2].tolist()):
-        out.append((int(first[a]), int(first[b - 1] + count[b - 1] - first[a])))
-    return out
+    return [(int(first[a]), int(first[b - 1] + count[b - 1] - first[a]))
+            for a, b in true_runs(boxes_in_frustum(lo, hi, planes))]
 
 
 def _bounds(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

@@ -154,6 +154,7 @@ class ShadowMaps:
         self.cull_by_view = True   # leave casters whose shadow cannot fall in the camera's view out of both
         self._view: tuple | None = None   # this frame's (frustum planes, lowest receiver height)
         self._fit_cache: tuple | None = None   # (sun, static scene) -> what fit() needs of them
+        self._light: tuple | None = None       # the unit light direction of the last update
         self._far_phase = 0                    # frames since the whole-scene cascade last drew its casters
         self.far_skips = 0                     # frames that kept the whole-scene cascade's casters
 
@@ -230,6 +231,9 @@ class ShadowMaps:
         """Bring both cascades up to date for this frame (see the class docstring)."""
         fits = self.fit(camera, sun_direction, static)
         self.sun_direction = np.asarray(sun_direction, float)   # (casters pick their detail by it)
+        x, y, z = self.sun_direction.tolist()
+        norm = max(math.sqrt(x * x + y * y + z * z), 1e-12)
+        self._light = (x / norm, y / norm, z / norm)             # unit, the light's travel
         self._view = (frustum_planes(camera.view_proj), float(static.bounds[0][1]))
         light_key = tuple(np.round(self.sun_direction, 9).tolist())
         ctx = self.ctx
@@ -336,9 +340,7 @@ class ShadowMaps:
         if self._view is None or self.sun_direction is None:
             return None
         planes, floor = self._view
-        x, y, z = self.sun_direction.tolist()
-        norm = max(math.sqrt(x * x + y * y + z * z), 1e-12)
-        light = (x / norm, y / norm, z / norm)
+        light = self._light
         down = -light[1]
         pad = radii + 8.0 * max(c.texel_ws for c in self.cascades)
         drop = centres[:, 1] - floor + pad   # how far the sphere falls to pass the lowest receiver

@@ -56,7 +56,7 @@ import moderngl
 import numpy as np
 
 from ..mathx import quat
-from .camera import frustum_planes, spheres_in_frustum
+from .camera import frustum_planes, spheres_in_frustum, true_runs
 from .shadow import _mat
 
 SKINNING_MODES = ("lbs", "dqs")
@@ -277,12 +277,7 @@ class SkinnedModel:
     def lod_level(self, scale: np.ndarray, size_ws: np.ndarray) -> np.ndarray:
         """Per instance, the coarsest level whose cube (times the instance's ``scale``) is no
         larger than ``size_ws`` (a texel or a pixel there, world units); 0: the full mesh."""
-        if not self.lod_cells:
-            return np.zeros(np.shape(scale), np.intp)
-        # (the cells grow with the level: the levels that fit are a prefix, so count them)
-        cells = np.asarray(self.lod_cells)
-        fits = cells * np.asarray(scale, np.float64)[..., None] <= np.asarray(size_ws, np.float64)[..., None]
-        return fits.sum(axis=-1, dtype=np.intp)
+        return levels_that_fit(np.asarray(self.lod_cells, np.float64), scale, size_ws)
 
     def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
@@ -358,6 +353,17 @@ class SkinnedModel:
             if b is not None:
                 b.release()
         self.vbo = self.ibo = None
+
+
+def levels_that_fit(cells: np.ndarray, scale, size_ws) -> np.ndarray:
+    """Per instance, how many levels of detail have a cube (``cells`` (L,) or (N, L), growing
+    with the level; inf pads a model with fewer) times the ``scale`` no larger than
+    ``size_ws``: the coarsest level that fits (the levels that fit are a prefix)."""
+    scale = np.asarray(scale, np.float64)
+    if cells.shape[-1] == 0:
+        return np.zeros(np.shape(scale), np.intp)
+    fits = cells * scale[..., None] <= np.asarray(size_ws, np.float64)[..., None]
+    return fits.sum(axis=-1, dtype=np.intp)
 
 
 def instance_scale(world: np.ndarray) -> np.ndarray:
@@ -520,9 +526,7 @@ class CharacterFrame:
                 ibo, count = (b.gpu.ibo, b.gpu.shadow_count) if lv == 0 else b.gpu.lod(lv)[::2]
                 if ibo is None:
                     continue
-                m = np.concatenate(([False], reach & (level == lv), [False]))
-                edges = np.flatnonzero(m[1:] != m[:-1])
-                for start, end in zip(edges[::2].tolist(), edges[1::2].tolist()):
+                for start, end in true_runs(reach & (level == lv)):
                     prog["u_row_base"].value = b.row + start
                     b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=count, instances=end - start)
 
@@ -691,15 +695,13 @@ class CharacterRenderer:
                 d = centres - camera.eye
                 near = np.maximum(np.sqrt((d * d).sum(axis=1)) - radii, camera.near)
                 n_cells = max(len(gpus[k].lod_cells) for k, _ in bounded)
-                cells = np.full((len(at), max(n_cells, 1)), np.inf)
+                cells = np.full((len(at), n_cells), np.inf)   # each instance's model's cells
                 i = 0
                 for k, _ in bounded:
                     c = gpus[k].lod_cells
                     cells[i:i + starts[k + 1] - starts[k], :len(c)] = c
                     i += starts[k + 1] - starts[k]
-                # (the levels that fit are a prefix: count them, as SkinnedModel.lod_level)
-                fits = cells * scale_all[at][:, None] <= (near * per_metre)[:, None]
-                level_all[at] = fits.sum(axis=1, dtype=np.intp)
+                level_all[at] = levels_that_fit(cells, scale_all[at], near * per_metre)
         sph_of = dict(bounded)
         plans = []
         rows = 0
