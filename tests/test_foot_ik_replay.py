@@ -112,7 +112,9 @@ def test_scalar_and_batched_paths_agree(monkeypatch, offsets):
     """The Python-float paths for small groups (legs, hips, tilts) and the batched numpy
     paths give the same results on the recorded frames, whatever the group size."""
     import anima_app.anim.foot_ik as fik
+    import anima_app.anim.foot_kernels as fkern
 
+    monkeypatch.setattr(fkern, "ENABLED", False)  # (the numpy steps: the compiled ones have no small-group paths)
     data = _load()
     rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
     got = {}
@@ -123,6 +125,28 @@ def test_scalar_and_batched_paths_agree(monkeypatch, offsets):
     assert got["scalar"]["casts"].sum() > 0
     for k, v in got["scalar"].items():
         np.testing.assert_allclose(v, got["batched"][k], rtol=0.0, atol=1e-9, err_msg=k)
+
+
+@pytest.mark.parametrize("offsets", [(0,), (0, 7, 19), tuple(range(0, 45, 5))])
+def test_compiled_and_numpy_steps_agree(monkeypatch, offsets):
+    """The compiled steps (anim/foot_kernels.py) and the numpy steps of foot_ik.py give the
+    same results on the recorded frames (each group size; the numpy ones batched)."""
+    import anima_app.anim.foot_ik as fik
+    import anima_app.anim.foot_kernels as fkern
+
+    fkern.prepare()
+    data = _load()
+    rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
+    got = {}
+    for tag, on in (("compiled", True), ("numpy", False)):
+        monkeypatch.setattr(fkern, "ENABLED", on)
+        for name in fik.SMALL_GROUP_LIMITS:
+            monkeypatch.setattr(fik, name, 0)
+        got[tag] = _replay(rec, offsets)
+    assert got["compiled"]["casts"].sum() > 0
+    assert 0.0 < got["compiled"]["locked"].mean() < 1.0
+    for k, v in got["compiled"].items():
+        np.testing.assert_allclose(v, got["numpy"][k], rtol=0.0, atol=1e-9, err_msg=k)
 
 
 def _replay_models(rec, parts, every=EVERY):

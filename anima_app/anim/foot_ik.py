@@ -50,6 +50,7 @@ import numpy as np
 
 from ..errors import JobError, SettingsError
 from . import fastmath as fm
+from . import foot_kernels as fk
 from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
@@ -78,6 +79,11 @@ _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stance
              "stanceRotation", "castReuse", "adaptiveSmoothing", "turnSteps")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
            "hipsMaxAccel", "hipsLookAhead", "stepDistance", "stepAngle", "stepTime", "stepHeight")
+
+
+def _c64(a):
+    """a as a C-contiguous float64 array (the compiled kernels' one layout; no copy when it is)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _clip(x, lo, hi):
@@ -316,6 +322,10 @@ class _Params:
         self.f2_raise = np.concatenate((self.f_raise, self.f_raise))
         self.f_raise_l, self.f2_raise_l = self.f_raise.tolist(), self.f2_raise.tolist()
         self.f2_half_up = np.concatenate((self.f_ankle_half[:, 1], self.f_toes_half[:, 1]))
+        # (contiguous columns for the compiled steps)
+        self.f_ankle_half_y = np.ascontiguousarray(self.f_ankle_half[:, 1])
+        self.f_toes_half_z = np.ascontiguousarray(self.f_toes_half[:, 2])
+        self.f_reach_len = None  # FootIK sets it: f_reach times each leg's length
 
 
     def hips_rate(self, dt: float) -> list:
@@ -323,6 +333,12 @@ class _Params:
         if self._hips_rate[0] != dt:
             self._hips_rate = (dt, np.asarray(_rate(self.hips_speed, dt), dtype=np.float64).tolist())
         return self._hips_rate[1]
+
+    def hips_rate_arr(self, dt: float) -> np.ndarray:
+        """hips_rate as an array (cached)."""
+        if getattr(self, "_hips_rate_a", (None,))[0] != dt:
+            self._hips_rate_a = (dt, np.array(self.hips_rate(dt), dtype=np.float64))
+        return self._hips_rate_a[1]
 
     def foot_rate(self, dt: float):
         """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
@@ -397,6 +413,7 @@ class FootIK:
                 s.check_layers(tuple(scene.layers))
         self._setup(n)
         _ = self.params  # the settings are checked now, not at the first frame
+        fk.prepare()  # the compiled steps (anim/foot_kernels.py), once per process
 
     # ---- setup and state ------------------------------------------------------------------
     def _setup(self, n):
@@ -476,6 +493,21 @@ class FootIK:
         self.reached = np.ones((n, 2), dtype=bool)
         self.stepping = np.zeros((n, 2), dtype=bool)  # full: a foot stepping from where it let go
         self._toe_keep = None  # full: (feet, turns) of the held feet turned about their toes (heel-off)
+        # (the compiled apply's inputs: no heel-off turn (NaN), nobody at weight 0, the body's
+        #  joints to shift and the joints below the toes as index arrays)
+        self._keep_R = np.full((F, 3, 3), np.nan)
+        b = lambda *shape: np.zeros(shape, dtype=bool)  # noqa: E731
+        z = np.zeros
+        self._work = {"stay": b(F), "new_lock": b(F), "reuse": b(F), "need": b(F), "hxz": z(F), "rel": z((F, 2)),
+                      "rf": z((F, 3, 3)), "h": z((F, 3)), "yaw": z(F), "q2": z((2 * F, 4)), "o2": z((2 * F, 3)),
+                      "g2": z(2 * F), "hang": b(F), "s": z(F), "om": z((F, 3)), "planar": b(F), "mid": b(F),
+                      "box_q": z((F, 4)), "goals": z((F, 3)), "rots": z((F, 3, 3)), "stepping": b(F),
+                      "flat": z(F), "offs": z(F), "tip_ws": z((F, 3)), "base": z(n), "drop": z(n), "room_up": z(n),
+                      "hip_y": z(F), "org": z((n, 3)), "has_org": b(n), "tois": z(n)}
+        self._no_zero = np.zeros(n, dtype=bool)
+        self._shift_arr = np.asarray(sb, dtype=np.intp)
+        self._extra_k = np.array([k for k, js in self.extra for _ in js], dtype=np.intp)
+        self._extra_j = np.array([j for _, js in self.extra for j in js], dtype=np.intp)
         self.casts = 0
         self.cast_seconds = 0.0
 
@@ -493,6 +525,7 @@ class FootIK:
         p = self._params
         if p is None or p.signature != tuple(s.version for s in self._unique):
             p = self._params = _Params(self.settings, self.world, self.caster)
+            p.f_reach_len = p.f_reach * (self.f_l0 + self.f_l1)
             p.signature = tuple(s.version for s in self._unique)
         return p
 
@@ -516,7 +549,7 @@ class FootIK:
             self.debug.clear()
         if self.method == "none":
             return
-        W = np.asarray(world_from_model, dtype=np.float64).reshape(N, 4, 4)
+        W = _c64(np.asarray(world_from_model, dtype=np.float64).reshape(N, 4, 4))
         c = np.asarray(curves, dtype=np.float64).reshape(2 * N)
         c = np.where(c > 0.0, np.minimum(c, 1.0), 0.0)  # also NaN -> 0
         dy = np.zeros(N) if step_dy is None else np.asarray(step_dy, dtype=np.float64).reshape(N)
@@ -528,6 +561,7 @@ class FootIK:
             if (wgt >= 1.0).all():  # all at full weight: exactly as without a weight (x 1.0)
                 wgt = None
         p = self.params
+        self._jit = fk.ready()  # (decided once a solve: the compiled steps or the numpy ones)
         cast0 = self.caster.casts
         fr = _Frame(self, model_ms, W)
         if self.method == "raycast":
@@ -549,6 +583,8 @@ class FootIK:
 
     # ---- applying goals: the body, the legs, the local pose --------------------------------
     def _apply(self, fr, model_ms, local: Pose, goals, rots, rw, hips, poles, wgt):
+        if self._jit:
+            return self._apply_kernel(fr, model_ms, local, goals, rots, rw, hips, poles, wgt)
         rig = self.rig
         N = self.n
         R, Rf_w, t_f = fr.R, fr.Rf, fr.t_f
@@ -628,6 +664,23 @@ class FootIK:
         else:
             local.translations[:, rig.hips] += shift
 
+    def _apply_kernel(self, fr, model_ms, local: Pose, goals, rots, rw, hips, poles, wgt):
+        """``_apply`` in one compiled pass (anim/foot_kernels.py ``apply_pose``)."""
+        keep_R = self._keep_R
+        keep_toes = self._toe_keep if self.method == "full" else None
+        if keep_toes is not None and keep_toes[1] is not None:  # (the compiled heel-off writes keep_R itself)
+            keep_R[keep_toes[0]] = keep_toes[1]
+        zero = self._no_zero if wgt is None else wgt <= 0.0
+        soften = self._params.f_soften if self.method == "full" else self._ones_f
+        reached = np.empty(self.F, dtype=bool)
+        fk.apply_pose(model_ms, local.rotations, local.translations, fr.W, _c64(goals), _c64(rots), _c64(rw),
+                      _c64(hips), _c64(poles), zero, self.f_mid_axis, self.f_l0, self.f_l1, soften, self.leg8,
+                      self._shift_arr, self._extra_k, self._extra_j, self.upper_parents, int(self.rig.hips),
+                      self.hips_parent, keep_R, reached)
+        if keep_toes is not None:
+            keep_R[keep_toes[0]] = np.nan
+        self.reached[:] = reached.reshape(self.n, 2)
+
     def _legs_numpy(self, P, Rm, goal, poles, soften):
         """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
         hip = P[:, 0]
@@ -686,6 +739,12 @@ class FootIK:
         starts inside something is cast again from its foot's raise lower with half the
         reach (raisedCasts). ``two``: 2F rows, the ankles then the toes (one call for both).
         """
+        a = self._box_rows(origins, quats, shapes, p, need, retry, two)
+        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
+
+    def _box_rows(self, origins, quats, shapes, p, need, retry: bool, two: bool = False):
+        """``_box_casts``' hits as FootCaster.box_rows gives them: (K, 8) rows of time of
+        impact, witness, normal, collider."""
         o_full, o_half, filt, lift = ((p.f2_opts_full, p.f2_opts_half, p.f2_filter, p.f2_raise_l) if two else
                                       (p.f_opts_full, p.f_opts_half, p.f_filter, p.f_raise_l))
         t0 = time.perf_counter()
@@ -694,7 +753,7 @@ class FootIK:
             idx = None
         a = self.caster.box_rows(origins, quats, shapes, o_full, filt, idx, (o_half, lift) if retry else None)
         self.cast_seconds += time.perf_counter() - t0
-        return a[:, 0], a[:, 1:4], a[:, 4:7], a[:, 7]
+        return a
 
     # ---- raycast (Linhart 2020) ----------------------------------------------------------
     def _raycast(self, fr, c, p):
@@ -792,6 +851,8 @@ class FootIK:
 
     # ---- full (ours) ---------------------------------------------------------------------
     def _full(self, fr, c, step_dy, p, dt):
+        if self._jit:
+            return self._full_kernel(fr, c, step_dy, p, dt)
         F = self.F
         fresh_n = self.fresh
         any_fresh = bool(fresh_n.any())  # (after the first frame, mostly none: the np.where on it skipped)
@@ -1086,20 +1147,101 @@ class FootIK:
         else:
             poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
         if self.debug is not None:
-            dbg = self.debug
-            reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
-            for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
-                dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
-                hit = tt < math.inf
-                dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
-            dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
-            hit = tM < math.inf
-            dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
-            if self._ahead is not None:
-                org, ta = self._ahead
-                dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
+            self._debug_casts(oa, ot, tA, tT, q_yaw, om, tM, box_q, need, lift, p)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
         return goals, rots, self._ones_f, hh, poles
+
+    def _full_kernel(self, fr, c, step_dy, p, dt):
+        """``_full`` with its arithmetic compiled (anim/foot_kernels.py): the same steps, the
+        casts between them made here."""
+        F, wk = self.F, self._work
+        stay, new_lock, reuse, need = wk["stay"], wk["new_lock"], wk["reuse"], wk["need"]
+        h, yaw, q2, o2 = wk["h"], wk["yaw"], wk["q2"], wk["o2"]
+        Pw, W, Rf_anim, fresh_n = fr.Pw, fr.W, fr.Rf_anim, self.fresh
+        # 1-2. locks, headings, turn steps; the box casts' origins and boxes
+        fk.full_pre(Pw, W, Rf_anim, c, fresh_n, dt, TOE_MOVE, p.any_steps,
+                    self.locked, self.lock_xz, self.lock_h, self.lock_rel, self.unlock_t, self.blend_t,
+                    self.turn_step, self.hold_h, self.hold_xz,
+                    p.f_stance_locking, p.f_lock_dist, p.f_unlock, p.f_lock, p.f_steps, p.f_step_dist,
+                    p.f_step_angle, p.f_hold_cos, p.f_hold_sin, p.f_step_time, p.f_blend_time, p.f_reuse, p.f2_raise,
+                    stay, new_lock, reuse, wk["hxz"], wk["rel"], wk["rf"], h, yaw, q2, o2)
+        np.logical_not(reuse, out=need)
+        hits2 = self._box_rows(o2, q2, p.f2_shapes, p, np.concatenate((need, need)), p.any_raised, True)
+        # 2-4. the ground under the boxes and its tilt; the mid-foot casts
+        g2, om, box_q, mid, planar = wk["g2"], wk["om"], wk["box_q"], wk["mid"], wk["planar"]
+        fk.full_mid(o2, hits2, p.f2_half_up, wk["hxz"], h, yaw, c, fresh_n, need, reuse,
+                    self.f_foot_len, p.f_max_fld, p.f_max_rot, p.f_roll, p.foot_rate(dt), p.f_adaptive, self.ang_s,
+                    g2, wk["hang"], wk["s"], om, planar, mid, box_q)
+        hitsM = self._box_rows(om, box_q, p.f_ankle_shape, p, mid, p.any_raised)
+        # 4-8. the ground under the sole, the goals, the locks
+        goals, rots, tip_ws = wk["goals"], wk["rots"], wk["tip_ws"]
+        any_new = fk.full_post(o2, hits2, g2, p.f2_half_up, p.f2_half_z, wk["hang"], om, hitsM, self.ang_s,
+                               p.f_ankle_half_y, planar, need, reuse, c,
+                               p.f_stance_rot, h, wk["rf"], self.f_sole, self.f_fwd_side_foot, p.f_back_tip,
+                               p.f_half_x, Rf_anim, W, fresh_n, wk["s"], p.f_lock, Pw, fr.G, self.f_ball_t,
+                               self.f_fwd_t, p.f_toes_half_z, self.f_sole_mid, self.f_sole_half, p.f_step_height,
+                               p.f_stance_locking, stay, new_lock, wk["rel"],
+                               self.y_s, self.lock_g, self.hold_room, self.hold_rot, self.hold_xz, self.lock_xz,
+                               self.hold_h, self.hold_tip, self.unlock_t, self.blend_t, self.lock_pos, self.lock_rot,
+                               self.turn_step, self.lock_h, self.lock_rel, self.locked,
+                               goals, rots, wk["stepping"], wk["flat"], wk["offs"], tip_ws)
+        self.stepping[:] = wk["stepping"].reshape(-1, 2)
+        if any_new:  # the room ahead of the toes' end, 1 cm over the sole (one short ray)
+            ix = new_lock.nonzero()[0]
+            org = goals[ix] + tip_ws[ix]
+            org[:, 1] += TIP_PROBE_UP
+            t0 = time.perf_counter()
+            toi, _ = self.caster.rays(org, h[ix], [TIP_PROBE] * len(ix), [p.f_filter[i] for i in ix.tolist()])
+            self.cast_seconds += time.perf_counter() - t0
+            self.hold_room[ix] = np.where(np.isfinite(toi), np.maximum(toi - TIP_MARGIN, 0.0), np.inf)
+        # 9. hips
+        flat, offs, reach = wk["flat"], wk["offs"], p.f_reach_len
+        base, drop, room_up, hip_y, org, has_org = (wk[k] for k in ("base", "drop", "room_up", "hip_y", "org",
+                                                                    "has_org"))
+        fk.hips_reach(offs, p.hips_offset, Pw, goals, flat, reach, p.f_overext, W, self.prev_root_xz, fresh_n,
+                      p.hipsLookAhead, p.max_step, dt, base, drop, room_up, hip_y, org, has_org)
+        tois = wk["tois"]
+        tois[:] = np.inf
+        self._ahead = None
+        if has_org.any():
+            m = has_org.nonzero()[0]
+            t0 = time.perf_counter()
+            ta = self.caster.down_tois(org[m], (1.5 * p.max_step[m]).tolist(), [p.f_filter[2 * i] for i in m.tolist()])
+            self.cast_seconds += time.perf_counter() - t0
+            tois[m] = ta
+            self._ahead = (org[m], ta)
+        fk.hips_follow(base, drop, room_up, org, has_org, tois, Pw, hip_y, flat, reach, W, fr._model,
+                       int(self.rig.hips), self.prev_fk_h, self.hips_y, self.hips_v, fresh_n, p.pelvisDamper,
+                       _c64(step_dy), p.hips_rate_arr(dt), p.hipsMaxAccel, dt, FK_HIPS_FREE)
+        # 10. heel-off
+        held_now = self.locked
+        n_turned = fk.heel_off(goals, rots, Pw, Rf_anim, h, self.hips_y, self.hips_v, reach, held_now & p.f_overext,
+                               held_now, dt, HEEL_OFF_MAX, self._keep_R, self.lock_pos, self.lock_rot)
+        self._toe_keep = (np.isfinite(self._keep_R[:, 0, 0]).nonzero()[0], None) if n_turned else None
+        hh = self.hips_y.copy()
+        if _all(p.f_hints):
+            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
+        else:
+            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        if self.debug is not None:
+            lift = p.f_raise
+            self._debug_casts(o2[:F], o2[F:], hits2[:F, 0], hits2[F:, 0], q2[:F], om, hitsM[:, 0], box_q, need, lift, p)
+            self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
+        return goals.copy(), rots.copy(), self._ones_f, hh, poles
+
+    def _debug_casts(self, oa, ot, tA, tT, q_yaw, om, tM, box_q, need, lift, p):
+        dbg = self.debug
+        reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
+        for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
+            dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)
+            hit = tt < math.inf
+            dbg.boxes((o - UP * np.where(hit, tt, 0.0)[:, None])[hit], half[hit], q_yaw[hit], GREEN)
+        dbg.segments(om[need], (om - UP * reach_len)[need], PURPLE)
+        hit = tM < math.inf
+        dbg.boxes((om - UP * np.where(hit, tM, 0.0)[:, None])[hit], p.f_ankle_half[hit], box_q[hit], BLUE)
+        if self._ahead is not None:
+            org, ta = self._ahead
+            dbg.segments(org, org - UP * np.where(np.isfinite(ta), ta, 0.0)[:, None], ORANGE)
 
     def _toe_end(self, fr, r_goal, p):
         """The toes' end (F, 3) from the ankle: the toes box's front on the sole, carried by
@@ -1383,7 +1525,7 @@ class _Frame:
         self.n = N
         self._ik = ik
         self._model = model_ms
-        self._W = W
+        self._W = self.W = W
         self.G = model_ms[:, ik.leg8].reshape(2 * N, 4, 4, 4)
         self.P = self.G[:, :, :3, 3]
         self.Rm = self.G[:, :, :3, :3]

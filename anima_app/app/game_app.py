@@ -85,8 +85,10 @@ class AppOptions:
 class GameApp:
     def __init__(self, ctx, target, renderer, scene_render, inputs, platform=None,
                  options: AppOptions | None = None, session_factory=None):
+        from ..anim import foot_kernels
         from .characters import CharacterDrawer, build_session
 
+        foot_kernels.prepare_in_background()  # (compiled behind the menu: ~20 s on a machine's first run)
         self.ctx = ctx
         self.target = target
         self.renderer = renderer
