@@ -132,3 +132,12 @@ def world(scene):
     from anima_app.physics.world import PhysicsWorld
 
     return PhysicsWorld.from_scene(scene)
+
+
+def pytest_sessionstart(session):
+    """The foot IK's compiled kernels, compiled (first run on a machine: ~25 s) or loaded from
+    numba's cache before any test, so that the tests that start ``anima`` in a subprocess
+    load them from the cache rather than each compiling them."""
+    from anima_app.anim import foot_kernels
+
+    foot_kernels.prepare()

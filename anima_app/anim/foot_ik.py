@@ -496,6 +496,8 @@ class FootIK:
         # (the compiled apply's inputs: no heel-off turn (NaN), nobody at weight 0, the body's
         #  joints to shift and the joints below the toes as index arrays)
         self._keep_R = np.full((F, 3, 3), np.nan)
+        self._frame_bufs = (np.zeros((F, 4, 4, 4)), np.zeros((F, 4, 3)), np.zeros((F, 3, 3)))
+        self._jit = False  # this solve runs the compiled steps (solve decides)
         b = lambda *shape: np.zeros(shape, dtype=bool)  # noqa: E731
         z = np.zeros
         self._work = {"stay": b(F), "new_lock": b(F), "reuse": b(F), "need": b(F), "hxz": z(F), "rel": z((F, 2)),
@@ -1219,10 +1221,10 @@ class FootIK:
                                held_now, dt, HEEL_OFF_MAX, self._keep_R, self.lock_pos, self.lock_rot)
         self._toe_keep = (np.isfinite(self._keep_R[:, 0, 0]).nonzero()[0], None) if n_turned else None
         hh = self.hips_y.copy()
-        if _all(p.f_hints):
-            poles = _mv(fr.Rm[:, 0], self.f_knee_fwd)
-        else:
-            poles = np.where(p.f_hints[:, None], _mv(fr.Rm[:, 0], self.f_knee_fwd), self._knee_plane_poles(fr))
+        poles = np.empty((F, 3))
+        fk.knee_poles(fr.G, self.f_knee_fwd, poles)
+        if not _all(p.f_hints):
+            poles = np.where(p.f_hints[:, None], poles, self._knee_plane_poles(fr))
         if self.debug is not None:
             lift = p.f_raise
             self._debug_casts(o2[:F], o2[F:], hits2[:F, 0], hits2[F:, 0], q2[:F], om, hitsM[:, 0], box_q, need, lift, p)
@@ -1518,7 +1520,8 @@ class _Frame:
     model matrices ``G`` (F, 4, 4, 4) (upper, lower, foot, toes), their positions ``P`` and
     rotations ``Rm`` (model), world positions ``Pw``, the world rotation per foot ``R_f``,
     the animated foot's world rotation ``Rf_anim``, the root height; the character's
-    forward, yaw quaternion and matrix and the hips' world position when asked for."""
+    forward, yaw quaternion and matrix and the hips' world position when asked for. With the
+    compiled steps, G, Pw and Rf_anim are gathered by one kernel into the solver's buffers."""
 
     def __init__(self, ik: FootIK, model_ms, W):
         N = ik.n
@@ -1526,18 +1529,44 @@ class _Frame:
         self._ik = ik
         self._model = model_ms
         self._W = self.W = W
-        self.G = model_ms[:, ik.leg8].reshape(2 * N, 4, 4, 4)
-        self.P = self.G[:, :, :3, 3]
-        self.Rm = self.G[:, :, :3, :3]
         self.R = W[:, :3, :3]
-        self.R_f = self.Rf = np.repeat(self.R, 2, axis=0)  # world <- model rotation per foot
-        self.t_f = np.repeat(W[:, :3, 3], 2, axis=0)
-        self.Pw = self.P @ self.R_f.transpose(0, 2, 1).copy() + self.t_f[:, None, :]  # (a copy: faster)
+        if ik._jit:
+            self.G, self.Pw, self.Rf_anim = ik._frame_bufs
+            fk.gather_frame(model_ms, W, ik.leg8, self.G, self.Pw, self.Rf_anim)
+        else:
+            self.G = model_ms[:, ik.leg8].reshape(2 * N, 4, 4, 4)
+            self.Pw = self.P @ self.R_f.transpose(0, 2, 1).copy() + self.t_f[:, None, :]  # (a copy: faster)
+            self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.hip, self.a, self.toe = self.Pw[:, 0], self.Pw[:, 2], self.Pw[:, 3]
-        self.Rf_anim = self.R_f @ self.Rm[:, 2]
         self.root = W[:, 1, 3]
-        self.root_f = np.repeat(self.root, 2)
-        self.root_xz = W[:, 0:3:2, 3]
+
+    @functools.cached_property
+    def P(self):
+        return self.G[:, :, :3, 3]
+
+    @functools.cached_property
+    def Rm(self):
+        return self.G[:, :, :3, :3]
+
+    @functools.cached_property
+    def R_f(self):
+        return np.repeat(self.R, 2, axis=0)  # world <- model rotation per foot
+
+    @property
+    def Rf(self):
+        return self.R_f
+
+    @functools.cached_property
+    def t_f(self):
+        return np.repeat(self._W[:, :3, 3], 2, axis=0)
+
+    @functools.cached_property
+    def root_f(self):
+        return np.repeat(self.root, 2)
+
+    @functools.cached_property
+    def root_xz(self):
+        return self._W[:, 0:3:2, 3]
 
     @functools.cached_property
     def yaw_f(self):

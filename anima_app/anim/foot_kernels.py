@@ -312,6 +312,38 @@ def apply_pose(model, lrot, ltr, W, goals, rots, rw, hips, poles, zero, mid_axis
             ltr[i, hips_j, 2] += s2
 
 
+# ---- what every method reads from the frame's FK pose ------------------------------------------
+@_jit
+def gather_frame(model, W, leg8, G, Pw, Rf_anim):
+    """foot_ik._Frame's gathering: the leg joints' model matrices G (F, 4, 4, 4) (upper,
+    lower, foot, toes), their world positions Pw (F, 4, 3), the animated foot's world
+    rotation Rf_anim (F, 3, 3)."""
+    N = model.shape[0]
+    for i in range(N):
+        for k in range(2):
+            f = 2 * i + k
+            for j in range(4):
+                jj = leg8[4 * k + j]
+                G[f, j] = model[i, jj]
+                x, y, z = model[i, jj, 0, 3], model[i, jj, 1, 3], model[i, jj, 2, 3]
+                for c in range(3):
+                    Pw[f, j, c] = (x * W[i, c, 0] + y * W[i, c, 1] + z * W[i, c, 2]) + W[i, c, 3]
+            jf = leg8[4 * k + 2]
+            for r in range(3):
+                for c in range(3):
+                    Rf_anim[f, r, c] = (W[i, r, 0] * model[i, jf, 0, c] + W[i, r, 1] * model[i, jf, 1, c]
+                                        + W[i, r, 2] * model[i, jf, 2, c])
+
+
+@_jit
+def knee_poles(G, knee_fwd, poles):
+    """The knee hints (model space): each thigh's rotation times its knee's forward (F, 3)."""
+    for f in range(G.shape[0]):
+        for r in range(3):
+            poles[f, r] = (G[f, 0, r, 0] * knee_fwd[f, 0] + G[f, 0, r, 1] * knee_fwd[f, 1]
+                           + G[f, 0, r, 2] * knee_fwd[f, 2])
+
+
 # ---- method full, steps 1-2: locks, headings, turn steps, cast origins ------------------------
 @_jit
 def full_pre(Pw, W, Rf_anim, c, fresh_n, dt, toe_move, hold_yaw_steps,
@@ -914,7 +946,8 @@ def heel_off(goals, rots, Pw, Rf_anim, h, hips_y, hips_v, reach, pivot, held_now
 
 
 # ---- compiling ahead of the first frame --------------------------------------------------------
-KERNELS = ("full_pre", "full_mid", "full_post", "hips_reach", "hips_follow", "heel_off", "apply_pose")
+KERNELS = ("gather_frame", "knee_poles", "full_pre", "full_mid", "full_post", "hips_reach", "hips_follow", "heel_off",
+           "apply_pose")
 _F_FLOAT = ("c hxz yaw unlock_t blend_t lock_dist unlock lock step_dist step_angle hold_cos hold_sin step_time "
             "blend_time foot_len max_fld max_rot rate s_out ankle_half_y s_rate a_lift_lock toes_half_z step_height "
             "y_s hold_room hold_tip flat offs reach hip_y rw l0s l1s soften").split()
@@ -928,7 +961,7 @@ _SHAPES = {  # the other arguments, by name: (shape in F, N, J; dtype)
     **{k: (("F", 2), np.float64) for k in ("lock_xz", "lock_h", "lock_rel", "hold_h", "hold_xz", "rel", "back_tip_p",
                                             "half_x", "ang_s")},
     **{k: (("F", 3), np.float64) for k in ("h", "om", "goals", "lock_pos", "poles", "mid_axis", "ball_t", "fwd_t",
-                                            "sole_mid", "sole_half", "tip_ws")},
+                                            "sole_mid", "sole_half", "tip_ws", "knee_fwd")},
     **{k: (("F", 3, 3), np.float64) for k in ("Rf_anim", "rf", "rots", "hold_rot", "lock_rot", "keep_R")},
     **{k: (("F", 3, 2), np.float64) for k in ("sole", "fwd_side")},
     "q2": (("2F", 4), np.float64), "o2": (("2F", 3), np.float64), "box_q": (("F", 4), np.float64),
