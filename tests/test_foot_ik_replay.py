@@ -94,8 +94,13 @@ def _load():
         return {k: z[k] for k in z.files}
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
 @pytest.mark.parametrize("tag,offsets", [("one", (0,)), ("four", BATCH_OFFSETS)])
-def test_replay_matches_the_recorded_results(tag, offsets):
+def test_replay_matches_the_recorded_results(monkeypatch, tag, offsets, compiled):
+    """Both the compiled steps (the default) and the numpy steps reproduce the recording."""
+    import anima_app.anim.foot_kernels as fkern
+
+    monkeypatch.setattr(fkern, "ENABLED", compiled)
     data = _load()
     rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
     got = _replay(rec, offsets)
