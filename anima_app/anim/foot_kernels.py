@@ -11,7 +11,8 @@ order, so the two agree to rounding (tests/test_foot_ik_replay.py runs both on t
 frames and on the golden results, to 1e-9).
 
 ``ENABLED`` chooses the kernels (the default) or the numpy steps; ``ANIMA_FOOT_IK_JIT=0`` in
-the environment starts with the numpy steps (for a machine where numba will not compile).
+the environment starts with the numpy steps (for a machine where numba will not compile),
+as does a Python without numba.
 """
 
 from __future__ import annotations
@@ -20,11 +21,15 @@ import math
 import os
 
 import numpy as np
-from numba import njit
 
-ENABLED = os.environ.get("ANIMA_FOOT_IK_JIT", "1") != "0"
+try:
+    from numba import njit
+except ImportError:  # (numba is a dependency; without it the numpy steps run)
+    njit = None
 
-_jit = njit(cache=True, nogil=True, error_model="numpy")
+ENABLED = os.environ.get("ANIMA_FOOT_IK_JIT", "1") != "0" and njit is not None
+
+_jit = njit(cache=True, nogil=True, error_model="numpy") if njit is not None else (lambda f: f)
 
 
 # ---- small 3x3 helpers (matrices as (3, 3) arrays, written in place) ------------------------
