@@ -305,3 +305,36 @@ def test_debug_lines_are_drawn_in_their_colour(renderer, target, box_scene):
     window = img[int(y) - 2:int(y) + 3, int(x) - 2:int(x) + 3].reshape(-1, 3)
     g = window[np.argmax(window[:, 1] - window[:, 0])]
     assert g[1] > 200 and g[0] < 90 and g[2] < 90
+
+
+def test_debug_lines_behind_geometry_show_fainter(renderer, target, box_scene):
+    """A debug line behind a box (a cast under a boot) is still seen, fainter than in the
+    open; with the see-through pass off it is hidden."""
+    import anima_app.render.renderer as rmod
+
+    static, _ = box_scene
+    cam = CameraView.look((3.0, 2.5, 3.0), (0.0, 0.5, 0.0), aspect=W / H)
+    # a vertical segment up through the 1 m box at the origin: inside it, then above it
+    seg = np.array([[[0.0, 0.2, 0.0], [0.0, 2.0, 0.0]]])
+    green = [[0.0, 1.0, 0.0]]
+    plain = render(renderer, target, FrameView(cam, env(), static))
+    img = render(renderer, target, FrameView(cam, env(), static, lines=seg, line_colors=green))
+    old = rmod.LINES_SEE_THROUGH
+    try:
+        rmod.LINES_SEE_THROUGH = 0.0
+        hidden = render(renderer, target, FrameView(cam, env(), static, lines=seg, line_colors=green))
+    finally:
+        rmod.LINES_SEE_THROUGH = old
+
+    def greenest(im, p):
+        (x, y), = cam.project([p], (W, H))[0]
+        w = im[int(y) - 2:int(y) + 3, int(x) - 2:int(x) + 3].reshape(-1, 3).astype(int)
+        return w[np.argmax(w[:, 1] - w[:, 0] - w[:, 2])]
+
+    inside, above = (0.0, 0.25, 0.0), (0.0, 1.7, 0.0)
+    g_in, g_above, g_hidden, g_plain = (greenest(img, inside), greenest(img, above), greenest(hidden, inside),
+                                        greenest(plain, inside))
+    assert g_above[1] > 150 and g_above[0] < 90                     # in the open: full colour
+    assert abs(g_hidden - g_plain).max() <= 2                       # see-through off: the box hides it
+    excess = (g_in[1] - g_in[0]) - (g_plain[1] - g_plain[0])
+    assert 20 < excess < g_above[1] - g_above[0]                    # behind the box: seen, fainter

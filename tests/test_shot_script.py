@@ -34,6 +34,7 @@ def test_frame_lists():
     (["--frames", "x"], "--frames: expected"),
     (["--npcs", "-1"], "--npcs: 0..256"),
     (["--spawn", "1,2,3"], "--spawn: expected X,Y,Z,YAW"),
+    (["--ik", "magic"], "--ik: the foot-IK method is one of none, raycast, thesis, full"),
 ])
 def test_bad_options_are_clear_errors(argv, message, tmp_path, capsys):
     script = Script().hold("W", 0, 10).save(tmp_path / "s.json")
@@ -79,3 +80,35 @@ def test_camera_flag_starts_in_that_view(tmp_path):
     assert main([*base, "--out", str(a)]) == 0
     assert main([*base, "--camera", "foot", "--out", str(b)]) == 0
     assert np.abs(load_png(a).astype(int) - load_png(b).astype(int)).mean() > 5.0
+
+
+def test_ik_and_debug_flags_in_the_foot_view(tmp_path):
+    """Standing across the two crates (thesis fig. 7.8) in the foot view: ``--ik none`` (FK)
+    and ``--ik full`` are different pictures (the foot on the higher crate is lifted onto
+    it); ``--debug`` adds the debug lines' colours (the casts' yellow and the boxes' green),
+    which neither has."""
+    script = Script().hold("F2", 58, 59).save(tmp_path / "stand.json")  # (an event the session ignores: it stands)
+    base = ["shot", "--script", str(script), "--frames", "60", "--size", "320x240", "--samples", "0",
+            "--spawn", "6,0.2,0,0", "--camera", "foot"]
+    out = {}
+    for tag, extra in (("none", ["--ik", "none"]), ("full", ["--ik", "full"]), ("debug", ["--debug"])):
+        assert main([*base, *extra, "--out", str(tmp_path / f"{tag}.png")]) == 0
+        out[tag] = load_png(tmp_path / f"{tag}.png").astype(int)
+    assert np.abs(out["none"] - out["full"]).mean() > 0.5
+
+    def debug_pixels(img):
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]
+        green = (g > 150) & (r < 110) & (b < 110)   # FootIKDebug's GREEN boxes
+        yellow = (r > 170) & (g > 170) & (b < 90)    # YELLOW cast paths
+        return int(green.sum()), int(yellow.sum())
+
+    assert debug_pixels(out["full"]) == (0, 0) and debug_pixels(out["none"]) == (0, 0)
+    green, yellow = debug_pixels(out["debug"])
+    assert green > 20 and yellow > 20, (green, yellow)
+
+
+def test_ik_and_debug_need_a_script(tmp_path, capsys):
+    for flag in (["--ik", "full"], ["--debug"]):
+        assert main(["shot", *flag, "--out", str(tmp_path / "x.png")]) == 2
+        err = capsys.readouterr().err
+        assert flag[0] in err and "--script" in err and "Traceback" not in err

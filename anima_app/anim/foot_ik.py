@@ -1232,7 +1232,19 @@ class FootIK:
         return goals.copy(), rots.copy(), self._ones_f, hh, poles
 
     def _debug_casts(self, oa, ot, tA, tT, q_yaw, om, tM, box_q, need, lift, p):
+        """The casts of this solve; a held foot that reuses what it saw (castReuse) shows its
+        last casts, which are still where they were (the foot has not moved)."""
         dbg = self.debug
+        last = getattr(self, "_debug_last", None)
+        if last is None or last[0].shape[0] != self.F:
+            last = self._debug_last = (np.zeros((self.F, 3)), np.zeros((self.F, 3)), np.full(self.F, np.inf),
+                                       np.full(self.F, np.inf), np.zeros((self.F, 4)), np.zeros((self.F, 3)),
+                                       np.full(self.F, np.inf), np.zeros((self.F, 4)), np.zeros(self.F, bool))
+        now = (oa, ot, tA, tT, q_yaw, om, tM, box_q, need)
+        for kept, new in zip(last, now):
+            kept[need] = new[need]
+        oa, ot, tA, tT, q_yaw, om, tM, box_q, ever = last
+        need = ever.copy()  # every foot that has cast
         reach_len = np.where(lift > 0.0, 2.0 * lift, p.f_max_step)[:, None]
         for o, tt, half in ((oa, tA, p.f_ankle_half), (ot, tT, p.f_toes_half)):
             dbg.segments(o[need], (o - UP * reach_len)[need], YELLOW)

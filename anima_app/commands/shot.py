@@ -188,7 +188,7 @@ def render_view_to_png(hr: HeadlessRenderer, view: FrameView, out: str | Path) -
 
 # options that belong to one way of shooting: given to another they would be ignored
 _SCRIPT_ONLY = (("frames", "--frames"), ("camera", "--camera"), ("strip", "--strip"), ("npcs", "--npcs"),
-                ("spawn", "--spawn"))
+                ("spawn", "--spawn"), ("ik", "--ik"), ("debug", "--debug"))
 _CHARACTER_ONLY = (("clip", "--clip"), ("time", "--time"), ("turntable", "--turntable"))
 
 

@@ -5,6 +5,8 @@
     anima shot --script walk.json --frames 30,60,90 --strip --out strip.png
     anima shot --script walk.json --frames 0:240:60 --camera foot --out foot.png
     anima shot --script stairs.json --spawn -20,0,-15,90 --npcs 8 --frames 60 --out stairs.png
+    anima shot --script stand.json --spawn 6,0.2,0,0 --camera foot --ik none --out fk.png
+    anima shot --script stand.json --spawn 6,0.2,0,0 --camera foot --debug --out debug.png
 
 The session (:class:`~anima_app.game.session.GameSession`) runs from the input script
 (docs/input-script.md) one fixed 60 Hz step at a time, exactly as the window would; after
@@ -16,6 +18,9 @@ presses leave it, or starting in ``--camera`` (F1 presses then cycle on from it)
 
 The characters (the player and ``--npcs`` townsfolk) are drawn from the session's
 ``character_views()`` by the skinned-character renderer (``render/skinned.py``).
+``--ik METHOD`` sets the player's foot-IK method (none, raycast, thesis or full; default: its
+settings file's), ``--debug`` draws the foot-IK debug lines, as F3 does in the window
+(docs/foot-ik.md, "Debug view").
 """
 
 from __future__ import annotations
@@ -47,6 +52,10 @@ def add_script_options(parser: argparse.ArgumentParser) -> None:
                    help="townsfolk walking the scene's routes (default 0)")
     g.add_argument("--spawn", metavar="X,Y,Z,YAW", default=None,
                    help="where the player starts: feet and yaw in degrees (default: the scene's spawn)")
+    g.add_argument("--ik", metavar="METHOD", default=None,
+                   help="the player's foot-IK method: none, raycast, thesis or full (default: its settings file's)")
+    g.add_argument("--debug", action="store_true",
+                   help="draw the foot-IK debug lines (casts, boxes, ankle goals, knee hints, hips offset), as F3 does")
 
 
 def parse_frames(text: str | None, default: int) -> list[int]:
@@ -119,15 +128,32 @@ def strip_image(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
     return out
 
 
-def render_session_frame(hr, scene_render, session, chars=None, alpha: float = 1.0) -> np.ndarray:
+def render_session_frame(hr, scene_render, session, chars=None, alpha: float = 1.0, debug: bool = False) -> np.ndarray:
     """One frame of ``session`` from its camera, (H, W, 3) uint8; ``chars`` (a
-    :class:`~anima_app.render.skinned.CharacterRenderer`) draws its characters."""
+    :class:`~anima_app.render.skinned.CharacterRenderer`) draws its characters; ``debug``:
+    the foot IK's debug lines of the last step too (the animation's ``debug`` on)."""
     pose = session.camera_pose(alpha)
     near, far = clip_planes(pose.eye, scene_render.bounds)
     cam = pose.view(hr.target.aspect, near=near, far=far)
     views = session.character_views(alpha)
     drawn = chars.frame(views) if chars is not None and views else []
-    return hr.render(scene_render.frame_view(cam, characters=drawn))
+    kw = {}
+    anim = getattr(session, "animation", None)
+    if debug and anim is not None:
+        segs, cols = anim.debug_lines()
+        if len(segs):
+            kw["lines"], kw["line_colors"] = segs, cols
+    return hr.render(scene_render.frame_view(cam, characters=drawn, **kw))
+
+
+def parse_ik(text) -> str | None:
+    from ..anim.foot_ik_settings import METHODS
+
+    if text is None:
+        return None
+    if text not in METHODS:
+        raise AnimaError(f"--ik: the foot-IK method is one of {', '.join(METHODS)}, got {text!r}")
+    return text
 
 
 def make_session(scene, camera: int | None, npcs: int = 0, animate: bool = True, spawn=None):
@@ -166,7 +192,13 @@ def run_script(args: argparse.Namespace) -> int:
     camera = None if args.camera is None else CAMERAS[args.camera]
     out = Path(args.out)
     scene = load_scene(scene_file)
+    ik = parse_ik(getattr(args, "ik", None))
+    debug = bool(getattr(args, "debug", False))
     session = make_session(scene, camera, npcs, spawn=parse_spawn(getattr(args, "spawn", None)))
+    if ik is not None:
+        session.animation.set_method(session.player.row, ik)
+    if debug:
+        session.animation.debug = True
     images: list[np.ndarray] = []
     with HeadlessRenderer(size, samples, q.settings) as hr:
         from ..render.scene_render import SceneRender
@@ -177,7 +209,7 @@ def run_script(args: argparse.Namespace) -> int:
         for f in frames:
             while session.steps < f:
                 session.step(inputs.state(session.steps))
-            images.append(render_session_frame(hr, scene_render, session, chars))
+            images.append(render_session_frame(hr, scene_render, session, chars, debug=debug))
     w, h = size
     if args.strip and len(images) > 1:
         written = [save_png(strip_image(images), out)]

@@ -43,6 +43,7 @@ _EYE3 = np.eye(3, dtype=np.float32).tobytes()   # identity u_normal_matrix
 SKY_LUT_WIDTH = 1024   # texels of the sky's colour table (sky_lut.frag), densest at the horizon
 SKY_LUT_UNIT = 5       # the texture unit the sky pass reads it from (skinned.py uses 3 and 4)
 PCF_TAPS = (9, 4, 1)   # shadow filter kernels shadows.glsl compiles (SHADOW_PCF_TAPS)
+LINES_SEE_THROUGH = 0.35   # debug lines behind geometry are drawn too, at this opacity (0: hidden)
 
 
 @dataclass(frozen=True)
@@ -399,11 +400,20 @@ class Renderer:
                 self.line_program, [(self._line_vbo, "3f 4f", "in_position", "in_color")])
         self._line_vbo.write(data.tobytes())
         _set(self.line_program, "u_view_proj", _mat(view.camera.view_proj))
+        _set(self.line_program, "u_alpha", 1.0)
         blend = bool(np.any(col[:, 3] < 1.0))
         if blend:
             self.ctx.enable(moderngl.BLEND)
             self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
         self._line_vao.render(moderngl.LINES, vertices=2 * m)
+        if LINES_SEE_THROUGH > 0.0:  # the parts behind geometry (a boot over its casts), fainter
+            self.ctx.enable(moderngl.BLEND)
+            self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            _set(self.line_program, "u_alpha", LINES_SEE_THROUGH)
+            self.ctx.depth_func = ">"
+            self._line_vao.render(moderngl.LINES, vertices=2 * m)
+            self.ctx.depth_func = "<"
+            blend = True
         if blend:
             self.ctx.disable(moderngl.BLEND)
 
