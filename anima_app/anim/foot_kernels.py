@@ -997,12 +997,25 @@ def _example(name: str):
     return np.zeros(tuple(dims.get(d, d) for d in shape), dtype=dtype)
 
 
+def cached() -> bool:
+    """Whether numba's cache holds every kernel (an index file each; False if unknown)."""
+    try:
+        return all(os.path.exists(globals()[name]._cache._cache_file._index_path) for name in KERNELS)
+    except AttributeError:  # (numba's cache internals moved)
+        return False
+
+
 def compile_kernels() -> float:
     """Compile every kernel (or load it from numba's cache) by calling it once on a group of
-    one character with FootIK's argument types. Returns the seconds it took."""
+    one character with FootIK's argument types. Returns the seconds it took. Says so on
+    stderr when it is going to compile (the first run on a machine)."""
     import inspect
+    import sys
     import time
 
+    if not cached():
+        print("foot IK: compiling its kernels with numba (the first run on this machine, about 25 s on 2 cores; "
+              "cached for later runs)", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
     for name in KERNELS:
         kernel = globals()[name]
