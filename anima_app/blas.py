@@ -20,19 +20,27 @@ import functools
 
 import numpy as np  # noqa: F401  (loads the BLAS library we look for)
 
-_SET = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads_64_",
+_SET = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads_64_", "scipy_openblas_set_num_threads",
         "openblas_set_num_threads64_", "openblas_set_num_threads")
-_GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads_64_",
+_GET = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads_64_", "scipy_openblas_get_num_threads",
         "openblas_get_num_threads64_", "openblas_get_num_threads")
 
 
-@functools.cache
-def _openblas():
+def _openblas_all() -> tuple:
+    """(set, get) of every OpenBLAS library loaded now, numpy's first (numpy.libs sorts
+    before scipy.libs; scipy, which trimesh loads, brings its own, whose idle threads spin
+    on the same two cores)."""
     try:
         with open("/proc/self/maps", encoding="utf-8") as f:
             paths = sorted({ln.split()[-1] for ln in f if "openblas" in ln.lower() and ln.split()[-1].startswith("/")})
     except OSError:
-        return None
+        return ()
+    return _libs(tuple(paths))
+
+
+@functools.cache
+def _libs(paths: tuple) -> tuple:
+    found = []
     for path in paths:
         try:
             lib = ctypes.CDLL(path)
@@ -43,8 +51,14 @@ def _openblas():
         if setter is not None and getter is not None:
             setter.argtypes = [ctypes.c_int]
             getter.restype = ctypes.c_int
-            return setter, getter
-    return None
+            found.append((setter, getter))
+    return tuple(found)
+
+
+def _openblas():
+    """numpy's OpenBLAS (set, get), or None."""
+    libs = _openblas_all()
+    return libs[0] if libs else None
 
 
 def threads() -> int | None:
@@ -54,11 +68,13 @@ def threads() -> int | None:
 
 
 def limit_threads(n: int = 1) -> int | None:
-    """Set OpenBLAS to at most ``n`` threads; returns the previous count (None: not found)."""
-    fns = _openblas()
-    if fns is None:
+    """Set every OpenBLAS in the process (numpy's, and scipy's where it is loaded) to at most
+    ``n`` threads; returns numpy's previous count (None: not found)."""
+    libs = _openblas_all()
+    if not libs:
         return None
-    prev = int(fns[1]())
-    if prev != n:
-        fns[0](int(n))
+    prev = int(libs[0][1]())
+    for setter, getter in libs:
+        if int(getter()) != n:
+            setter(int(n))
     return prev
