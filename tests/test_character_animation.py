@@ -164,10 +164,6 @@ def _cast_anim(pooled: bool, monkeypatch, methods=MIXED):
 
 
 def test_foot_ik_is_one_solver_per_method_across_models_and_equals_one_per_model(monkeypatch):
-    import anima_app.anim.foot_ik as fik
-
-    for name in fik.SMALL_GROUP_LIMITS:  # the same numpy paths whatever the solver's size
-        monkeypatch.setattr(fik, name, 0)
     anim, pooled = _cast_anim(True, monkeypatch)
     ik, k = anim.foot_ik(1)
     assert ik is anim.foot_ik(0)[0] is anim.foot_ik(4)[0] and ik.n == 3 and ik.method == "full"
@@ -186,10 +182,6 @@ def test_foot_ik_is_one_solver_per_method_across_models_and_equals_one_per_model
 def test_one_solver_for_whole_groups_shares_their_buffers(monkeypatch):
     """Every row full (the game): one solver for the three models, solving in the groups'
     own buffers (slices of the solver's), equal to one solver per model."""
-    import anima_app.anim.foot_ik as fik
-
-    for name in fik.SMALL_GROUP_LIMITS:
-        monkeypatch.setattr(fik, name, 0)
     anim, pooled = _cast_anim(True, monkeypatch, methods=(None,) * 5)
     ik = anim.foot_ik(0)[0]
     assert ik.n == 5 and all(anim.foot_ik(r)[0] is ik for r in range(5))

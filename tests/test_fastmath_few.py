@@ -1,4 +1,4 @@
-"""The foot IK's written-out sums and Python-float paths against numpy's reductions: bitwise."""
+"""The foot IK's written-out sums against numpy's reductions: bitwise."""
 
 import numpy as np
 
@@ -10,18 +10,6 @@ def _rotations(rng, n):
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     return fm.quat_to_matrix(q)
-
-
-def test_lerp_rotation_few_is_the_batched_blend_bitwise():
-    rng = np.random.default_rng(7)
-    a, b = _rotations(rng, 300), _rotations(rng, 300)
-    t = rng.uniform(size=300)
-    t[:5] = (0.0, 1.0, 0.5, 1e-9, 1.0 - 1e-9)
-    b[10] = a[10]  # the same rotation
-    b[11] = -a[11]  # through a degenerate middle (a column of zeros)
-    t[11] = 0.5
-    assert np.array_equal(fm.lerp_rotation_few(a, b, t), fm.lerp_rotation(a, b, t))
-    assert fm.lerp_rotation_few(a[:0], b[:0], t[:0]).shape == (0, 3, 3)
 
 
 def test_written_out_sums_are_the_reductions_bitwise():
@@ -56,7 +44,7 @@ def test_matrix_to_quat_norm_is_the_reduction():
 
 
 def test_tilt_quat_on_a_few_rows_is_the_batched_rows():
-    """The mid-foot box's quaternion is made only for the rows cast (few: Python floats)."""
+    """The mid-foot box's quaternion is made only for the rows cast: the same as all rows'."""
     rng = np.random.default_rng(10)
     F = 64
     yaw = rng.uniform(-3.1, 3.1, F)
@@ -64,7 +52,7 @@ def test_tilt_quat_on_a_few_rows_is_the_batched_rows():
     h[:, 0], h[:, 2] = np.sin(yaw), np.cos(yaw)
     ang = rng.normal(size=(F, 2)) * 0.3
     full = fik._tilt_quat(h, ang[:, 0], ang[:, 1], yaw)
-    for k in (1, 3, fik._FEW_FEET, fik._FEW_FEET + 1, 31):
+    for k in (1, 3, 8, 9, 31):
         ix = np.sort(rng.choice(F, k, replace=False))
         assert np.array_equal(fik._tilt_quat(h[ix], ang[ix, 0], ang[ix, 1], yaw[ix]), full[ix])
 

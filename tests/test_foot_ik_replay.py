@@ -113,30 +113,9 @@ def test_replay_matches_the_recorded_results(monkeypatch, tag, offsets, compiled
 
 
 @pytest.mark.parametrize("offsets", [(0,), (0, 7, 19), tuple(range(0, 45, 5))])
-def test_scalar_and_batched_paths_agree(monkeypatch, offsets):
-    """The Python-float paths for small groups (legs, hips, tilts) and the batched numpy
-    paths give the same results on the recorded frames, whatever the group size."""
-    import anima_app.anim.foot_ik as fik
-    import anima_app.anim.foot_kernels as fkern
-
-    monkeypatch.setattr(fkern, "ENABLED", False)  # (the numpy steps: the compiled ones have no small-group paths)
-    data = _load()
-    rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
-    got = {}
-    for tag, limit in (("scalar", 10_000), ("batched", 0)):
-        for name in fik.SMALL_GROUP_LIMITS:
-            monkeypatch.setattr(fik, name, limit)
-        got[tag] = _replay(rec, offsets)
-    assert got["scalar"]["casts"].sum() > 0
-    for k, v in got["scalar"].items():
-        np.testing.assert_allclose(v, got["batched"][k], rtol=0.0, atol=1e-9, err_msg=k)
-
-
-@pytest.mark.parametrize("offsets", [(0,), (0, 7, 19), tuple(range(0, 45, 5))])
 def test_compiled_and_numpy_steps_agree(monkeypatch, offsets):
     """The compiled steps (anim/foot_kernels.py) and the numpy steps of foot_ik.py give the
-    same results on the recorded frames (each group size; the numpy ones batched)."""
-    import anima_app.anim.foot_ik as fik
+    same results on the recorded frames, at each group size."""
     import anima_app.anim.foot_kernels as fkern
 
     fkern.prepare()
@@ -145,8 +124,6 @@ def test_compiled_and_numpy_steps_agree(monkeypatch, offsets):
     got = {}
     for tag, on in (("compiled", True), ("numpy", False)):
         monkeypatch.setattr(fkern, "ENABLED", on)
-        for name in fik.SMALL_GROUP_LIMITS:
-            monkeypatch.setattr(fik, name, 0)
         got[tag] = _replay(rec, offsets)
     assert got["compiled"]["casts"].sum() > 0
     assert 0.0 < got["compiled"]["locked"].mean() < 1.0
@@ -210,13 +187,10 @@ def _replay_models(rec, parts, every=EVERY):
 def test_one_foot_ik_for_two_models_equals_one_per_model(monkeypatch):
     """A FootIK over characters of different models (the same joint layout, each with its
     own bone lengths, axes and soles) gives each character what a FootIK of its model alone
-    gives (the small-group paths forced one way, so that the group sizes do not matter)."""
-    import anima_app.anim.foot_ik as fik
+    gives."""
     from anima_app.anim.leg_rig import LegRig
     from anima_app.assets.gltf import load_gltf
 
-    for name in fik.SMALL_GROUP_LIMITS:
-        monkeypatch.setattr(fik, name, 0)
     data = _load()
     rec = {k[3:]: v for k, v in data.items() if k.startswith("in_")}
     cow, cow_rig, _ = cowboy()

@@ -8,7 +8,6 @@ quaternions (..., 4) xyzw are made only where a pose needs them.
 from __future__ import annotations
 
 import functools
-import math
 
 import numpy as np
 
@@ -182,27 +181,6 @@ def orthonormalize(m):
     b = m[..., :, 1]
     b = normalize(b - dot(a, b)[..., None] * a)
     return basis(a, b)
-
-
-def lerp_rotation_few(a, b, t):
-    """lerp_rotation for a few rotations on Python floats (the batched path's per-call cost
-    on strided columns is ~22 us whatever the count): the same arithmetic in the same order,
-    only the two columns Gram-Schmidt reads lerped (bitwise equal: tests/test_fastmath_few.py)."""
-    out = np.empty((len(t), 3, 3))
-    sqrt = math.sqrt
-    for k, (ra, rb, tk) in enumerate(zip(a.tolist(), b.tolist(), t.tolist())):
-        (a00, a01, _), (a10, a11, _), (a20, a21, _) = ra
-        (b00, b01, _), (b10, b11, _), (b20, b21, _) = rb
-        x0, y0, z0 = a00 + (b00 - a00) * tk, a10 + (b10 - a10) * tk, a20 + (b20 - a20) * tk
-        x1, y1, z1 = a01 + (b01 - a01) * tk, a11 + (b11 - a11) * tk, a21 + (b21 - a21) * tk
-        n = max(sqrt(x0 * x0 + y0 * y0 + z0 * z0), 1e-12)
-        ax, ay, az = x0 / n, y0 / n, z0 / n
-        d = ax * x1 + ay * y1 + az * z1
-        bx, by, bz = x1 - d * ax, y1 - d * ay, z1 - d * az
-        n = max(sqrt(bx * bx + by * by + bz * bz), 1e-12)
-        bx, by, bz = bx / n, by / n, bz / n
-        out[k] = ((ax, bx, ay * bz - az * by), (ay, by, az * bx - ax * bz), (az, bz, ax * by - ay * bx))
-    return out
 
 
 def lerp_rotation(a, b, t):

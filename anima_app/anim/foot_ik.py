@@ -41,7 +41,6 @@ the rig's knee axis, the foot takes its goal rotation and the toes follow the fo
 
 from __future__ import annotations
 
-import cmath
 import functools
 import math
 import time
@@ -55,9 +54,7 @@ from .foot_casts import FootCaster
 from .foot_ik_debug import BLUE, CYAN, GREEN, MAGENTA, ORANGE, PURPLE, RED, WHITE, YELLOW, FootIKDebug
 from .foot_ik_settings import METHODS, FootIKSettings
 from .foot_step import heading_turn, step_arc, step_starts, step_urge, yaw_rotations
-from .hips_scalar import HIPS_SCALAR_MAX, hips_ahead, hips_follow, hips_reach
 from .leg_rig import LegRig, same_layout
-from .leg_scalar import SCALAR_MAX_FEET, solve_legs
 from .pose import Pose
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -70,11 +67,7 @@ TIP_PROBE, TIP_PROBE_UP, TIP_MARGIN = 0.06, 0.01, 0.01  # m: the ray ahead of a 
 HOLD_YAW_MAX = 2.0  # turnSteps: a held foot's heading stays within this many stepAngle of the animated one
 FK_HIPS_FREE = 0.004  # m per frame of the animated hips' own vertical move the damper lets through
 _BACK_FRONT = np.array([[-1.0], [1.0]])  # the ankle box's back edge, the toes box's front edge
-_FEW_FEET = 8  # up to this many feet the small rotation helpers run on Python floats
-_FEW_HEEL_OFF = 6  # up to this many feet out of reach, heel-off runs on Python floats
 _SHIFT_BY_AXIS = 16  # from this many characters _apply shifts the body one axis at a time
-# the group sizes up to which the Python-float paths run (tests force each way)
-SMALL_GROUP_LIMITS = ("_FEW_FEET", "SCALAR_MAX_FEET", "HIPS_SCALAR_MAX", "_FEW_HEEL_OFF")
 _SWITCHES = ("kneeHints", "footRoll", "pelvisDamper", "noOverextension", "stanceLocking", "raisedCasts",
              "stanceRotation", "castReuse", "adaptiveSmoothing", "turnSteps")
 _TUNING = ("soften", "maxReach", "lockThreshold", "unlockThreshold", "unlockBlendTime", "maxLockDistance",
@@ -162,8 +155,6 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     """Rotation matrices (F, 3, 3) that pitch by (cos, sin) c_p, s_p about the side axis of
     heading h (F, 3) (unit, horizontal; positive lifts the toes) and then roll by c_r, s_r
     about the pitched forward axis."""
-    if len(h) <= _FEW_FEET:
-        return _tilt_few(h, c_p, s_p, c_r, s_r)
     side = _stack((-h[:, 2], 0.0, h[:, 0]), axis=-1)  # h x up
     f1 = h * c_p[:, None] + UP * s_p[:, None]
     u1 = UP * c_p[:, None] - h * s_p[:, None]
@@ -173,35 +164,6 @@ def _tilt(h, c_p, s_p, c_r, s_r):
     old_t = np.empty((len(h), 3, 3))  # (h, up, side) as rows: new @ old^T
     old_t[:, 0], old_t[:, 1], old_t[:, 2] = h, UP, side
     return new @ old_t
-
-
-def _tilt_few(h, c_p, s_p, c_r, s_r):
-    """_tilt for a few feet in Python floats: the same products with h[:, 1] == 0 and the
-    zero terms dropped (f1, u1, u2, s2 as in _tilt; new @ old^T written out)."""
-    out = np.empty((len(h), 3, 3))
-    for f, ((hx, _, hz), cp, sp, cr, sr) in enumerate(zip(h.tolist(), c_p.tolist(), s_p.tolist(), c_r.tolist(),
-                                                          s_r.tolist())):
-        f1 = (hx * cp, sp, hz * cp)
-        u1x, u1z = -(hx * sp), -(hz * sp)
-        u2 = (u1x * cr + -hz * sr, cp * cr, u1z * cr + hx * sr)
-        s2 = (-hz * cr - u1x * sr, -(cp * sr), hx * cr - u1z * sr)
-        out[f] = [(f1[i] * hx + s2[i] * -hz, u2[i], f1[i] * hz + s2[i] * hx) for i in range(3)]
-    return out
-
-
-def _tilt_quat_few(cols):
-    """_tilt_quat's products for a few feet on Python floats; cols: lists of hx, hz, cos and
-    sin of the pitch, sin and cos of the half pitch, the half roll and the half yaw."""
-    q = np.empty((len(cols[0]), 4))
-    for f, (hx, hz, c2, s2, sp, cp, sr, cr, sy, cy) in enumerate(zip(*cols)):
-        rx, ry, rz = hx * c2 * sr, s2 * sr, hz * c2 * sr
-        px, pz = -hz * sp, hx * sp
-        mx = cr * px + rx * cp + ry * pz
-        my = -(rx * pz) + ry * cp + rz * px
-        mz = cr * pz - ry * px + rz * cp
-        mw = cr * cp - rx * px - rz * pz
-        q[f] = (mx * cy - mz * sy, mw * sy + my * cy, mx * sy + mz * cy, mw * cy - my * sy)
-    return q
 
 
 def _tilt_quat(h, pitch, roll, yaw):
@@ -214,8 +176,6 @@ def _tilt_quat(h, pitch, roll, yaw):
     # without their zero terms (exactly what the general quaternion product gives)
     hx, hz = h[:, 0], h[:, 2]
     c2 = np.cos(pitch)
-    if len(hx) <= _FEW_FEET:  # the same arithmetic on Python floats
-        return _tilt_quat_few([x.tolist() for x in (hx, hz, c2, np.sin(pitch), sp, cp, sr, cr, sy, cy)])
     rx, ry, rz = hx * c2 * sr, np.sin(pitch) * sr, hz * c2 * sr
     px, pz = -hz * sp, hx * sp
     mx = cr * px + rx * cp + ry * pz
@@ -309,11 +269,6 @@ class _Params:
         self.f_half_x = np.stack([self.f_ankle_half[:, 0], self.f_toes_half[:, 0]], axis=-1)  # (F, 2)
         self._foot_rate = (None, None)
         self._hips_rate = (None, None)
-        # lists for the scalar hips (anim/hips_scalar.py)
-        self.hips_offset_l, self.max_step_l = self.hips_offset.tolist(), self.max_step.tolist()
-        self.f_overext_l = self.f_overext.tolist()
-        self.hipsLookAhead_l, self.hipsMaxAccel_l = self.hipsLookAhead.tolist(), self.hipsMaxAccel.tolist()
-        self.pelvisDamper_l = self.pelvisDamper.tolist()
         # two feet's rows in one cast call: the ankles, then the toes
         self.f2_shapes = self.f_ankle_shape + self.f_toes_shape
         self.f2_opts_full = self.f_opts_full * 2
@@ -599,11 +554,7 @@ class FootIK:
         hip, ank, toe = P[:, 0], P[:, 2], P[:, 3]
         goal = _mtv(Rf_w, goals - t_f)
         soften = self._params.f_soften if self.method == "full" else np.ones(self.F)  # (solve made the params)
-        if self.F <= SCALAR_MAX_FEET:  # a few feet: Python floats beat numpy's per-call cost
-            R_up, R_lo, knee_n, ank_n, reached = solve_legs(P, Rm, goal, poles, self.f_mid_axis, self.f_l0,
-                                                            self.f_l1, soften)
-        else:
-            R_up, R_lo, knee_n, ank_n, reached = self._legs_numpy(P, Rm, goal, poles, soften)
+        R_up, R_lo, knee_n, ank_n, reached = self._legs_numpy(P, Rm, goal, poles, soften)
         # 3. the foot: its goal rotation (world -> model) by the rotation weight, from the
         #    animated (FK) foot, so that a bent knee does not tip the foot
         goal_rot = Rf_w.transpose(0, 2, 1) @ rots
@@ -684,7 +635,7 @@ class FootIK:
         self.reached[:] = reached.reshape(self.n, 2)
 
     def _legs_numpy(self, P, Rm, goal, poles, soften):
-        """The batched leg solve (anim/leg_scalar.py is the same for a few feet)."""
+        """The batched leg solve (foot_kernels.apply_pose's ``_leg`` is the same per foot)."""
         hip = P[:, 0]
         d = goal - hip
         L = np.sqrt(_dot3(d, d))
@@ -1081,8 +1032,7 @@ class FootIK:
             if n_unl * 2 <= F:  # (row by row the same arithmetic: only the rows that unlock)
                 ix = unlocking.nonzero()[0]
                 rots = r_goal.copy()
-                lerp = fm.lerp_rotation_few if n_unl <= _FEW_FEET else fm.lerp_rotation
-                rots[ix] = lerp(self.lock_rot[ix], r_goal[ix], b[ix])
+                rots[ix] = fm.lerp_rotation(self.lock_rot[ix], r_goal[ix], b[ix])
             else:
                 rots = np.where(unlocking[:, None, None], fm.lerp_rotation(self.lock_rot, r_goal, b), rots)
         else:
@@ -1128,10 +1078,7 @@ class FootIK:
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
         reach = p.f_reach * (self.f_l0 + self.f_l1)
-        if self.n <= HIPS_SCALAR_MAX:
-            hh = self._hips_few(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
-        else:
-            hh = self._hips_batched(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
+        hh = self._hips_batched(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
         # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
         #     reach turns about its toes, the heel coming up, rather than being dragged after
         #     the hips by the softened leg (which slides the planted sole, into a riser ahead)
@@ -1289,7 +1236,7 @@ class FootIK:
         return out
 
     def _hips_batched(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
-        """Step 9 of ``_full`` batched (``anim/hips_scalar.py`` is the same for a few characters):
+        """Step 9 of ``_full`` batched (foot_kernels.hips_reach / hips_follow per character):
         the hips offset of each character (N,); updates the follower's state."""
         base = _pair_min(offs) + p.hips_offset
         base_f = base.repeat(2)
@@ -1356,37 +1303,6 @@ class FootIK:
         self.hips_y[:] = hh
         return hh
 
-    def _hips_few(self, fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt):
-        """``_hips_batched`` on Python floats (anim/hips_scalar.py), for a few characters."""
-        fresh = fresh_n.tolist()
-        hip = fr.hip.tolist()
-        reach_l = reach.tolist()
-        flat_l = flat.tolist()
-        root = fr.root.tolist()
-        root_xz = fr.root_xz.tolist()
-        base, drop, room_up, hip_y, origins = hips_reach(
-            offs.tolist(), p.hips_offset_l, hip, goals.tolist(), flat_l, reach_l, p.f_overext_l, root_xz,
-            self.prev_root_xz.tolist(), fresh, p.hipsLookAhead_l, root, p.max_step_l, dt)
-        self.prev_root_xz[:] = fr.root_xz
-        cast = [i for i, o in enumerate(origins) if o is not None]
-        if cast:
-            org = np.array([origins[i] for i in cast], dtype=np.float64)
-            t0 = time.perf_counter()
-            ta = self.caster.down_tois(org, [1.5 * p.max_step_l[i] for i in cast], [p.f_filter[2 * i] for i in cast])
-            self.cast_seconds += time.perf_counter() - t0
-            hips_ahead(drop, origins, ta.tolist(), hip, hip_y, flat_l, root, reach_l)
-            self._ahead = (org, ta)
-        else:
-            self._ahead = None
-        fk_h = fr.hips_ws_y - fr.root
-        hh, hv = hips_follow(base, drop, room_up, fk_h.tolist(), self.prev_fk_h.tolist(), self.hips_y.tolist(),
-                             self.hips_v.tolist(), fresh, p.pelvisDamper_l, step_dy.tolist(),
-                             p.hips_rate(dt), p.hipsMaxAccel_l, dt, FK_HIPS_FREE)
-        self.prev_fk_h[:] = fk_h
-        self.hips_v[:] = hv
-        self.hips_y[:] = hh
-        return self.hips_y.copy()
-
     def _heel_off(self, fr, goals, rots, hips_f, reach, h, pivot, p, dt):
         """Held feet (``pivot``) whose ankle goal is out of ``reach`` of the hip (after the
         hips offset ``hips_f``) turn about their toes joint, about the foot's side axis, by
@@ -1401,10 +1317,7 @@ class FootIK:
             return None
         ix = out.nonzero()[0]  # (the few feet out of reach: the rest on them alone)
         g, rt, hp, rc = goals[ix], rots[ix], hip[ix], reach[ix]
-        if len(ix) <= _FEW_HEEL_OFF:  # one or two feet, most frames: Python floats
-            new_goal, R, stuck = _heel_off_few(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
-        else:
-            new_goal, R, stuck = _heel_off_numpy(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
+        new_goal, R, stuck = _heel_off_numpy(g, rt, fr.Rf_anim[ix], fr.toe[ix] - fr.a[ix], h[ix], hp, rc)
         self._toe_keep = (ix, R)
         goals = goals.copy()
         goals[ix] = new_goal
@@ -1479,52 +1392,6 @@ def _heel_off_numpy(g, rt, rf, toe_a, h, hp, rc):
     th = np.where(turn, _clip(th, -HEEL_OFF_MAX, HEEL_OFF_MAX), 0.0)
     new_goal = cen + e1 * (rho * np.cos(th))[:, None] + e2 * (rho * np.sin(th))[:, None]
     return np.where(turn[:, None], new_goal, g), fm.axis_angle_matrix(side, th), stuck
-
-
-def _heel_off_few(g, rt, rf, toe_a, h, hp, rc):
-    """_heel_off_numpy on Python floats, foot by foot (the same arithmetic)."""
-    K = len(g)
-    goals, Rs, stuck = np.empty((K, 3)), np.empty((K, 3, 3)), np.zeros(K, dtype=bool)
-    for f, (gf, rtf, rff, (vx, vy, vz), (hx, _, hz), hpf, rcf) in enumerate(zip(
-            g.tolist(), rt.tolist(), rf.tolist(), toe_a.tolist(), h.tolist(), hp.tolist(), rc.tolist())):
-        # delta = rt @ rf^T, pt = g + delta @ toe_a
-        dl = [[a0 * b[0] + a1 * b[1] + a2 * b[2] for b in rff] for (a0, a1, a2) in rtf]
-        pt = [gf[i] + (dl[i][0] * vx + dl[i][1] * vy + dl[i][2] * vz) for i in range(3)]
-        sx, sz = -hz, hx  # side = h x up (its y is 0)
-        d = [gf[i] - pt[i] for i in range(3)]
-        ds = d[0] * sx + d[1] * 0.0 + d[2] * sz
-        cen = [pt[0] + sx * ds, pt[1] + 0.0 * ds, pt[2] + sz * ds]
-        dp = [d[0] - sx * ds, d[1] - 0.0 * ds, d[2] - sz * ds]
-        rho = math.sqrt(dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2])
-        m = max(rho, 1e-12)
-        e1 = [dp[0] / m, dp[1] / m, dp[2] / m]
-        e2 = [0.0 * e1[2] - sz * e1[1], sz * e1[0] - sx * e1[2], sx * e1[1] - 0.0 * e1[0]]  # side x e1
-        hc = [hpf[i] - cen[i] for i in range(3)]
-        ca = hc[0] * e1[0] + hc[1] * e1[1] + hc[2] * e1[2]
-        cb = hc[0] * e2[0] + hc[1] * e2[1] + hc[2] * e2[2]
-        k = (hc[0] * hc[0] + hc[1] * hc[1] + hc[2] * hc[2] + rho * rho - rcf * rcf) / max(2.0 * rho, 1e-12)
-        r = math.hypot(ca, cb)
-        base = math.atan2(cb, ca)
-        off = math.acos(min(max(k / max(r, 1e-12), -1.0), 1.0))
-        t1 = cmath.phase(cmath.exp(1j * (base + off)))
-        t2 = cmath.phase(cmath.exp(1j * (base - off)))
-        th = t1 if abs(t1) < abs(t2) else t2
-        turn = rho > 1e-6
-        stuck[f] = turn and (abs(th) > HEEL_OFF_MAX or abs(k) > r)
-        th = min(max(th, -HEEL_OFF_MAX), HEEL_OFF_MAX) if turn else 0.0
-        c, s = math.cos(th), math.sin(th)
-        if turn:
-            rc_, rs_ = rho * c, rho * s
-            goals[f] = [cen[i] + e1[i] * rc_ + e2[i] * rs_ for i in range(3)]
-        else:
-            goals[f] = gf
-        # fastmath.axis_angle_matrix(side, th), with side's y = 0
-        x, y, z = sx, 0.0, sz
-        t = 1.0 - c
-        Rs[f] = ((t * x * x + c, t * x * y - s * z, t * x * z + s * y),
-                 (t * x * y + s * z, t * y * y + c, t * y * z - s * x),
-                 (t * x * z - s * y, t * y * z + s * x, t * z * z + c))
-    return goals, Rs, stuck
 
 
 class _Frame:

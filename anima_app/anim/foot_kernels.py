@@ -120,7 +120,8 @@ def _unit(x, y, z):
 
 @_jit
 def _delta_times(a0, a1, a2, b0, b1, b2, c0, c1, c2, e0, e1, e2, R, out):
-    """leg_scalar._delta_times: basis(a, b) @ basis(c, e)^T @ R into out."""
+    """basis(a, b) @ basis(c, e)^T @ R into out (basis(a, b): the columns a, b, a x b), the
+    products written out (FootIK._legs_numpy's ``basis(bone_n, axis_n) @ basis_rows(...)``)."""
     n0, n1, n2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
     q0, q1, q2 = c1 * e2 - c2 * e1, c2 * e0 - c0 * e2, c0 * e1 - c1 * e0
     for r in range(3):
@@ -140,7 +141,7 @@ def _delta_times(a0, a1, a2, b0, b1, b2, c0, c1, c2, e0, e1, e2, R, out):
 
 @_jit
 def _leg(P, R0, R1, gx, gy, gz, px, py, pz, mx, my, mz, l0, l1, soften, R_up, R_lo, kn, an):
-    """leg_scalar.solve_legs for one foot: P (4, 3) hip, knee, ankle, toe (model, shifted),
+    """FootIK._legs_numpy for one foot: P (4, 3) hip, knee, ankle, toe (model, shifted),
     R0, R1 the thigh's and shin's model rotations, the goal, the pole, the knee's axis in its
     own frame, the bone lengths and soften. Writes R_up, R_lo, kn, an; returns reached."""
     hx, hy, hz = P[0, 0], P[0, 1], P[0, 2]
@@ -658,7 +659,8 @@ def full_post(o2, hits, g2, half_up2, half_z2, hang, om, hits_mid, ang_s, ankle_
         rw = (1.0 - c[f]) if stance_rot[f] else c[f]
         aw0, aw1 = ang_s[f, 0] * rw, ang_s[f, 1] * rw
         c_p, s_p, c_r, s_r = math.cos(aw0), math.sin(aw0), math.cos(aw1), math.sin(aw1)
-        # foot_ik._tilt_few: pitch about the heading's side, roll about the pitched forward
+        # foot_ik._tilt: pitch about the heading's side, roll about the pitched forward (its
+        # products with h's zero y dropped)
         f1x, f1y, f1z = hx * c_p, s_p, hz * c_p
         u1x, u1z = -(hx * s_p), -(hz * s_p)
         u2x, u2y, u2z = u1x * c_r + -hz * s_r, c_p * c_r, u1z * c_r + hx * s_r
@@ -771,11 +773,11 @@ def full_post(o2, hits, g2, half_up2, half_z2, hang, om, hits_mid, ang_s, ankle_
     return any_new
 
 
-# ---- method full, step 9: the hips (hips_scalar.py, per character) ----------------------------
+# ---- method full, step 9: the hips (FootIK._hips_batched, per character) ----------------------
 @_jit
 def hips_reach(offs, hips_offset, Pw, goals, flat, reach, overext, W, prev_root_xz, fresh_n, look_ahead,
                max_step, dt, base, drop, room_up, hip_y, org, has_org):
-    """hips_scalar.hips_reach over arrays: base, drop, room_up (N,), hip_y (F,), the
+    """FootIK._hips_batched's reach: base, drop, room_up (N,), hip_y (F,), the
     look-ahead rays' origins org (N, 3) where has_org; prev_root_xz becomes this frame's."""
     N = hips_offset.shape[0]
     for i in range(N):
@@ -816,8 +818,8 @@ def hips_reach(offs, hips_offset, Pw, goals, flat, reach, overext, W, prev_root_
 @_jit
 def hips_follow(base, drop, room_up, org, has_org, tois, Pw, hip_y, flat, reach, W, model, hips_j, prev_fk_h,
                 hips_y, hips_v, fresh_n, damper, step_dy, rate, max_accel, dt, free):
-    """hips_scalar.hips_ahead (the look-ahead rays' ground into drop; tois (N,): inf where
-    missed or not cast) and hips_follow: the new hips offsets and speeds into hips_y and
+    """FootIK._hips_batched's look-ahead (the rays' ground into drop; tois (N,): inf where
+    missed or not cast) and follower: the new hips offsets and speeds into hips_y and
     hips_v, the animated hips' height above the root into prev_fk_h."""
     N = base.shape[0]
     for i in range(N):
@@ -861,7 +863,7 @@ def hips_follow(base, drop, room_up, org, has_org, tois, Pw, hip_y, flat, reach,
 @_jit
 def heel_off(goals, rots, Pw, Rf_anim, h, hips_y, hips_v, reach, pivot, held_now, dt, max_turn, keep_R,
              lock_pos, lock_rot):
-    """FootIK._heel_off (with _heel_off_few's arithmetic) for every foot: a held foot
+    """FootIK._heel_off (with _heel_off_numpy's arithmetic) for every foot: a held foot
     (``pivot``) out of reach of the hip after the hips offset ``hips_y`` turns about its toes
     (goals, rots changed in place, its turn into keep_R for the apply); where even that
     does not reach, the hips come down (hips_y, hips_v). Where a foot turned, lock_pos and
