@@ -283,17 +283,11 @@ class _Params:
         self.f_reach_len = None  # FootIK sets it: f_reach times each leg's length
 
 
-    def hips_rate(self, dt: float) -> list:
-        """hipsIKSpeed's lerp factor per character for a step of dt, as a list (cached)."""
+    def hips_rate(self, dt: float) -> np.ndarray:
+        """hipsIKSpeed's lerp factor per character (N,) for a step of dt (cached for the last dt)."""
         if self._hips_rate[0] != dt:
-            self._hips_rate = (dt, np.asarray(_rate(self.hips_speed, dt), dtype=np.float64).tolist())
+            self._hips_rate = (dt, np.asarray(_rate(self.hips_speed, dt), dtype=np.float64))
         return self._hips_rate[1]
-
-    def hips_rate_arr(self, dt: float) -> np.ndarray:
-        """hips_rate as an array (cached)."""
-        if getattr(self, "_hips_rate_a", (None,))[0] != dt:
-            self._hips_rate_a = (dt, np.array(self.hips_rate(dt), dtype=np.float64))
-        return self._hips_rate_a[1]
 
     def foot_rate(self, dt: float):
         """footIKSpeed's lerp factor per foot (F,) for a step of dt (cached for the last dt)."""
@@ -460,7 +454,11 @@ class FootIK:
                       "g2": z(2 * F), "hang": b(F), "s": z(F), "om": z((F, 3)), "planar": b(F), "mid": b(F),
                       "box_q": z((F, 4)), "goals": z((F, 3)), "rots": z((F, 3, 3)), "stepping": b(F),
                       "flat": z(F), "offs": z(F), "tip_ws": z((F, 3)), "base": z(n), "drop": z(n), "room_up": z(n),
-                      "hip_y": z(F), "org": z((n, 3)), "has_org": b(n), "tois": z(n)}
+                      "hip_y": z(F), "org": z((n, 3)), "has_org": b(n), "tois": z(n), "poles": z((F, 3)),
+                      "reached": b(F)}
+        # (the debug view's last casts of each foot: origins, times of impact, boxes; ever cast)
+        self._debug_last = (z((F, 3)), z((F, 3)), np.full(F, np.inf), np.full(F, np.inf), z((F, 4)), z((F, 3)),
+                            np.full(F, np.inf), z((F, 4)), b(F))
         self._no_zero = np.zeros(n, dtype=bool)
         self._shift_arr = np.asarray(sb, dtype=np.intp)
         self._extra_k = np.array([k for k, js in self.extra for _ in js], dtype=np.intp)
@@ -625,7 +623,7 @@ class FootIK:
             keep_R[keep_toes[0]] = keep_toes[1]
         zero = self._no_zero if wgt is None else wgt <= 0.0
         soften = self._params.f_soften if self.method == "full" else self._ones_f
-        reached = np.empty(self.F, dtype=bool)
+        reached = self._work["reached"]
         fk.apply_pose(model_ms, local.rotations, local.translations, fr.W, _c64(goals), _c64(rots), _c64(rw),
                       _c64(hips), _c64(poles), zero, self.f_mid_axis, self.f_l0, self.f_l1, soften, self.leg8,
                       self._shift_arr, self._extra_k, self._extra_j, self.upper_parents, int(self.rig.hips),
@@ -1077,7 +1075,7 @@ class FootIK:
         #    lerped by hipsIKSpeed with the change of the hips' vertical speed limited to
         #    hipsMaxAccel, so they never pop. The controller's step pop is taken into the
         #    offset (pelvisDamper) and smoothed away the same way.
-        reach = p.f_reach * (self.f_l0 + self.f_l1)
+        reach = p.f_reach_len
         hh = self._hips_batched(fr, offs, goals, flat, reach, fresh_n, step_dy, p, dt)
         # 10. heel-off: a held foot the hips (eased, so they can lag) leave out of the legs'
         #     reach turns about its toes, the heel coming up, rather than being dragged after
@@ -1161,14 +1159,14 @@ class FootIK:
             self._ahead = (org[m], ta)
         fk.hips_follow(base, drop, room_up, org, has_org, tois, Pw, hip_y, flat, reach, W, fr._model,
                        int(self.rig.hips), self.prev_fk_h, self.hips_y, self.hips_v, fresh_n, p.pelvisDamper,
-                       _c64(step_dy), p.hips_rate_arr(dt), p.hipsMaxAccel, dt, FK_HIPS_FREE)
+                       _c64(step_dy), p.hips_rate(dt), p.hipsMaxAccel, dt, FK_HIPS_FREE)
         # 10. heel-off
         held_now = self.locked
         n_turned = fk.heel_off(goals, rots, Pw, Rf_anim, h, self.hips_y, self.hips_v, reach, held_now & p.f_overext,
                                held_now, dt, HEEL_OFF_MAX, self._keep_R, self.lock_pos, self.lock_rot)
         self._toe_keep = (np.isfinite(self._keep_R[:, 0, 0]).nonzero()[0], None) if n_turned else None
         hh = self.hips_y.copy()
-        poles = np.empty((F, 3))
+        poles = wk["poles"]
         fk.knee_poles(fr.G, self.f_knee_fwd, poles)
         if not _all(p.f_hints):
             poles = np.where(p.f_hints[:, None], poles, self._knee_plane_poles(fr))
@@ -1176,17 +1174,13 @@ class FootIK:
             lift = p.f_raise
             self._debug_casts(o2[:F], o2[F:], hits2[:F, 0], hits2[F:, 0], q2[:F], om, hitsM[:, 0], box_q, need, lift, p)
             self._debug_goals(fr, goals, rots, hh, _mv(fr.R_f, poles))
-        return goals.copy(), rots.copy(), self._ones_f, hh, poles
+        return goals, rots, self._ones_f, hh, poles  # (the work buffers: solve copies what it keeps)
 
     def _debug_casts(self, oa, ot, tA, tT, q_yaw, om, tM, box_q, need, lift, p):
         """The casts of this solve; a held foot that reuses what it saw (castReuse) shows its
         last casts, which are still where they were (the foot has not moved)."""
         dbg = self.debug
-        last = getattr(self, "_debug_last", None)
-        if last is None or last[0].shape[0] != self.F:
-            last = self._debug_last = (np.zeros((self.F, 3)), np.zeros((self.F, 3)), np.full(self.F, np.inf),
-                                       np.full(self.F, np.inf), np.zeros((self.F, 4)), np.zeros((self.F, 3)),
-                                       np.full(self.F, np.inf), np.zeros((self.F, 4)), np.zeros(self.F, bool))
+        last = self._debug_last
         now = (oa, ot, tA, tT, q_yaw, om, tM, box_q, need)
         for kept, new in zip(last, now):
             kept[need] = new[need]
@@ -1290,7 +1284,7 @@ class FootIK:
         prev_h = self.hips_y - np.where(p.pelvisDamper, step_dy + excess, 0.0)
         if any_fresh:
             prev_h = np.where(fresh_n, h_target, prev_h)
-        want = (h_target - prev_h) * _rate(p.hips_speed, dt) / dt
+        want = (h_target - prev_h) * p.hips_rate(dt) / dt
         hv = np.where(fresh_n, want, self.hips_v) if any_fresh else self.hips_v
         acc = p.hipsMaxAccel * dt
         hv = hv + _clip(want - hv, -acc, acc)
@@ -1407,7 +1401,7 @@ class _Frame:
         self.n = N
         self._ik = ik
         self._model = model_ms
-        self._W = self.W = W
+        self.W = W
         self.R = W[:, :3, :3]
         if ik._jit:
             self.G, self.Pw, self.Rf_anim = ik._frame_bufs
@@ -1437,7 +1431,7 @@ class _Frame:
 
     @functools.cached_property
     def t_f(self):
-        return np.repeat(self._W[:, :3, 3], 2, axis=0)
+        return np.repeat(self.W[:, :3, 3], 2, axis=0)
 
     @functools.cached_property
     def root_f(self):
@@ -1445,7 +1439,7 @@ class _Frame:
 
     @functools.cached_property
     def root_xz(self):
-        return self._W[:, 0:3:2, 3]
+        return self.W[:, 0:3:2, 3]
 
     @functools.cached_property
     def yaw_f(self):
@@ -1473,7 +1467,7 @@ class _Frame:
     @functools.cached_property
     def hips_ws(self):
         hips_ms = self._model[:, self._ik.rig.hips, :3, 3]
-        return (self.R @ hips_ms[..., None])[..., 0] + self._W[:, :3, 3]
+        return (self.R @ hips_ms[..., None])[..., 0] + self.W[:, :3, 3]
 
     @property
     def hips_ws_y(self):
