@@ -75,10 +75,12 @@ class FixedStepLoop:
     """Runs ``step(dt)`` at a fixed rate and ``render(alpha)`` once per frame."""
 
     def __init__(self, step: Callable[[float], None], render: Callable[[float], None],
-                 dt: float = SIM_DT, max_frame_time: float = MAX_FRAME_TIME):
+                 dt: float = SIM_DT, max_frame_time: float = MAX_FRAME_TIME,
+                 prepare: Callable[[float], None] | None = None):
         self.clock = FixedStep(dt=dt, max_frame_time=max_frame_time)
         self._step = step
         self._render = render
+        self._prepare = prepare
         self.frames = 0
 
     def tick(self, frame_time: float, present: Callable[[], None] | None = None) -> int:
@@ -92,10 +94,16 @@ class FixedStepLoop:
         a tick draws is still the state after its own steps; it reaches the screen one
         simulation step later (as with an engine's render thread). Not called before the
         first render.
+
+        ``prepare(alpha)``, if given, runs after the steps and before ``present``: the part
+        of this frame's drawing that does not touch the presented buffer (the shadow maps),
+        issued while the driver still shades the previous frame.
         """
         n = self.clock.advance(frame_time)
         for _ in range(n):
             self._step(self.clock.dt)
+        if self._prepare is not None:
+            self._prepare(self.clock.alpha)
         if present is not None and self.frames:
             present()
         self._render(self.clock.alpha)

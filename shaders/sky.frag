@@ -1,6 +1,6 @@
 #version 330 core
 // Sky background: the sky's colour along the view ray, looked up in the frame's table
-// (sky_lut.frag, sky.glsl: the gradient, the horizon's fog band, the fogged endless
+// (sky_table.py, sky.glsl: the gradient, the horizon's fog band, the fogged endless
 // ground below the horizon), and a soft sun glow with its disc. A software rasteriser
 // pays for every pow and exp on every sky pixel; the lookup is one square root and one
 // filtered fetch.
@@ -11,7 +11,7 @@
 #include "sky.glsl"   // the reference: the sky's colour evaluated per pixel (the tests)
 #endif
 
-uniform sampler2D u_sky_lut;   // sky_lut.frag's table (linear RGB)
+uniform sampler2D u_sky_lut;   // the table of render/sky_table.py (linear RGB)
 uniform float u_lut_width;
 
 in vec4 v_far_ws;   // homogeneous world position on the far plane (sky.vert)

@@ -1,5 +1,6 @@
-// The sky's colour along a view ray of height t = ray.y, without the sun (sky_lut.frag
-// tabulates it once per frame; sky.frag looks it up and adds the sun). A vertical gradient horizon ->
+// The sky's colour along a view ray of height t = ray.y, without the sun (render/sky_table.py,
+// the same formulas in numpy, tabulates it when the eye moves; sky.frag looks it up and adds the sun;
+// compiled with SKY_DIRECT it evaluates it per pixel, the tests' reference). A vertical gradient horizon ->
 // zenith; below the horizon an endless ground plane at u_ground_height in the sky's ground
 // colour (an albedo, lit by the sun and the sky's ambient light like a flat floor,
 // unshadowed), fogged by its distance exactly as real geometry is, so the fogged far

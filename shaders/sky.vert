@@ -1,5 +1,5 @@
 #version 330 core
-// The sky's full-screen triangle at the far plane (see fullscreen.vert); it also passes
+// The sky's full-screen triangle at the far plane (vertices from gl_VertexID); it also passes
 // the homogeneous world position of the far plane, which interpolates linearly across
 // the screen, so the fragment shader gets its view ray with one division.
 

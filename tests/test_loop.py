@@ -55,6 +55,21 @@ def test_pipelined_loop_presents_the_last_frame_between_the_steps_and_the_render
     assert loop.frames == 3
 
 
+def test_prepare_issues_the_frame_s_first_passes_before_the_present():
+    """``prepare(alpha)`` (the shadow maps) runs after the steps and before the present, so
+    its draws are issued while the driver still shades the previous frame; the render
+    draws the rest with the same alpha."""
+    calls = []
+    loop = FixedStepLoop(lambda dt: calls.append("step"), lambda a: calls.append(("render", a)),
+                         prepare=lambda a: calls.append(("prepare", a)))
+    present = lambda: calls.append("present")  # noqa: E731
+    loop.tick(SIM_DT * 1.25, present)
+    loop.tick(SIM_DT, present)
+    assert [c if isinstance(c, str) else c[0] for c in calls] == [
+        "step", "prepare", "render", "step", "prepare", "present", "render"]
+    assert calls[1][1] == calls[2][1] == pytest.approx(0.25)
+
+
 def test_window_loop_swaps_each_frame_after_its_steps(gl, monkeypatch):
     """play._run_loop: poll, the steps, the swap of the frame drawn before, the render,
     a flush; a scripted run stops after its frames with the last frame unswapped (the

@@ -143,7 +143,7 @@ def test_sky_gradient_and_horizon(renderer, target):
 
 @pytest.mark.parametrize("eye_y, pitch", [(1.7, 0.0), (1.7, -25.0), (12.0, -10.0), (0.3, 20.0)])
 def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitch):
-    """The sky pass looks its colour up in the frame's table (sky_lut.frag); compiled with
+    """The sky pass looks its colour up in the frame's table (render/sky_table.py); compiled with
     SKY_DIRECT it evaluates sky.glsl per pixel instead: the two agree to 1/255 at any eye
     height and pitch, the horizon's fog band and the fogged endless ground included, and
     the table follows the eye's height from frame to frame."""
@@ -169,39 +169,23 @@ def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitc
     r.release()
 
 
-def test_sky_table_is_drawn_before_the_shadow_maps(gl_ctx, target):
-    """The sky's table is the first thing a frame draws, before the shadow maps. On
-    llvmpipe a draw that samples a texture drawn earlier in the same frame waits until the
-    rasteriser has finished that texture (and everything queued before it): with the table
-    drawn after the shadow maps, the sky draw at the end of the frame waited for the whole
-    lit pass, 8 ms of a 640x360 game frame on a 2-core machine, and the frame lost its
-    overlap with the next step. Drawn first, it is done long before the sky reads it."""
+def test_sky_table_is_made_on_the_cpu_when_the_eye_height_changes(gl_ctx, target):
+    """The sky's table is computed in numpy (render/sky_table.py) into a new texture when
+    the eye's height or the environment changed, and kept otherwise. No pass draws it: on
+    llvmpipe a draw sampling a texture that an earlier draw rendered waits for everything
+    queued, and the sky, the lit pass's last draw, waited for the whole lit pass."""
     r = Renderer(gl_ctx)
-    order = []
-
-    class Recorder:
-        def __init__(self, inner, name):
-            self.inner, self.name = inner, name
-
-        def render(self, *a, **k):
-            order.append(self.name)
-            return self.inner.render(*a, **k)
-
-    lut_vao = r._sky_lut_vao
-    r._sky_lut_vao = Recorder(lut_vao, "sky table")
-    shadows_update = r.shadows.update
-    r.shadows.update = lambda *a, **k: (order.append("shadow maps"), shadows_update(*a, **k))[1]
-    static = r.upload_static([ground(40, (0.5, 0.5, 0.5)), box("b", (-1, 0, -1), (1, 1, 1), (0.9, 0.1, 0.1))])
-    mover = MeshInstance(r.upload_mesh(box("m", (-0.3, 0, -0.3), (0.3, 1.5, 0.3), (0.2, 0.2, 0.9))),
-                         np.eye(4))
-    for x in (2.0, 3.0):   # two frames, the eye higher in the second: the table is redrawn
-        mover.model[0, 3] = x
-        cam = CameraView.look((0.0, 3.0 + x, 8.0), (0, 0, 0), aspect=W / H)
-        img = render(r, target, FrameView(cam, env(), static, dynamic=[mover], ground_height=0.0))
-    assert order == ["sky table", "shadow maps"] * 2
-    assert img.std() > 5   # a frame was drawn
-    r._sky_lut_vao = lut_vao
-    mover.mesh.release()
+    assert not hasattr(r, "_sky_lut_fbo")
+    static = r.upload_static([ground(40, (0.5, 0.5, 0.5))])
+    tables = []
+    for eye_y in (3.0, 3.0, 5.0):
+        cam = CameraView.look((0.0, eye_y, 8.0), (0, eye_y - 1.0, -10.0), aspect=W / H)   # the horizon
+        img = render(r, target, FrameView(cam, env(), static, ground_height=0.0))
+        tables.append((r.sky_lut_tables, r.sky_lut.glo))
+    assert tables[0][0] == 1 and tables[1] == tables[0]            # the same eye: the same table
+    assert tables[2][0] == 2 and tables[2][1] != tables[0][1]       # the eye rose: a new one
+    top, low = img[2, W // 2].astype(int), img[H - 3, W // 2].astype(int)
+    assert top[2] > top[0] + 40 and np.abs(top - low).sum() > 60   # blue sky above, ground below
     static.release()
     r.release()
 
@@ -281,14 +265,22 @@ def test_dynamic_caster_is_drawn_over_the_cached_static_shadow(renderer, target,
     inst = MeshInstance(cube, model)
     cam = CameraView.look((4.5, 2.5, 5.5), (2.6, 0.2, 3.0), aspect=W / H)
     before = render(renderer, target, FrameView(cam, e, static))
-    static_renders = list(renderer.shadows.static_renders)
+    sh = renderer.shadows
+    full = sh.full_redraws
     after = render(renderer, target, FrameView(cam, e, static, dynamic=[inst]))
-    assert renderer.shadows.static_renders == static_renders      # the static map was reused
+    assert sh.full_redraws == full + 1        # the first frame with a caster: static depth drawn whole
+    static_renders = list(sh.static_renders)
+    model2 = model.copy()
+    model2[0, 3] += 0.05
+    again = render(renderer, target, FrameView(cam, e, static, dynamic=[MeshInstance(cube, model2)]))
+    assert sh.static_renders == static_renders and sh.full_redraws == full + 1   # then only rectangles
+    assert 0 < sh.restored_texels < 0.05 * 2 * sh.settings.size ** 2
+    assert np.abs(again.astype(int) - after.astype(int)).max() > 0   # (the cube and its shadow moved)
     in_shadow = (3.0 - 0.25 - 0.25, 0.0, 3.0)                      # 25 cm beyond the cube's -x face
     assert luma(pixel(after, cam, in_shadow)) < 0.7 * luma(pixel(before, cam, in_shadow))
     top = pixel(after, cam, (3.0, 0.5, 3.0))
     assert top[2] > top[0] + 40                                     # the blue cube itself is drawn
-    # the static box's own shadow is still there in the copy
+    # the static box's own shadow is still there in the frame atlas
     cam2 = CameraView.look((-1.5, 2.0, 3.5), (-0.5, 0.1, 0.5), aspect=W / H)
     img = render(renderer, target, FrameView(cam2, e, static, dynamic=[inst]))
     assert luma(pixel(img, cam2, (-0.5, 0, 0.5))) < 0.7 * luma(pixel(img, cam2, (-0.5, 0, 1.6)))

@@ -93,12 +93,12 @@ def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
             assert np.array_equal(img_a, img_b)
             if k:
                 # after the first frame only the texels under the cube (last and now) are restored
-                assert sa.copied_texels < 0.05 * 2 * 512 * 512
-        assert sa.full_copies == 1 and sb.full_copies == 6
+                assert sa.restored_texels < 0.05 * 2 * 512 * 512
+        assert sa.full_redraws == 1 and sb.full_redraws == 6
         # a new static scene: its first frame copies the whole atlas again
         sa.invalidate()
         a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], np.eye(4))]))
-        assert sa.full_copies == 2
+        assert sa.full_redraws == 2
         for s in (*scenes, *cubes):
             s.release()
 
@@ -203,10 +203,10 @@ def test_walking_character_keeps_its_feet_contact_shadow(gl_ctx):
         before = shot(hr, chars, g, -1.0)
         stale_checked = False
         sh = hr.renderer.shadows
-        full = sh.full_copies
+        full = sh.full_redraws
         img = shot(hr, chars, g, 0.6)
-        assert sh.full_copies == full, "the second frame should restore rects, not the whole atlas"
-        assert 0 < sh.copied_texels < 0.25 * 2 * 1024 * 1024
+        assert sh.full_redraws == full, "the second frame should restore rects, not the whole atlas"
+        assert 0 < sh.restored_texels < 0.25 * 2 * 1024 * 1024
         for boot in contact_points(0.6):
             seen = [p for p in boot if abs(px(plain, p) - px(bare, p)) < 6]   # not behind the boot
             assert seen, "no test point is bare ground in view"
@@ -269,7 +269,7 @@ def test_characters_outside_the_near_cascade_are_left_out_of_it_with_the_same_re
             assert np.array_equal(da[:, :n], db[:, :n]), f"frame {k}: near cascade"
             assert not np.array_equal(da[:, n:], db[:, n:]), "the near two are not in cascade 1"
             assert np.array_equal(img_a, img_b), f"frame {k}: the lit image changed"
-        assert sa.full_copies == 1
+        assert sa.full_redraws == 1
         for c in chars:
             c.release()
         for g in grounds:
@@ -354,3 +354,33 @@ def test_the_cascade_hand_over_band_is_one_value_for_python_and_the_shader(gl):
     finally:
         GLSL_CONSTANTS.clear()
         GLSL_CONSTANTS.update(saved)
+
+
+def test_the_shadow_passes_sample_no_shadow_atlas(gl):
+    """Bringing the frame atlas up to date binds neither atlas as a texture: its static
+    depth is redrawn in place, not copied from the static atlas. (On llvmpipe a draw that
+    samples a texture an earlier draw rendered waits for everything queued; the copies made
+    the shadow pass wait for the previous frame whenever cascade 0's static depth changed.)"""
+    import moderngl
+
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    settings = RenderSettings(shadows=ShadowSettings(size=512))
+    env = Environment(sun_direction=SUN)
+    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as hr:
+        (scene,), (cube,) = _post_and_cube(hr)
+        sh = hr.renderer.shadows
+        bound = []
+        use = moderngl.Texture.use
+        moderngl.Texture.use = lambda self, *a, **k: (bound.append(self), use(self, *a, **k))[1]
+        try:
+            for k, model in enumerate(_cube_path()):
+                # the camera moves too: cascade 0's box (and its static depth) changes
+                cam = CameraView.look((3.0 + 2.0 * k, 3.0, 6.0), (2.0 * k, 0.3, 0.0), aspect=160 / 120)
+                sh.update(cam, env.sun_direction, scene, [MeshInstance(cube, model)])
+        finally:
+            moderngl.Texture.use = use
+        assert sh.static_renders[0] >= 3, "the test should move cascade 0"
+        assert not [t for t in bound if t.glo in (sh.static_atlas.glo, sh.frame_atlas.glo)]
+        scene.release()
+        cube.release()

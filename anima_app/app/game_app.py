@@ -117,6 +117,8 @@ class GameApp:
         self.last_update_s = 0.0
         self.last_render_s = 0.0
         self._update_acc = 0.0
+        self._prepared = None   # the view prepare() made for render()
+        self._prepare_s = 0.0
         self._pointer = None
         self.focused = True
         self.loading = False
@@ -269,12 +271,26 @@ class GameApp:
         segs, cols = anim.debug_lines()
         return (segs, cols) if len(segs) else None
 
+    def prepare(self, alpha: float) -> None:
+        """This frame's view and the passes before its lit one (``Renderer.prepare``: the
+        shadow maps), before the loop's present; ``render`` draws the rest."""
+        t0 = time.perf_counter()
+        self._prepared = None
+        if self.target.empty:
+            return
+        view = self.frame_view(alpha)
+        self.renderer.prepare(view)
+        self._prepared = view
+        self._prepare_s = time.perf_counter() - t0
+
     def render(self, alpha: float) -> None:
         t0 = time.perf_counter()
         target = self.target
+        view, self._prepared = self._prepared, None
+        prepare_s, self._prepare_s = self._prepare_s, 0.0
         if target.empty:   # minimised
             return
-        self.renderer.draw(self.frame_view(alpha), target)
+        self.renderer.draw(view if view is not None else self.frame_view(alpha), target)
         batch = self.ui.begin(target.size)
         if self.mode == "scene":
             if self.hud_on:
@@ -292,7 +308,7 @@ class GameApp:
             self.inspector.draw(target.size)
             self.imgui.render(target)
         self.last_update_s, self._update_acc = self._update_acc, 0.0
-        self.last_render_s = time.perf_counter() - t0
+        self.last_render_s = prepare_s + time.perf_counter() - t0
         self.stats.frame(self.last_update_s, self.last_render_s)
 
     def _aiming(self) -> bool:
@@ -380,7 +396,7 @@ class HeadlessGame:
         self.platform = HeadlessPlatform()
         self.app = GameApp(self.hr.ctx, self.hr.target, self.hr.renderer, self.scene, inputs, self.platform,
                            options, session_factory)
-        self.loop = FixedStepLoop(self.app.step, self.app.render)
+        self.loop = FixedStepLoop(self.app.step, self.app.render, prepare=self.app.prepare)
 
     def frame(self, present=None) -> None:
         """One frame: one simulation step, then the render. With ``present`` (for example

@@ -96,7 +96,7 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
         shown, cpus, waits = [], [], []   # per frame: when it was on screen (finished), CPU clock, wait
         upd, draw = np.empty(ticks), np.empty(ticks)
         shadows = g.hr.renderer.shadows
-        copied = np.zeros(ticks)
+        restored = np.zeros(ticks)
 
         def present():   # the window's swap: wait for the frame drawn last; then it is shown
             t = time.perf_counter()
@@ -107,14 +107,14 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
 
         for k in range(ticks):
             if k == warmup:
-                full0, static0 = shadows.full_copies, sum(shadows.static_renders)
+                full0, static0 = shadows.full_redraws, sum(shadows.static_renders)
             if pipelined:
                 g.frame(present)   # step k, present frame k - 1, draw frame k, flush
             else:
                 g.frame()          # step k, draw frame k
                 present()          # and wait for it
             upd[k], draw[k] = app.last_update_s, app.last_render_s
-            copied[k] = shadows.copied_texels / (2 * shadows.settings.size ** 2)
+            restored[k] = shadows.restored_texels / (2 * shadows.settings.size ** 2)
         if pipelined:
             present()
         session = app.session
@@ -133,11 +133,11 @@ def run_case(ctx, scene_def, size, npcs: int, frames: int, warmup: int, samples:
         "frame": summary_ms(wall), "update": summary_ms(upd_in), "render": summary_ms(wall - upd_in),
         "draw": summary_ms(draw[sel]), "present_wait": summary_ms(waits[sel]),
         "cpu_median_ms": float(np.median(cpu) * 1e3), "player_moved_m": walked,
-        # the shadow caches: frames that re-rendered static depth / copied the whole atlas,
-        # and the median fraction of the atlas restored under the dynamic casters
+        # the shadow caches: frames that re-rendered static depth / redrew the whole atlas,
+        # and the median fraction of the atlas whose static depth was redrawn under the casters
         "shadow_static_renders": sum(shadows.static_renders) - static0,
-        "shadow_full_copies": shadows.full_copies - full0,
-        "shadow_copied_fraction": float(np.median(copied[sel])),
+        "shadow_full_redraws": shadows.full_redraws - full0,
+        "shadow_restored_fraction": float(np.median(restored[sel])),
     }
 
 

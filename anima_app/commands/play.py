@@ -134,8 +134,8 @@ def _run_game(args: argparse.Namespace, scene_def, size, samples, settings=None)
         scene = SceneRender.upload(renderer, scene_def)
         app = GameApp(window.ctx, window.target, renderer, scene, window.input, window, opts)
         try:
-            _run_loop(window, FixedStepLoop(app.step, app.render), app, args.frames, args.screenshot,
-                      app.save_screenshot, after_frame=app.after_frame)
+            _run_loop(window, FixedStepLoop(app.step, app.render, prepare=app.prepare), app, args.frames,
+                      args.screenshot, app.save_screenshot, after_frame=app.after_frame)
         finally:
             app.release()
             renderer.release()

@@ -1,18 +1,21 @@
 """The renderer: draws a :class:`~anima_app.render.frame.FrameView` into a render target.
 
-Passes of one frame (``Renderer.draw``):
+Passes of one frame (``Renderer.prepare``, then ``Renderer.draw``):
 
-0. the sky's colour table (``sky_lut.frag``), first: on llvmpipe a draw that samples a
-   texture drawn earlier in the frame waits until the rasteriser has finished it and all
-   queued before it, so the table is drawn before everything it would otherwise wait on;
-1. shadows: fit the two sun cascades, re-render a cascade's static depth only if its key
-   changed, draw dynamic casters into a copy (``anima_app.render.shadow``);
-2. lit pass: dynamic objects and characters, then the static scene (one draw of the
-   merged meshes; after the characters, which cover some of it, so fewer of its fragments
-   are shaded); flat per-face normals, vertex colours, sun * shadow + hemispheric ambient,
-   distance fog, sRGB output (``static.vert`` + ``lit.frag``);
-3. debug lines;
-4. sky: a full-screen triangle at the far plane fills the pixels no geometry covered.
+0. ``prepare``: the sky's colour table (computed on the CPU, ``sky_table.py``, when the
+   eye's height or the environment changed) and the shadows: fit the two sun cascades,
+   redraw a cascade's static depth only where it changed, draw dynamic casters
+   (``anima_app.render.shadow``). A game loop calls it before its present, so these draws
+   are issued while the driver still shades the previous frame; ``draw`` calls it itself
+   otherwise. Nothing in it samples a texture an earlier draw rendered: on llvmpipe such a
+   draw waits until the rasteriser has finished everything queued;
+1. lit pass: dynamic objects and characters (flushed after each run of instances, so the
+   driver's threads shade them while the rest is issued), then the static scene (one draw
+   of the merged meshes; after the characters, which cover some of it, so fewer of its
+   fragments are shaded); flat per-face normals, vertex colours, sun * shadow +
+   hemispheric ambient, distance fog, sRGB output (``static.vert`` + ``lit.frag``);
+2. debug lines;
+3. sky: a full-screen triangle at the far plane fills the pixels no geometry covered.
 
 The renderer knows nothing of game state. It owns GPU resources only: programs (through a
 per-context :class:`ShaderLibrary`), the shadow maps, uploaded meshes.
@@ -30,17 +33,18 @@ import numpy as np
 from ..geometry import MeshData, merge
 from .camera import boxes_in_frustum, frustum_planes, true_runs
 from .color import srgb_to_linear
-from .context import RenderTarget
+from .context import RenderTarget, gl_flush
 from .frame import Environment, FrameView
 from .shaders import ShaderLibrary
 from .shadow import ShadowMaps, ShadowSettings, _mat
+from .sky_table import sky_table
 
 _VERSION = itertools.count(1)
 VERTEX_FORMAT = "3f 3f 3f"
 VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
 _EYE4 = np.eye(4, dtype=np.float32).tobytes()   # identity u_model (symmetric: no transpose)
 _EYE3 = np.eye(3, dtype=np.float32).tobytes()   # identity u_normal_matrix
-SKY_LUT_WIDTH = 1024   # texels of the sky's colour table (sky_lut.frag), densest at the horizon
+SKY_LUT_WIDTH = 1024   # texels of the sky's colour table (sky_table.py), densest at the horizon
 SKY_LUT_UNIT = 5       # the texture unit the sky pass reads it from (skinned.py uses 3 and 4)
 PCF_TAPS = (9, 4, 1)   # shadow filter kernels shadows.glsl compiles (SHADOW_PCF_TAPS)
 LINES_SEE_THROUGH = 0.35   # debug lines behind geometry are drawn too, at this opacity (0: hidden)
@@ -54,6 +58,7 @@ class RenderSettings:
     horizon_fog: float = 0.6   # how much fog colour gathers at the sky's horizon (0..1)
     pcf_taps: int = 9          # shadow filter taps per fragment: 9 (smooth), 4 or 1 (cheapest)
     cull_back_faces: bool = True   # lit pass: skip faces turned away (MeshData winds CCW outside)
+    submit_in_chunks: bool = True  # lit pass: flush after each run of character instances (PassContext.submit)
 
     def __post_init__(self):
         if self.pcf_taps not in PCF_TAPS:
@@ -91,6 +96,7 @@ class GpuMesh:
         self.version = next(_VERSION)
         self.index_count = int(merged.indices.size)
         self.shadow_index_count = int(sum(m.indices.size for m in casters))
+        self._caster_parts = int(np.count_nonzero(self.part_first < self.shadow_index_count))   # (a prefix)
         self.triangle_count = self.index_count // 3
         self.mesh_count = len(meshes)
         self.bounds = _bounds([m.positions for m in meshes])
@@ -135,9 +141,18 @@ class GpuMesh:
             drawn += count
         self.last_drawn_triangles = drawn // 3
 
-    def draw_depth(self) -> None:
-        if self.shadow_index_count:
+    def draw_depth(self, planes: np.ndarray | None = None) -> None:
+        """Draw the shadow casters' depth: all, or with ``planes`` ((6, 4), the frustum of a
+        light-space rectangle) the caster parts whose box reaches into it."""
+        if not self.shadow_index_count:
+            return
+        if planes is None:
             self.vao_shadow.render(moderngl.TRIANGLES, vertices=self.shadow_index_count)
+            return
+        k = self._caster_parts
+        for first, count in _visible_runs(self.part_lo[:k], self.part_hi[:k], self.part_first[:k],
+                                          self.part_count[:k], planes):
+            self.vao_shadow.render(moderngl.TRIANGLES, vertices=count, first=first)
 
     def release(self) -> None:
         for obj in self._objects:
@@ -199,6 +214,15 @@ class PassContext:
     def prepare_lit(self, program: moderngl.Program) -> None:
         self.renderer._set_lit_uniforms(program, self.view)
 
+    def submit(self) -> None:
+        """Hand the draws issued so far to the driver (``glFlush``), between the groups of a
+        drawable's draws. On llvmpipe the lit pass is shaded only once it is flushed, and its
+        threads sat idle while the main thread issued the characters (their vertex shading
+        runs on it); flushed after each run of instances, the threads shade the first
+        characters while the rest are issued. On a GPU a flush is a cheap submit."""
+        if self.renderer.settings.submit_in_chunks:
+            gl_flush()
+
 
 @dataclass
 class FrameStats:
@@ -227,18 +251,15 @@ class Renderer:
         self.line_program = self.shaders.program("lines.vert", "lines.frag")
         self.shadows = ShadowMaps(ctx, self.shaders, self.settings.shadows)
         self._sky_vao = ctx.vertex_array(self.sky_program, [])
-        # the sky's colour against the view ray's height, tabulated once a frame (sky_lut.frag)
-        self.sky_lut_program = self.shaders.program("fullscreen.vert", "sky_lut.frag")
-        self._sky_lut_vao = ctx.vertex_array(self.sky_lut_program, [])
-        self.sky_lut = ctx.texture((SKY_LUT_WIDTH, 1), 4, dtype="f2")
-        self.sky_lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        self.sky_lut.repeat_x = self.sky_lut.repeat_y = False
-        self._sky_lut_fbo = ctx.framebuffer(color_attachments=[self.sky_lut])
+        # the sky's colour against the view ray's height, tabulated when it changes (sky_table)
+        self.sky_lut: moderngl.Texture | None = None
+        self.sky_lut_tables = 0   # how many tables were made (a new texture each)
         self._sky_lut_key = None
         self._line_vbo: moderngl.Buffer | None = None
         self._line_vao = None
         self._line_capacity = 0
         self._shadows_on = False
+        self._prepared: tuple | None = None   # (view, stats, dynamic drawables) of prepare()
         self.last_stats = FrameStats()
 
     # -- resources ------------------------------------------------------------------------
@@ -254,17 +275,19 @@ class Renderer:
 
     # -- drawing --------------------------------------------------------------------------
 
-    def draw(self, view: FrameView, target: RenderTarget) -> FrameStats:
-        """Draw one frame. A 0x0 target (minimised window) draws nothing."""
+    def prepare(self, view: FrameView) -> None:
+        """The passes before the lit one (the sky's table, the shadow maps), for ``view``.
+
+        ``draw`` does this itself unless it was called for the same view. A game loop calls
+        it before the present (the swap, which waits for the previous frame), so the main
+        thread issues the shadow draws while the rasteriser still shades the last frame:
+        on llvmpipe the lit pass's first draw waits for the shadow atlas it samples, and
+        otherwise that wait and the present's would come one after the other."""
         stats = FrameStats()
-        self.last_stats = stats
-        if target.empty:
-            return stats
-        ctx = self.ctx
         dynamic = [*view.dynamic, *view.characters]
         static = view.static
         shadows_on = bool(view.shadows and static is not None and (static.shadow_index_count or dynamic))
-        self._update_sky_lut(view)   # first: the sky draw at the end must not wait for it (pass 0)
+        self._update_sky_lut(view)
         if shadows_on:
             before = sum(self.shadows.static_renders)
             self.shadows.update(view.camera, view.environment.sun_direction, static,
@@ -272,6 +295,23 @@ class Renderer:
             stats.shadow_static_renders = sum(self.shadows.static_renders) - before
         self._shadows_on = shadows_on
         self.frame_lit_defines = self.lit_defines if shadows_on else self.unshadowed_defines
+        self._prepared = (view, stats, dynamic)
+
+    def draw(self, view: FrameView, target: RenderTarget) -> FrameStats:
+        """Draw one frame (``prepare`` first, unless it was called with this view). A 0x0
+        target (minimised window) draws nothing."""
+        prepared, self._prepared = self._prepared, None
+        if target.empty:
+            self.last_stats = FrameStats()
+            return self.last_stats
+        if prepared is None or prepared[0] is not view:
+            self.prepare(view)
+            prepared, self._prepared = self._prepared, None
+        _, stats, dynamic = prepared
+        self.last_stats = stats
+        ctx = self.ctx
+        static = view.static
+        shadows_on = self._shadows_on
         if not target.use():
             return stats
         ctx.enable(moderngl.DEPTH_TEST)
@@ -336,8 +376,9 @@ class Renderer:
         return float(view.static.bounds[0][1]) if view.static is not None else 0.0
 
     def _update_sky_lut(self, view: FrameView) -> None:
-        """Tabulate the sky's colour (sky.glsl) for this frame's eye height and environment
-        into ``sky_lut``, when they changed since the last frame."""
+        """Tabulate the sky's colour (``sky_table``, sky.glsl's formulas) for this frame's
+        eye height and environment into a new ``sky_lut`` texture, when they changed since
+        the last frame (a new texture filled from the CPU: see ``render/sky_table.py``)."""
         env = view.environment
         ground = self._sky_ground_height(view)
         eye_y = float(view.camera.eye[1])
@@ -348,12 +389,16 @@ class Renderer:
         if key == self._sky_lut_key:
             return
         self._sky_lut_key = key
-        prog = self.sky_lut_program
-        self._set_sky_uniforms(prog, view, ground)
-        ctx = self.ctx
-        self._sky_lut_fbo.use()
-        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
-        self._sky_lut_vao.render(moderngl.TRIANGLES, vertices=3)
+        sun, radiance, amb_sky, _, fog, fog_range, sky_ground = env.light_uniforms()
+        table = sky_table(SKY_LUT_WIDTH, eye_y, ground, float(self.settings.horizon_fog), env.sky_zenith,
+                          env.sky_horizon, sky_ground, sun, radiance, amb_sky, fog, fog_range)
+        lut = self.ctx.texture((SKY_LUT_WIDTH, 1), 4, data=table.astype(np.float16).tobytes(), dtype="f2")
+        lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        lut.repeat_x = lut.repeat_y = False
+        if self.sky_lut is not None:
+            self.sky_lut.release()
+        self.sky_lut = lut
+        self.sky_lut_tables += 1
 
     def _set_sky_uniforms(self, prog: moderngl.Program, view: FrameView, ground: float) -> None:
         env = view.environment
@@ -420,9 +465,9 @@ class Renderer:
     def release(self) -> None:
         self.shadows.release()
         self._sky_vao.release()
-        self._sky_lut_vao.release()
-        self._sky_lut_fbo.release()
-        self.sky_lut.release()
+        if self.sky_lut is not None:
+            self.sky_lut.release()
+            self.sky_lut = None
         if self._line_vbo is not None:
             self._line_vao.release()
             self._line_vbo.release()

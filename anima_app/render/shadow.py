@@ -11,16 +11,23 @@ Cascade 1 covers the box of all static shadow casters (plus margins for characte
 big ground plane does not cast, so it does not count). It only changes with the light or
 the static geometry.
 
-Each cascade keeps the static scene's depth in a texture and re-renders it only when its
-key (light direction, static scene version, light-space box) changed. Dynamic casters
-(characters, moved meshes) are drawn every frame into a second atlas that holds a copy of
-the static depth, so the static scene is not drawn again for them. That copy is not
-redone every frame: only the light-space rectangles under this frame's and the previous
-frame's dynamic casters are restored from the static atlas (scissored copies; a full copy
-only when a cascade's static depth changed, or for a caster that cannot say where it is).
-On a software rasteriser the full copy of the 2 x 2048^2 atlas costs tens of ms a frame;
-the rectangles under a few characters are a small fraction of it. The atlas the lit pass
-samples is identical, texel for texel, to a full copy with the casters drawn on top.
+Each cascade's static depth changes only with its key (light direction, static scene
+version, light-space box). Without dynamic casters the lit pass samples a static atlas
+drawn when a key changed. With them (characters, moved meshes) the lit pass samples a
+frame atlas that holds the static depth and theirs, and that is not redrawn every frame:
+a cascade whose key changed is cleared and its static casters drawn whole; otherwise only
+the light-space rectangles under this frame's and the previous frame's dynamic casters
+are cleared (scissored) and redrawn with the static parts that reach them (a full redraw
+also for a caster that cannot say where it is). Then the casters are drawn on top. The
+result equals, texel for texel, the static depth drawn whole with the casters on top.
+
+Nothing in these passes samples a texture. On llvmpipe (Mesa 22) a draw that samples a
+texture an earlier draw rendered waits until the rasteriser has finished everything queued,
+not only that texture, as long as the scene that drew it is still in the driver's list;
+restoring the rectangles by copying from the static atlas made the shadow pass wait for the
+whole previous frame whenever cascade 0's static depth had just been redrawn (a third of
+the frames of a walk), and ``Renderer.prepare`` issues these passes while the driver is
+still shading that frame.
 """
 
 from __future__ import annotations
@@ -110,29 +117,26 @@ class Cascade:
 class ShadowMaps:
     """The two cascades of the sun's shadow and the passes that fill them.
 
-    Both cascades live side by side in one depth texture (``static_atlas``, 2N x N; cascade
-    i is the viewport (i*N, 0, N, N)). ``update(camera, sun_direction, static, dynamic)``
-    fits the cascades, re-renders a cascade's static depth only when its key changed, and
-    when there are dynamic casters restores the static depth in ``frame_atlas`` under the
-    last and the current casters and draws them there. ``texture`` is the atlas the lit
+    Both cascades live side by side in one depth texture (2N x N; cascade i is the viewport
+    (i*N, 0, N, N)). ``update(camera, sun_direction, static, dynamic)`` fits the cascades;
+    without dynamic casters it redraws ``static_atlas`` when a key changed, with them it
+    brings ``frame_atlas`` up to date (module docstring). ``texture`` is the atlas the lit
     pass samples this frame.
 
     A dynamic caster may have ``shadow_bounds()``: world-space spheres ``(centres (K, 3),
-    radii (K,))`` that hold all of it (or ``None``). Without them the whole static atlas is
-    copied that frame.
+    radii (K,))`` that hold all of it (or ``None``). Without them the frame atlas is redrawn
+    whole that frame and the next.
 
-    ``static_renders`` counts static re-renders per cascade, ``dynamic_renders`` the frames
-    with dynamic casters, ``full_copies`` the frames that copied the whole atlas and
-    ``copied_texels`` the texels restored by the last frame, so tests and the benchmark can
-    see what the caches saved.
+    ``static_renders`` counts the whole redraws of a cascade's static depth (in either
+    atlas), ``dynamic_renders`` the frames with dynamic casters, ``full_redraws`` the frames
+    that redrew the whole frame atlas and ``restored_texels`` the texels of static depth the
+    last frame redrew, so tests and the benchmark can see what the caches saved.
     """
 
     def __init__(self, ctx: moderngl.Context, shaders: ShaderLibrary, settings: ShadowSettings | None = None):
         self.ctx = ctx
         self.settings = settings or ShadowSettings()
         self._prog = shaders.program("shadow.vert", "shadow.frag")
-        self._copy_prog = shaders.program("fullscreen.vert", "depth_copy.frag")
-        self._copy_vao = ctx.vertex_array(self._copy_prog, [])
         n = self.settings.size
         self.static_atlas = self._depth_texture((2 * n, n))
         self._static_fbo = ctx.framebuffer(depth_attachment=self.static_atlas)
@@ -142,8 +146,9 @@ class ShadowMaps:
         self.has_dynamic = False
         self.static_renders = [0, 0]
         self.dynamic_renders = 0
-        self.full_copies = 0
-        self.copied_texels = 0
+        self.full_redraws = 0
+        self.restored_texels = 0
+        self._static_keys: tuple | None = None  # cascade keys of the depth in static_atlas
         self._frame_keys: tuple | None = None   # cascade keys of the static depth in frame_atlas
         self._dirty: list[list[tuple]] = [[], []]  # per cascade: texel rects holding caster depth
         self._reach: list[np.ndarray] | None = None  # per cascade: which caster spheres reach it
@@ -174,7 +179,7 @@ class ShadowMaps:
         """Force the next update to re-render the static depth (both cascades)."""
         for c in self.cascades:
             c.key = None
-        self._frame_keys = None
+        self._static_keys = self._frame_keys = None
 
     # -- fitting -------------------------------------------------------------------------
 
@@ -245,30 +250,33 @@ class ShadowMaps:
         for cascade, (light_vp, texel, depth_range, box_key) in zip(self.cascades, fits):
             keys.append((light_key, static.version, n, box_key))
             cascade.light_vp, cascade.texel_ws, cascade.depth_range = light_vp, texel, depth_range
-        if any(c.key != k for c, k in zip(self.cascades, keys)):
-            # one full clear of the atlas is much cheaper than a scissored clear per cascade
-            # (on a software rasteriser), so a change of either redraws both
-            self._frame_keys = None   # the frame atlas no longer holds this static depth
+            cascade.key = keys[-1]
+        casters = [d for d in dynamic if getattr(d, "casts_shadow", True)]
+        self.has_dynamic = bool(casters)
+        if casters:
+            self._render_dynamic(casters, static)
+            self.dynamic_renders += 1
+        elif self._static_keys != tuple(keys):
+            # no casters: the lit pass samples the static depth itself. One full clear of the
+            # atlas is much cheaper than a scissored clear per cascade on a software
+            # rasteriser, so a change of either redraws both
             self._static_fbo.use()
             ctx.viewport = (0, 0, 2 * n, n)
             ctx.clear(depth=1.0)
             for cascade, key in zip(self.cascades, keys):
                 ctx.viewport = (cascade.index * n, 0, n, n)
                 self._draw_static(cascade, static)
-                if cascade.key != key:
+                if self._static_keys is None or self._static_keys[cascade.index] != key:
                     self.static_renders[cascade.index] += 1
-                cascade.key = key
-        casters = [d for d in dynamic if getattr(d, "casts_shadow", True)]
-        self.has_dynamic = bool(casters)
-        if casters:
-            self._render_dynamic(casters)
-            self.dynamic_renders += 1
+            self._static_keys = tuple(keys)
 
-    def _draw_static(self, cascade: Cascade, static) -> None:
+    def _draw_static(self, cascade: Cascade, static, rect: tuple | None = None) -> None:
+        """The static casters' depth in a cascade: all of it, or (``rect``, texels of the
+        cascade's viewport) the caster parts that reach that rectangle."""
         if static.shadow_index_count:
             self._prog["u_light_vp"].write(_mat(cascade.light_vp))
-            self._prog["u_model"].write(_mat(np.eye(4)))
-            static.draw_depth()
+            self._prog["u_model"].write(_EYE4)
+            static.draw_depth(None if rect is None else rect_planes(cascade.light_vp, rect, self.settings.size))
 
     def caster_rects(self, casters) -> list[list[tuple]] | None:
         """Per cascade, the texel rectangles ``(x, y, w, h)`` (inside the cascade's own N x N
@@ -361,7 +369,12 @@ class ShadowMaps:
         detail by it)."""
         return float(self.cascades[self._cascade].texel_ws)
 
-    def _render_dynamic(self, casters) -> None:
+    def _render_dynamic(self, casters, static) -> None:
+        """The frame atlas: the static depth, then the casters (see "Dynamic casters" in
+        docs/rendering.md). Its static depth is drawn in place: whole where a cascade's key
+        changed, else only in the rectangles the last and this frame's casters cover, each
+        cleared and redrawn with the static parts that reach it. Nothing here samples a
+        texture, so no draw waits for the rasteriser (the static atlas is not read)."""
         ctx = self.ctx
         n = self.settings.size
         if self.frame_atlas is None:
@@ -370,43 +383,40 @@ class ShadowMaps:
         self._frame_fbo.use()
         keys = tuple(c.key for c in self.cascades)
         rects = self.caster_rects(casters)
-        full = rects is None or self._frame_keys != keys
+        old = self._frame_keys
+        stale = [rects is None or old is None or old[i] != keys[i] for i in (0, 1)]
         # the whole-scene cascade holds far casters, at texels of several cm: it keeps the
         # last drawn frame's casters for far_dynamic_every - 1 frames (a caster walking at
         # 1.4 m/s moves 2.3 cm a frame); cascade 0, the near and sharp one, is drawn every frame
         every = self.settings.far_dynamic_every
-        keep_far = not full and every > 1 and self._far_phase % every != 0
+        keep_far = not stale[1] and every > 1 and self._far_phase % every != 0
         self._far_phase = 1 if not keep_far else self._far_phase + 1
         if keep_far:
             self.far_skips += 1
-        # start from the cached static depth, copied texel for texel: everywhere, or only
-        # where the last frame's casters were and this frame's will be
-        src = self.static_atlas
-        src.compare_func = ""
-        src.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        src.use(0)
-        self._copy_prog["u_depth"].value = 0
-        ctx.depth_func = "1"  # always
-        ctx.viewport = (0, 0, 2 * n, n)
-        if full:
-            self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
-            self.full_copies += 1
-            self.copied_texels = 2 * n * n
-        else:
-            self.copied_texels = 0
-            for cascade in self.cascades:
-                i = cascade.index
-                if i == 1 and keep_far:
-                    continue   # (its casters' depth stays as drawn)
+        ctx.scissor = None
+        ctx.depth_func = "<"
+        self.restored_texels = 0
+        if all(stale):
+            ctx.viewport = (0, 0, 2 * n, n)
+            ctx.clear(depth=1.0)
+            self.full_redraws += 1
+        for cascade in self.cascades:
+            i = cascade.index
+            ctx.viewport = (i * n, 0, n, n)
+            if stale[i]:
+                if not all(stale):
+                    ctx.clear(depth=1.0, viewport=(i * n, 0, n, n))
+                self._draw_static(cascade, static)
+                self.static_renders[i] += 1
+                self.restored_texels += n * n
+            elif not (i == 1 and keep_far):   # (else its casters' depth stays as drawn)
                 both = np.array([(x, y, x + w, y + h) for x, y, w, h in self._dirty[i] + rects[i]], np.int64)
                 for x, y, w, h in _merge_rects(both.reshape(-1, 4)):
+                    ctx.clear(depth=1.0, viewport=(i * n + x, y, w, h))
                     ctx.scissor = (i * n + x, y, w, h)
-                    self._copy_vao.render(moderngl.TRIANGLES, vertices=3)
-                    self.copied_texels += w * h
-            ctx.scissor = None
-        ctx.depth_func = "<"
-        src.compare_func = "<="
-        src.filter = (moderngl.LINEAR, moderngl.LINEAR)
+                    self._draw_static(cascade, static, (x, y, w, h))
+                    self.restored_texels += w * h
+                ctx.scissor = None
         for cascade in self.cascades:
             if cascade.index == 1 and keep_far:
                 continue
@@ -415,7 +425,7 @@ class ShadowMaps:
             for d in casters:
                 d.draw_shadow(self, cascade.light_vp)
         self._frame_keys = keys
-        # without bounds the casters' depth may be anywhere: the next frame copies it all
+        # without bounds the casters' depth may be anywhere: the next frame redraws it all
         if rects is None:
             self._dirty = [[(0, 0, n, n)], [(0, 0, n, n)]]
         else:
@@ -427,7 +437,7 @@ class ShadowMaps:
         return self._prog
 
     def release(self) -> None:
-        for obj in (self._static_fbo, self.static_atlas, self._frame_fbo, self.frame_atlas, self._copy_vao):
+        for obj in (self._static_fbo, self.static_atlas, self._frame_fbo, self.frame_atlas):
             if obj is not None:
                 obj.release()
 
@@ -461,6 +471,23 @@ def _merge_rects(boxes: np.ndarray) -> list[tuple]:
                 out.append(b)
         merged = out
     return [(x0, y0, x1 - x0, y1 - y0) for x0, y0, x1, y1 in merged]
+
+
+def rect_planes(light_vp: np.ndarray, rect: tuple, size: int) -> np.ndarray:
+    """(6, 4) frustum planes of a texel rectangle ``(x, y, w, h)`` of a cascade's ``size``
+    x ``size`` viewport, widened by half a texel (``frustum_planes`` of the cascade's clip
+    matrix narrowed to the rectangle)."""
+    x, y, w, h = rect
+    x0, x1 = (2.0 * (x - 0.5) / size - 1.0, 2.0 * (x + w + 0.5) / size - 1.0)
+    y0, y1 = (2.0 * (y - 0.5) / size - 1.0, 2.0 * (y + h + 0.5) / size - 1.0)
+    narrow = np.array([[2.0 / (x1 - x0), 0.0, 0.0, -(x1 + x0) / (x1 - x0)],
+                       [0.0, 2.0 / (y1 - y0), 0.0, -(y1 + y0) / (y1 - y0)],
+                       [0.0, 0.0, 1.0, 0.0],
+                       [0.0, 0.0, 0.0, 1.0]])
+    return frustum_planes(narrow @ np.asarray(light_vp, np.float64))
+
+
+_EYE4 = np.eye(4, dtype=np.float32).tobytes()   # identity u_model (symmetric: no transpose)
 
 
 def _mat(m: np.ndarray) -> bytes:

@@ -563,6 +563,9 @@ class CharacterFrame:
                     prog["u_row_base"].value = run.row
                     b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=g.count, first=g.first,
                                                 instances=run.count)
+                submit = getattr(pass_ctx, "submit", None)
+                if submit is not None:
+                    submit()   # (the driver shades this run while the next is issued)
         if cull:
             ctx.enable(moderngl.CULL_FACE)
 
