@@ -267,6 +267,42 @@ def test_many_instances_in_one_draw_each_where_placed(gl_ctx, cowboy):
     assert column(1.0) < 0.02 and column(-1.0) < 0.02
 
 
+def test_lit_pass_hands_each_run_of_instances_to_the_driver(gl_ctx, cowboy, monkeypatch):
+    """The characters' colour draws are flushed after each run of instances (so llvmpipe's
+    threads shade the first runs while the rest are issued); the image is the same as
+    with one flush at the end (RenderSettings.submit_in_chunks=False)."""
+    import anima_app.render.renderer as renderer_mod
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.camera import CameraView
+    from anima_app.render.frame import Environment, FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.renderer import RenderSettings
+
+    head = list(cowboy.skeleton.names).index("Head")
+    joints = _posed(cowboy, "Walk")
+    views = [View(world_matrix(0.0, (x, 0.0, 0.0)), joints, cowboy, hidden=(head,) if x > 0 else ())
+             for x in (-2.0, 0.0, 2.0)]
+    cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=2.0, near=0.1, far=300)
+    images, flushes = [], []
+    for chunks in (True, False):
+        with HeadlessRenderer((320, 160), 0, settings=RenderSettings(submit_in_chunks=chunks), ctx=gl_ctx) as hr:
+            g = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+            cr = CharacterRenderer(hr.renderer)
+            frame = cr.frame(views, camera=cam)
+            runs = len(frame[0].batches[0].runs)
+            calls = []
+            monkeypatch.setattr(renderer_mod, "gl_flush", lambda: calls.append(1))
+            images.append(hr.render(FrameView(camera=cam, environment=Environment(), static=g, ground_height=0.0,
+                                               characters=frame)))
+            monkeypatch.undo()
+            flushes.append(len(calls))
+            cr.release()
+            g.release()
+    assert runs == 2                        # the two with a head, then the one without
+    assert flushes == [runs, 0]
+    assert np.array_equal(images[0], images[1])
+
+
 @pytest.mark.parametrize("name", OURS)
 def test_bounding_spheres_hold_every_posed_vertex(name, chars):
     model = load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")
