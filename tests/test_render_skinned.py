@@ -291,7 +291,7 @@ def test_lit_pass_hands_each_run_of_instances_to_the_driver(gl_ctx, cowboy, monk
             frame = cr.frame(views, camera=cam)
             runs = len(frame[0].batches[0].runs)
             calls = []
-            monkeypatch.setattr(renderer_mod, "gl_flush", lambda: calls.append(1))
+            monkeypatch.setattr(renderer_mod, "gl_flush", lambda calls=calls: calls.append(1))
             images.append(hr.render(FrameView(camera=cam, environment=Environment(), static=g, ground_height=0.0,
                                                characters=frame)))
             monkeypatch.undo()
