@@ -55,16 +55,10 @@ def _libs(paths: tuple) -> tuple:
     return tuple(found)
 
 
-def _openblas():
-    """numpy's OpenBLAS (set, get), or None."""
-    libs = _openblas_all()
-    return libs[0] if libs else None
-
-
 def threads() -> int | None:
-    """OpenBLAS's current thread count (None if not found)."""
-    fns = _openblas()
-    return None if fns is None else int(fns[1]())
+    """numpy's OpenBLAS's current thread count (None if not found)."""
+    libs = _openblas_all()
+    return int(libs[0][1]()) if libs else None
 
 
 def limit_threads(n: int = 1) -> int | None:

@@ -9,6 +9,7 @@ walking character's feet still get their contact shadow on the ground with that 
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -58,14 +59,28 @@ def test_merge_rects_covers_every_box_and_copies_no_more_than_the_boxes():
     assert (60, 60, 20, 20) in rects and (79, 79, 21, 21) in rects
 
 
-def _post_and_cube(*renderers):
-    """Per headless renderer: a static ground with a post, and a cube mesh to move."""
-    scenes, cubes = [], []
-    for hr in renderers:
-        post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
-        scenes.append(hr.renderer.upload_static([ground(16.0), post]))
-        cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
-    return scenes, cubes
+ENV = Environment(sun_direction=SUN)
+CAM = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
+
+
+@contextlib.contextmanager
+def _post_and_cube(gl, *settings):
+    """Per settings, a 160x120 headless renderer with a static ground and post and a cube
+    mesh to move: yields (renderers, scenes, cubes), released afterwards."""
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    with contextlib.ExitStack() as stack:
+        hrs = [stack.enter_context(HeadlessRenderer((160, 120), 0, settings=st, ctx=gl)) for st in settings]
+        scenes, cubes = [], []
+        for hr in hrs:
+            post = box("post", (-2, 0, -2), (-1.6, 1.5, -1.6), (0.7, 0.6, 0.5))
+            scenes.append(hr.renderer.upload_static([ground(16.0), post]))
+            cubes.append(hr.renderer.upload_mesh(box("cube", (-0.3, 0, -0.3), (0.3, 1.0, 0.3), (0.2, 0.3, 0.9))))
+        try:
+            yield hrs, scenes, cubes
+        finally:
+            for obj in (*scenes, *cubes):
+                obj.release()
 
 
 def _cube_path():
@@ -77,14 +92,9 @@ def _cube_path():
 
 
 def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
-    from anima_app.render.offscreen import HeadlessRenderer
-
     settings = RenderSettings(shadows=ShadowSettings(size=512))
-    env = Environment(sun_direction=SUN)
-    cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
-    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as a, \
-            HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as b:
-        scenes, cubes = _post_and_cube(a, b)
+    env, cam = ENV, CAM
+    with _post_and_cube(gl, settings, settings) as ((a, b), scenes, cubes):
         sa, sb = a.renderer.shadows, b.renderer.shadows
         for k, model in enumerate(_cube_path()):
             img_a = a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], model)]))
@@ -99,15 +109,12 @@ def test_partial_restore_matches_a_full_copy_as_a_caster_moves(gl):
         sa.invalidate()
         a.render(FrameView(cam, env, scenes[0], dynamic=[MeshInstance(cubes[0], np.eye(4))]))
         assert sa.full_redraws == 2
-        for s in (*scenes, *cubes):
-            s.release()
 
 
 def test_the_whole_scene_cascade_redraws_moving_casters_every_other_frame(gl):
     """With ``far_dynamic_every=2`` (quality medium and low) the near cascade is exact every frame; the
     whole-scene cascade is exact on every other frame and in between keeps the depth it
     drew the frame before, texel for texel (a caster there is at most one frame late)."""
-    from anima_app.render.offscreen import HeadlessRenderer
     from anima_app.render.quality import QUALITIES
 
     assert ShadowSettings().far_dynamic_every == 1 and QUALITIES["high"].settings.shadows.far_dynamic_every == 1
@@ -117,11 +124,8 @@ def test_the_whole_scene_cascade_redraws_moving_casters_every_other_frame(gl):
             ShadowSettings(far_dynamic_every=bad)
     half = RenderSettings(shadows=ShadowSettings(size=512, far_dynamic_every=2))
     exact = RenderSettings(shadows=ShadowSettings(size=512))
-    env = Environment(sun_direction=SUN)
-    cam = CameraView.look((3.0, 3.0, 6.0), (0.0, 0.3, 0.0), aspect=160 / 120)
-    with HeadlessRenderer((160, 120), 0, settings=half, ctx=gl) as a, \
-            HeadlessRenderer((160, 120), 0, settings=exact, ctx=gl) as b:
-        scenes, cubes = _post_and_cube(a, b)
+    env, cam = ENV, CAM
+    with _post_and_cube(gl, half, exact) as ((a, b), scenes, cubes):
         sa, sb = a.renderer.shadows, b.renderer.shadows
         n = 512
         prev_far = None
@@ -137,8 +141,6 @@ def test_the_whole_scene_cascade_redraws_moving_casters_every_other_frame(gl):
                 assert not np.array_equal(da[:, n:], db[:, n:]), "the cube moved: one frame late differs"
             prev_far = db[:, n:].copy()
         assert sa.far_skips == 3 and sb.far_skips == 0
-        for s in (*scenes, *cubes):
-            s.release()
 
 
 class _View:
@@ -356,31 +358,23 @@ def test_the_cascade_hand_over_band_is_one_value_for_python_and_the_shader(gl):
         GLSL_CONSTANTS.update(saved)
 
 
-def test_the_shadow_passes_sample_no_shadow_atlas(gl):
+def test_the_shadow_passes_sample_no_shadow_atlas(gl, monkeypatch):
     """Bringing the frame atlas up to date binds neither atlas as a texture: its static
     depth is redrawn in place, not copied from the static atlas. (On llvmpipe a draw that
     samples a texture an earlier draw rendered waits for everything queued; the copies made
     the shadow pass wait for the previous frame whenever cascade 0's static depth changed.)"""
     import moderngl
 
-    from anima_app.render.offscreen import HeadlessRenderer
-
     settings = RenderSettings(shadows=ShadowSettings(size=512))
-    env = Environment(sun_direction=SUN)
-    with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl) as hr:
-        (scene,), (cube,) = _post_and_cube(hr)
+    with _post_and_cube(gl, settings) as ((hr,), (scene,), (cube,)):
         sh = hr.renderer.shadows
         bound = []
         use = moderngl.Texture.use
-        moderngl.Texture.use = lambda self, *a, **k: (bound.append(self), use(self, *a, **k))[1]
-        try:
-            for k, model in enumerate(_cube_path()):
-                # the camera moves too: cascade 0's box (and its static depth) changes
-                cam = CameraView.look((3.0 + 2.0 * k, 3.0, 6.0), (2.0 * k, 0.3, 0.0), aspect=160 / 120)
-                sh.update(cam, env.sun_direction, scene, [MeshInstance(cube, model)])
-        finally:
-            moderngl.Texture.use = use
+        monkeypatch.setattr(moderngl.Texture, "use", lambda self, *a, **k: (bound.append(self), use(self, *a, **k))[1])
+        for k, model in enumerate(_cube_path()):
+            # the camera moves too: cascade 0's box (and its static depth) changes
+            cam = CameraView.look((3.0 + 2.0 * k, 3.0, 6.0), (2.0 * k, 0.3, 0.0), aspect=160 / 120)
+            sh.update(cam, ENV.sun_direction, scene, [MeshInstance(cube, model)])
+        monkeypatch.undo()
         assert sh.static_renders[0] >= 3, "the test should move cascade 0"
         assert not [t for t in bound if t.glo in (sh.static_atlas.glo, sh.frame_atlas.glo)]
-        scene.release()
-        cube.release()

@@ -36,13 +36,12 @@ from .color import srgb_to_linear
 from .context import RenderTarget, gl_flush
 from .frame import Environment, FrameView
 from .shaders import ShaderLibrary
-from .shadow import ShadowMaps, ShadowSettings, _mat
+from .shadow import _EYE4, ShadowMaps, ShadowSettings, _mat
 from .sky_table import sky_table
 
 _VERSION = itertools.count(1)
 VERTEX_FORMAT = "3f 3f 3f"
 VERTEX_ATTRS = ("in_position", "in_normal", "in_color")
-_EYE4 = np.eye(4, dtype=np.float32).tobytes()   # identity u_model (symmetric: no transpose)
 _EYE3 = np.eye(3, dtype=np.float32).tobytes()   # identity u_normal_matrix
 SKY_LUT_WIDTH = 1024   # texels of the sky's colour table (sky_table.py), densest at the horizon
 SKY_LUT_UNIT = 5       # the texture unit the sky pass reads it from (skinned.py uses 3 and 4)
@@ -259,7 +258,7 @@ class Renderer:
         self._line_vao = None
         self._line_capacity = 0
         self._shadows_on = False
-        self._prepared: tuple | None = None   # (view, stats, dynamic drawables) of prepare()
+        self._prepared: tuple | None = None   # (view, stats) of prepare()
         self.last_stats = FrameStats()
 
     # -- resources ------------------------------------------------------------------------
@@ -295,7 +294,7 @@ class Renderer:
             stats.shadow_static_renders = sum(self.shadows.static_renders) - before
         self._shadows_on = shadows_on
         self.frame_lit_defines = self.lit_defines if shadows_on else self.unshadowed_defines
-        self._prepared = (view, stats, dynamic)
+        self._prepared = (view, stats)
 
     def draw(self, view: FrameView, target: RenderTarget) -> FrameStats:
         """Draw one frame (``prepare`` first, unless it was called with this view). A 0x0
@@ -307,9 +306,10 @@ class Renderer:
         if prepared is None or prepared[0] is not view:
             self.prepare(view)
             prepared, self._prepared = self._prepared, None
-        _, stats, dynamic = prepared
+        stats = prepared[1]
         self.last_stats = stats
         ctx = self.ctx
+        dynamic = [*view.dynamic, *view.characters]
         static = view.static
         shadows_on = self._shadows_on
         if not target.use():
