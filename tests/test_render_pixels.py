@@ -141,32 +141,83 @@ def test_sky_gradient_and_horizon(renderer, target):
     assert np.all(np.abs(np.diff(img[: H // 2, W // 2].mean(axis=-1))) < 6)   # a smooth gradient
 
 
-@pytest.mark.parametrize("eye_y, pitch", [(1.7, 0.0), (1.7, -25.0), (12.0, -10.0), (0.3, 20.0)])
-def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitch):
-    """The sky pass looks its colour up in the frame's table (render/sky_table.py); compiled with
-    SKY_DIRECT it evaluates sky.glsl per pixel instead: the two agree to 1/255 at any eye
-    height and pitch, the horizon's fog band and the fogged endless ground included, and
-    the table follows the eye's height from frame to frame."""
+@pytest.mark.parametrize("eye_y, pitch, yaw", [(1.7, 0.0, 0.0), (1.7, -25.0, 0.0), (12.0, -10.0, 0.0),
+                                                 (0.3, 20.0, 0.0), (1.7, 20.0, 70.0), (1.7, 40.0, 90.0)])
+def test_sky_table_gives_the_sky_evaluated_per_pixel(gl_ctx, target, eye_y, pitch, yaw):
+    """The sky pass looks its colour up in the frame's table (render/sky_table.py): encoded
+    for output away from the sun, linear plus the sun's glow inside the glow's box;
+    compiled with SKY_DIRECT it evaluates sky.glsl and the glow per pixel everywhere
+    instead: the two agree to 1/255 at any eye height and pitch, the horizon's fog band, the
+    fogged endless ground and the sun's glow (yaw 70 and 90: looking toward the sun, whose
+    box then covers part of the image) included, and the table
+    follows the eye's height from frame to frame."""
     r = Renderer(gl_ctx)
     direct = r.shaders.program("sky.vert", "sky.frag", defines={"SKY_DIRECT": 1})
     direct = (direct, gl_ctx.vertex_array(direct, []))
     e = env(fog_start=20.0, fog_end=150.0)
-    look = (0.0, eye_y + 10 * np.tan(np.radians(pitch)), -10.0)
-    images = []
+    a = np.radians(yaw)   # yaw from -z toward +x (the sun's side)
+    ahead = np.array([10 * np.sin(a), 10 * np.tan(np.radians(pitch)), -10 * np.cos(a)])
+    images, boxes = [], []
     for eye in ((0.0, eye_y + 3.0, 0.0), (0.0, eye_y, 0.0)):   # the second frame re-tabulates
-        cam = CameraView.look(eye, (look[0], look[1] + eye[1] - eye_y, look[2]), fov_y_deg=70, aspect=W / H)
+        cam = CameraView.look(eye, np.asarray(eye) + ahead, fov_y_deg=70, aspect=W / H)
         view = FrameView(cam, e, None, ground_height=0.0)
         lut = render(r, target, view)
-        table = r.sky_program, r._sky_vao
-        r.sky_program, r._sky_vao = direct
+        boxes.append(r.last_sky_glow_rect)
+        programs = r.sky_program, r._sky_vao, r.sky_plain_program, r._sky_plain_vao
+        r.sky_program, r._sky_vao = r.sky_plain_program, r._sky_plain_vao = direct
         ref = render(r, target, view)
-        r.sky_program, r._sky_vao = table
+        r.sky_program, r._sky_vao, r.sky_plain_program, r._sky_plain_vao = programs
         images.append((lut, ref))
     lut, ref = images[-1]
     assert ref.std() > 5, "the sky has a gradient"
     assert np.abs(lut - ref).max() <= 1.0
+    if yaw == 0.0 and pitch <= 0.0:
+        assert boxes[-1] is None   # the sun 90 degrees to the side, above: no glow drawn
+    elif yaw:
+        x, y, w, h = boxes[-1]
+        assert 0 < w * h < W * H
+        if yaw == 90.0:   # the sun near the middle of the image
+            assert x < W / 2 < x + w and y < H / 2 < y + h
     direct[1].release()
     r.release()
+
+
+def test_sun_glow_box_holds_every_ray_that_glows():
+    """sun_glow_rect is conservative: every pixel whose view ray is within the glow's cone
+    (cosine to the sun above SUN_GLOW_COS) lies in the box, for random views and suns,
+    including views where the cone reaches behind the eye; and it is None when no such ray
+    is in view."""
+    from anima_app.render.sky_table import SUN_GLOW_COS, sun_glow_rect
+
+    rng = np.random.default_rng(7)
+    size = (160, 90)
+    ys, xs = np.mgrid[0:size[1], 0:size[0]]
+    ndc = np.stack(((xs + 0.5) / size[0] * 2 - 1, (ys + 0.5) / size[1] * 2 - 1), axis=-1).reshape(-1, 2)
+    seen = {"none": 0, "in front": 0, "reaching behind the eye": 0}
+    behind = np.cos(np.pi / 2 - np.arccos(SUN_GLOW_COS))   # the cone crosses the eye's plane
+    for _ in range(60):
+        sun = rng.normal(size=3)
+        sun /= np.linalg.norm(sun)
+        fwd = rng.normal(size=3)
+        cam = CameraView.look((0.0, 1.5, 0.0), np.array((0.0, 1.5, 0.0)) + fwd, fov_y_deg=rng.uniform(40, 90),
+                              aspect=size[0] / size[1])
+        inv = np.linalg.inv(cam.view_proj)
+        far = np.concatenate((ndc, np.ones((ndc.shape[0], 2))), axis=1) @ inv.T
+        rays = far[:, :3] / far[:, 3:] - cam.eye
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+        glow = (rays @ -sun) > SUN_GLOW_COS
+        rect = sun_glow_rect(cam.view_proj, sun, size)
+        if rect is None:
+            assert not glow.any()
+            seen["none"] += 1
+            continue
+        x, y, w, h = rect
+        inside = (xs.reshape(-1) >= x) & (xs.reshape(-1) < x + w) & (ys.reshape(-1) >= y) & (ys.reshape(-1) < y + h)
+        assert not (glow & ~inside).any()
+        assert w * h > 0
+        reach = (fwd / np.linalg.norm(fwd)) @ -sun < behind
+        seen["reaching behind the eye" if reach else "in front"] += 1
+    assert min(seen.values()) > 0, seen   # each case came up
 
 
 def test_sky_table_is_made_on_the_cpu_when_the_eye_height_changes(gl_ctx, target):

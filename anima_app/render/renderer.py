@@ -15,7 +15,9 @@ Passes of one frame (``Renderer.prepare``, then ``Renderer.draw``):
    fragments are shaded); flat per-face normals, vertex colours, sun * shadow +
    hemispheric ambient, distance fog, sRGB output (``static.vert`` + ``lit.frag``);
 2. debug lines;
-3. sky: a full-screen triangle at the far plane fills the pixels no geometry covered.
+3. sky: a full-screen triangle at the far plane fills the pixels no geometry covered; with
+   the sun's glow only in the box where it can be seen, the table's encoded colour around
+   it (scissored draws, ``sky_table.sun_glow_rect``).
 
 The renderer knows nothing of game state. It owns GPU resources only: programs (through a
 per-context :class:`ShaderLibrary`), the shadow maps, uploaded meshes.
@@ -32,12 +34,12 @@ import numpy as np
 
 from ..geometry import MeshData, merge
 from .camera import boxes_in_frustum, frustum_planes, true_runs
-from .color import srgb_to_linear
+from .color import output_encoding, srgb_to_linear
 from .context import RenderTarget, gl_flush
 from .frame import Environment, FrameView
 from .shaders import ShaderLibrary
 from .shadow import _EYE4, ShadowMaps, ShadowSettings, _mat
-from .sky_table import sky_table
+from .sky_table import around, sky_table, sun_glow_rect
 
 _VERSION = itertools.count(1)
 VERTEX_FORMAT = "3f 3f 3f"
@@ -246,10 +248,14 @@ class Renderer:
         self.lit_program_unshadowed = self.shaders.program("static.vert", "lit.frag",
                                                            defines=self.unshadowed_defines)
         self.frame_lit_defines = self.lit_defines   # the defines of this frame's lit programs
+        # the sky: the plain program outside the sun's glow box, the one with the sun inside
         self.sky_program = self.shaders.program("sky.vert", "sky.frag")
+        self.sky_plain_program = self.shaders.program("sky.vert", "sky.frag", defines={"SKY_PLAIN": 1})
         self.line_program = self.shaders.program("lines.vert", "lines.frag")
         self.shadows = ShadowMaps(ctx, self.shaders, self.settings.shadows)
         self._sky_vao = ctx.vertex_array(self.sky_program, [])
+        self._sky_plain_vao = ctx.vertex_array(self.sky_plain_program, [])
+        self.last_sky_glow_rect: tuple[int, int, int, int] | None = None   # of the last frame
         # the sky's colour against the view ray's height, tabulated when it changes (sky_table)
         self.sky_lut: moderngl.Texture | None = None
         self.sky_lut_tables = 0   # how many tables were made (a new texture each)
@@ -343,7 +349,7 @@ class Renderer:
 
         if view.lines is not None and len(view.lines):
             self._draw_lines(view)
-        self._draw_sky(view)
+        self._draw_sky(view, target.size)
         stats.drawn = True
         return stats
 
@@ -392,7 +398,9 @@ class Renderer:
         sun, radiance, amb_sky, _, fog, fog_range, sky_ground = env.light_uniforms()
         table = sky_table(SKY_LUT_WIDTH, eye_y, ground, float(self.settings.horizon_fog), env.sky_zenith,
                           env.sky_horizon, sky_ground, sun, radiance, amb_sky, fog, fog_range)
-        lut = self.ctx.texture((SKY_LUT_WIDTH, 1), 4, data=table.astype(np.float16).tobytes(), dtype="f2")
+        rows = np.stack((table, table))   # row 0 linear, row 1 encoded for output (sky.frag)
+        rows[1, :, :3] = output_encoding(table[:, :3])
+        lut = self.ctx.texture((SKY_LUT_WIDTH, 2), 4, data=rows.astype(np.float16).tobytes(), dtype="f2")
         lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
         lut.repeat_x = lut.repeat_y = False
         if self.sky_lut is not None:
@@ -410,17 +418,29 @@ class Renderer:
         _set(prog, "u_ground_height", ground)
         _set(prog, "u_lut_width", float(SKY_LUT_WIDTH))
 
-    def _draw_sky(self, view: FrameView) -> None:
+    def _draw_sky(self, view: FrameView, size: tuple[int, int]) -> None:
+        """The sky where no geometry is: the program with the sun's glow inside the box where
+        it can be seen (``sun_glow_rect``), the plain one around it (see sky_table.py)."""
         ctx = self.ctx
-        prog = self.sky_program
         cam = view.camera
-        _set(prog, "u_inv_view_proj", _mat(np.linalg.inv(cam.view_proj)))
-        # (the table's uniforms too: the SKY_DIRECT reference variant reads them)
-        self._set_sky_uniforms(prog, view, self._sky_ground_height(view))
-        self.sky_lut.use(SKY_LUT_UNIT)
-        _set(prog, "u_sky_lut", SKY_LUT_UNIT)
+        rect = sun_glow_rect(cam.view_proj, view.environment.sun_direction, size)
+        self.last_sky_glow_rect = rect
+        inv = _mat(np.linalg.inv(cam.view_proj))
+        ground = self._sky_ground_height(view)
         ctx.depth_func = "<="
-        self._sky_vao.render(moderngl.TRIANGLES, vertices=3)
+        for prog, vao, boxes in ((self.sky_plain_program, self._sky_plain_vao, around(rect, size)),
+                                 (self.sky_program, self._sky_vao, [rect] if rect is not None else [])):
+            if not boxes:
+                continue
+            _set(prog, "u_inv_view_proj", inv)
+            # (the table's uniforms too: the SKY_DIRECT reference variant reads them)
+            self._set_sky_uniforms(prog, view, ground)
+            self.sky_lut.use(SKY_LUT_UNIT)
+            _set(prog, "u_sky_lut", SKY_LUT_UNIT)
+            for box in boxes:
+                ctx.scissor = box
+                vao.render(moderngl.TRIANGLES, vertices=3)
+        ctx.scissor = None
         ctx.depth_func = "<"
 
     def _draw_lines(self, view: FrameView) -> None:
@@ -465,6 +485,7 @@ class Renderer:
     def release(self) -> None:
         self.shadows.release()
         self._sky_vao.release()
+        self._sky_plain_vao.release()
         if self.sky_lut is not None:
             self.sky_lut.release()
             self.sky_lut = None
