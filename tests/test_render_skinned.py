@@ -337,32 +337,83 @@ def test_instances_outside_the_view_are_culled_from_the_lit_pass_only(gl_ctx, co
     r.release()
 
 
-@pytest.mark.parametrize("name", ["cowboy", "townswoman"])
-def test_levels_of_detail_move_no_vertex_further_than_their_cube(name, chars):
-    """Each level has fewer triangles than the one before, draws only vertices of the mesh,
-    and every triangle of a level is a triangle of the full mesh with each corner moved to a
-    vertex less than the cube's diagonal away (rest pose) in the same primitive."""
-    from anima_app.render.skinned import lod_representatives
+def point_triangle_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(P, T) distances from points p (P, 3) to the triangles (a, b, c: (T, 3) corners), by
+    the closest point's region (face, edge or corner; Ericson, Real-Time Collision Detection
+    5.1.5), batched."""
+    p = p[:, None, :]
+    ab, ac = b - a, c - a
+    d1, d2 = (ab * (p - a)).sum(-1), (ac * (p - a)).sum(-1)
+    d3, d4 = (ab * (p - b)).sum(-1), (ac * (p - b)).sum(-1)
+    d5, d6 = (ab * (p - c)).sum(-1), (ac * (p - c)).sum(-1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
 
+    def ratio(x, y):
+        return np.clip(x / np.where(y != 0, y, 1.0), 0.0, 1.0)
+
+    denom = np.where(va + vb + vc != 0, va + vb + vc, 1.0)
+    q = a + ab * (vb / denom)[..., None] + ac * (vc / denom)[..., None]        # inside the face
+    on_bc = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+    q = np.where(on_bc[..., None], b + (c - b) * ratio(d4 - d3, d4 - d3 + d5 - d6)[..., None], q)
+    q = np.where(((vb <= 0) & (d2 >= 0) & (d6 <= 0))[..., None], a + ac * ratio(d2, d2 - d6)[..., None], q)
+    q = np.where(((vc <= 0) & (d1 >= 0) & (d3 <= 0))[..., None], a + ab * ratio(d1, d1 - d3)[..., None], q)
+    q = np.where(((d6 >= 0) & (d5 <= d6))[..., None], c, q)
+    q = np.where(((d3 >= 0) & (d4 <= d3))[..., None], b, q)
+    q = np.where(((d1 <= 0) & (d2 <= 0))[..., None], a, q)
+    return np.linalg.norm(p - q, axis=-1)
+
+
+def test_point_triangle_distance_is_the_nearest_of_the_triangle_s_points():
+    """(The yardstick of the next test.) Against the nearest of 20 000 points sampled on
+    each triangle: never farther, and within the sampling's spacing."""
+    rng = np.random.default_rng(1)
+    a, b, c = rng.normal(size=(3, 40, 3))
+    p = rng.normal(size=(30, 3))
+    d = point_triangle_distance(p, a, b, c)
+    uv = rng.random((20000, 2))
+    uv[uv.sum(axis=1) > 1] = 1 - uv[uv.sum(axis=1) > 1]
+    pts = a[:, None] + (b - a)[:, None] * uv[None, :, :1] + (c - a)[:, None] * uv[None, :, 1:]
+    sampled = np.linalg.norm(p[:, None, None] - pts[None], axis=-1).min(axis=-1)
+    assert (sampled - d).min() > -1e-9 and (sampled - d).max() < 0.05
+
+
+@pytest.mark.parametrize("name", ["cowboy", "townswoman"])
+def test_levels_of_detail_keep_the_mesh_s_surface_within_their_error(name, chars):
+    """Each level has about half the triangles of the one before, draws only vertices of
+    the mesh (of the same primitive: the vertex buffer is shared), no degenerate triangle,
+    and an error that grows with the level. Measured independently of the simplifier's own
+    estimate: every vertex of the full mesh (rest pose) lies within the level's error of
+    the level's surface, bar under 2 % within twice it (the simplifier's quadric error is a
+    distance to planes, not a bound), and level 1 stays within 1.5 % of the height."""
     model = load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")
     gpu = chars["lbs"].upload(model)
     pts = gpu._rest_points
     prim = np.zeros(pts.shape[0], int)
     for k, (v0, v1) in enumerate(gpu.vertex_ranges):
         prim[v0:v1] = k
+    height = float(np.ptp(pts[:, 1]))
+    errors = gpu.lod_errors
+    assert len(errors) >= 3 and all(a < b for a, b in zip(errors, errors[1:])), errors
+    assert errors[0] < 0.015 * height
     counts = [gpu.triangle_count]
-    for level, cell in enumerate(gpu.lod_cells, start=1):
-        rep = lod_representatives(pts, gpu.vertex_ranges, cell)
-        assert np.all(prim[rep] == prim)
-        assert np.linalg.norm(pts[rep] - pts, axis=1).max() < np.sqrt(3.0) * cell
+    for level, error in enumerate(errors, start=1):
         ibo, groups, count = gpu.lod(level)
         idx = np.frombuffer(ibo.read(), np.uint32)[:count].astype(int).reshape(-1, 3)
-        assert np.all(rep[idx] == idx), "a level draws only vertices that stand for their cube"
+        assert (prim[idx] == prim[idx[:, :1]]).all(), "a triangle joins two primitives"
         assert (idx[:, 0] != idx[:, 1]).all() and (idx[:, 1] != idx[:, 2]).all() and (idx[:, 0] != idx[:, 2]).all()
         assert sum(g.count for g in groups) == count
         counts.append(idx.shape[0])
-    assert all(a > b for a, b in zip(counts, counts[1:])), counts
-    assert counts[2] < 0.5 * counts[0]   # level 2 (a 32nd of the height) halves the triangles at least
+        far = []
+        for k in range(len(gpu.vertex_ranges)):
+            own = idx[prim[idx[:, 0]] == k]
+            if own.size:
+                v0, v1 = gpu.vertex_ranges[k]
+                d = np.concatenate([point_triangle_distance(pts[i:min(i + 256, v1)], *pts[own.T]).min(axis=1)
+                                    for i in range(v0, v1, 256)])
+                far.append(d)
+        far = np.concatenate(far)
+        assert (far > error).mean() < 0.02 and far.max() < 2.0 * error, (level, error, far.max())
+    assert all(0.4 * a < b < 0.6 * a for a, b in zip(counts, counts[1:3])), counts
 
 
 def test_levels_of_detail_are_made_with_the_upload(gl_ctx, cowboy):
@@ -373,7 +424,7 @@ def test_levels_of_detail_are_made_with_the_upload(gl_ctx, cowboy):
     on, off = CharacterRenderer(r), CharacterRenderer(r)
     off.lod = False
     gpu = on.upload(cowboy)
-    assert sorted(gpu._lods) == list(range(1, len(gpu.lod_cells) + 1)) and len(gpu.lod_cells) == 3
+    assert sorted(gpu._lods) == list(range(1, len(gpu.lod_errors) + 1)) and len(gpu.lod_errors) >= 3
     assert all(gpu._lods[k][2] > 0 for k in gpu._lods)
     assert off.upload(cowboy)._lods == {}
     on.release()
@@ -400,15 +451,15 @@ def test_far_instances_and_the_whole_scene_cascade_use_coarser_levels(gl_ctx, co
         frame = cr.frame(views, camera=cam, pixel_height=size[1])
         levels = {run.row: run.lod for run in frame[0].batches[0].runs for _ in range(run.count)}
         runs = frame[0].batches[0].runs
-        assert runs[0].lod == 0 and runs[0].count == 1          # the near one: full mesh
-        assert runs[-1].lod >= 2, levels                         # the far ones: coarser
+        assert runs[0].lod <= 1 and runs[0].count == 1          # the near one: (nearly) full mesh
+        assert runs[-1].lod >= runs[0].lod + 2, levels           # the far ones: coarser
         env = Environment()
         img = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0, characters=frame))
         gpu = frame[0].batches[0].gpu
-        c1, c2 = gpu.lod_cells[:2]   # the coarsest level whose cube fits the texel / pixel size
+        c1, c2 = gpu.lod_errors[:2]   # the coarsest level whose error fits the texel / pixel size
         assert gpu.lod_level(np.array([1.0, 1.0, 1.0, 2.0]),
                              np.array([0.99 * c1, 1.01 * c1, 1.01 * c2, 1.01 * c2])).tolist() \
-            == [0, 1, 2, 1]   # (a twice larger instance has twice larger cubes)
+            == [0, 1, 2, 1]   # (a twice larger instance has twice larger errors)
         cr.lod = False
         full = hr.render(FrameView(camera=cam, environment=env, static=g, ground_height=0.0,
                                    characters=cr.frame(views, camera=cam, pixel_height=size[1])))
@@ -423,7 +474,7 @@ def test_shadows_use_the_coarser_of_the_texel_and_the_pixel_where_they_fall(gl_c
     """Shadow pass: an instance's level of detail is picked by the larger of the cascade's
     texel and the screen pixel at the nearest point of its shadow (its sphere swept along
     the light), so a far character's shadow is drawn coarser than a fine cascade alone
-    would ask, and a near one stays at the full mesh."""
+    would ask, and a near one stays at the full mesh or the first level."""
     from anima_app.render.camera import CameraView
 
     joints = _posed(cowboy, "Walk")
@@ -477,9 +528,10 @@ def test_shadows_use_the_coarser_of_the_texel_and_the_pixel_where_they_fall(gl_c
         gpu.vao = real_vao
     full = gpu.shadow_count
     near_row, far_row = sorted(with_pixels)
-    assert with_pixels[near_row] == full                     # 3 m away: the full mesh
-    assert texel_only == {0: full} or set(texel_only.values()) == {full}
+    assert with_pixels[near_row] >= gpu.lod(1)[2]            # 3 m away: the full mesh or level 1
+    assert texel_only == {0: full} or set(texel_only.values()) == {full}   # a 2 mm texel: full
     assert with_pixels[far_row] <= gpu.lod(2)[2] < full      # 40 m away: level 2 or coarser
+    assert with_pixels[far_row] < with_pixels[near_row]
     cr.release()
     r.release()
 

@@ -65,10 +65,14 @@ VERTEX_ATTRS = ("in_position", "in_normal", "in_color", "in_uv", "in_joints", "i
 PALETTE_UNIT = 3
 TEXTURE_UNIT = 4
 HIDDEN_WEIGHT = 0.5   # a vertex whose weight on hidden joints exceeds this is left out
-# levels of detail: level k merges the vertices in each cube of (the rest pose's largest
-# extent / LOD_DIVISIONS[k - 1]) into one; an instance is drawn at the coarsest level whose
-# cube is no larger than a texel of the shadow cascade, or a pixel of the lit pass, there
-LOD_DIVISIONS = (64, 32, 16)
+# levels of detail: level k is the rest-posed mesh simplified by meshoptimizer (edge
+# collapses ordered by quadric error, as Godot's importer makes its LODs) to about
+# LOD_RATIOS[k - 1] of its triangles, with the mesh's own vertices; an instance is drawn at
+# the coarsest level whose error is no larger than a texel of the shadow cascade, or a
+# pixel of the lit pass, there
+LOD_RATIOS = (1 / 2, 1 / 4, 1 / 8, 1 / 16)
+LOD_MAX_ERROR = 0.05   # relative to the mesh's extent: the simplifier stops there
+LOD_NORMAL_WEIGHT = 0.5   # of the vertex normals in the simplifier's error, against positions
 _GL_SRGB8_ALPHA8 = 0x8C43
 
 
@@ -218,10 +222,7 @@ class SkinnedModel:
         self._rest_points: np.ndarray | None = None
         self.reach = self._reach()
         self._lods: dict[int, tuple[moderngl.Buffer | None, list[DrawGroup], int]] = {}
-        ext = self._rest_points.max(axis=0) - self._rest_points.min(axis=0) if self._rest_points is not None \
-            else np.zeros(3)
-        # model units; none without a rest pose (nothing to merge)
-        self.lod_cells = [float(ext.max()) / d for d in LOD_DIVISIONS] if float(ext.max()) > 0 else []
+        self._levels: list[tuple[list[np.ndarray], float]] | None = None   # simplify_levels
 
     def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray,
                          scale: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -253,31 +254,36 @@ class SkinnedModel:
             best = np.minimum(best, d)
         return float(best.max()) * 1.05
 
+    @property
+    def lod_errors(self) -> list[float]:
+        """Each level of detail's error (model units, growing with the level; rest pose):
+        none without a rest pose (nothing to simplify). Simplified on first use."""
+        if self._levels is None:
+            self._levels = simplify_levels(self._rest_points, self._vertex_data[:, 3:6], self.vertex_ranges,
+                                           self._tris) \
+                if self._rest_points is not None else []
+            self._lod_errors = [e for _, e in self._levels]
+        return self._lod_errors
+
     def lod(self, level: int) -> tuple[moderngl.Buffer | None, list[DrawGroup], int]:
-        """Index buffer, draw groups and index count of level of detail ``level`` (>= 1),
-        made on first use: in each primitive, the vertices in one cube of
-        ``lod_cells[level - 1]`` (rest pose) become the one nearest their mean; triangles
-        that collapse or repeat are dropped. Every vertex moves by less than the cube's
-        diagonal; the vertex buffer is the same."""
+        """Index buffer, draw groups and index count of level of detail ``level`` (>= 1, up
+        to ``len(lod_errors)``), made on first use: ``simplify_levels``' triangles, which
+        use only the mesh's vertices, so the vertex buffer is the same."""
         hit = self._lods.get(level)
         if hit is not None:
             return hit
-        rep = lod_representatives(self._rest_points, self.vertex_ranges, self.lod_cells[level - 1])
-        tris = []
-        for t in self._tris:
-            r = rep[t]
-            r = r[(r[:, 0] != r[:, 1]) & (r[:, 1] != r[:, 2]) & (r[:, 0] != r[:, 2])]
-            _, first = np.unique(np.sort(r, axis=1), axis=0, return_index=True)
-            tris.append(r[np.sort(first)])   # one of each, in its own winding
+        if level > len(self.lod_errors):   # (simplified on first use)
+            raise IndexError(f"level of detail {level}: the model has {len(self.lod_errors)}")
+        tris = self._levels[level - 1][0]
         groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris], tris)
         ibo = self._owner.ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
         hit = self._lods[level] = (ibo, groups, int(order.size))
         return hit
 
     def lod_level(self, scale: np.ndarray, size_ws: np.ndarray) -> np.ndarray:
-        """Per instance, the coarsest level whose cube (times the instance's ``scale``) is no
+        """Per instance, the coarsest level whose error (times the instance's ``scale``) is no
         larger than ``size_ws`` (a texel or a pixel there, world units); 0: the full mesh."""
-        return levels_that_fit(np.asarray(self.lod_cells, np.float64), scale, size_ws)
+        return levels_that_fit(np.asarray(self.lod_errors, np.float64), scale, size_ws)
 
     def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
@@ -355,14 +361,14 @@ class SkinnedModel:
         self.vbo = self.ibo = None
 
 
-def levels_that_fit(cells: np.ndarray, scale, size_ws) -> np.ndarray:
-    """Per instance, how many levels of detail have a cube (``cells`` (L,) or (N, L), growing
-    with the level; inf pads a model with fewer) times the ``scale`` no larger than
+def levels_that_fit(errors: np.ndarray, scale, size_ws) -> np.ndarray:
+    """Per instance, how many levels of detail have an error (``errors`` (L,) or (N, L),
+    growing with the level; inf pads a model with fewer) times the ``scale`` no larger than
     ``size_ws``: the coarsest level that fits (the levels that fit are a prefix)."""
     scale = np.asarray(scale, np.float64)
-    if cells.shape[-1] == 0:
+    if errors.shape[-1] == 0:
         return np.zeros(np.shape(scale), np.intp)
-    fits = cells * scale[..., None] <= np.asarray(size_ws, np.float64)[..., None]
+    fits = errors * scale[..., None] <= np.asarray(size_ws, np.float64)[..., None]
     return fits.sum(axis=-1, dtype=np.intp)
 
 
@@ -372,22 +378,43 @@ def instance_scale(world: np.ndarray) -> np.ndarray:
     return np.sqrt((m * m).sum(axis=1).max(axis=1))
 
 
-def lod_representatives(points: np.ndarray, ranges, cell: float) -> np.ndarray:
-    """For every vertex, the vertex that stands for it at cube size ``cell``: in each
-    primitive (``ranges``: its [v0, v1) in ``points``) and each cube of the grid, the vertex
-    nearest the mean of the cube's vertices."""
-    prim = np.zeros(points.shape[0], np.int64)
-    for k, (v0, v1) in enumerate(ranges):
-        prim[v0:v1] = k
-    key = np.column_stack((prim, np.floor(points / cell).astype(np.int64)))
-    _, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
-    count = np.bincount(inv)
-    mean = np.stack([np.bincount(inv, points[:, d]) for d in range(3)], axis=1) / count[:, None]
-    dist = np.linalg.norm(points - mean[inv], axis=1)
-    order = np.lexsort((dist, inv))
-    starts = np.concatenate(([0], np.flatnonzero(np.diff(inv[order])) + 1))
-    return order[starts][inv]
+def simplify_levels(points: np.ndarray, normals: np.ndarray, ranges, tris, ratios=LOD_RATIOS,
+                    max_error: float = LOD_MAX_ERROR) -> list[tuple[list[np.ndarray], float]]:
+    """The levels of detail of a mesh: per level, each primitive's triangles (indices into
+    ``points``, (T, 3)) and the level's error (``points``' units). Each primitive
+    (``ranges``: its [v0, v1) in ``points``; ``tris``: its triangles) is simplified from the
+    full mesh to about ``ratios[k]`` of its triangles by meshoptimizer (``render.simplify``):
+    edge collapses in the order of their quadric error, onto the mesh's own vertices, with
+    the vertex normals (weight ``LOD_NORMAL_WEIGHT``) in the metric, so the shading keeps
+    its shape too; vertices that share a position but not their attributes (a seam of
+    colour or normal) are kept apart, and open borders keep their shape. The error is the
+    simplifier's (the surface's and the normals' deviation) times the primitive's extent,
+    the largest over the primitives, and at least the previous level's. A level that would
+    keep more than 90 % of the one before, or whose error exceeds ``max_error`` of the
+    mesh's extent, ends the list."""
+    from .simplify import simplify, simplify_scale
+
+    levels: list[tuple[list[np.ndarray], float]] = []
+    last_count, last_error = sum(int(t.shape[0]) for t in tris), 0.0
+    extent = float((points.max(axis=0) - points.min(axis=0)).max()) if points.size else 0.0
+    weights = np.full(3, LOD_NORMAL_WEIGHT, np.float32)
+    for ratio in ratios:
+        level, error = [], last_error
+        for t, (v0, v1) in zip(tris, ranges):
+            if t.size == 0:
+                level.append(t)
+                continue
+            pos = points[v0:v1]
+            out, err = simplify(t - v0, pos, normals[v0:v1], weights,
+                                max(3, int(t.size * ratio) // 3 * 3), max_error)
+            level.append(out.reshape(-1, 3).astype(np.int64) + v0)
+            error = max(error, err * simplify_scale(pos))
+        count = sum(int(t.shape[0]) for t in level)
+        if count > 0.9 * last_count or error > max_error * extent:
+            break
+        levels.append((level, error))
+        last_count, last_error = count, error
+    return levels
 
 
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
@@ -477,7 +504,7 @@ class CharacterFrame:
         has dropped to its bottom (where the ground is, roughly), capped at 10 radii for a
         low sun. None without the frame's camera and pixel size, or without bounds.
 
-        An instance's shadow is drawn at the coarsest level of detail whose cube is no
+        An instance's shadow is drawn at the coarsest level of detail whose error is no
         larger than this nor than a texel of the cascade: a finer shadow could not show on
         screen there. Computed once a frame (both cascades ask)."""
         if self.screen is None or self.bounds is None or sun_direction is None:
@@ -613,7 +640,7 @@ class CharacterRenderer:
                 gpu.release()
             gpu = SkinnedModel(self, model)
             if self.lod:   # every level now, with the upload: made on first use in play, each
-                for level in range(1, len(gpu.lod_cells) + 1):   # was a 7-10 ms hitch
+                for level in range(1, len(gpu.lod_errors) + 1):   # was a 7-10 ms hitch
                     gpu.lod(level)
             self._models[id(model)] = gpu
         return gpu
@@ -651,7 +678,7 @@ class CharacterRenderer:
         With ``camera`` (a ``CameraView``), instances whose bounding sphere lies outside its
         view frustum are left out of the lit pass (they still cast shadows). With the
         target's ``pixel_height`` too, each is drawn at the coarsest level of detail whose
-        cube is no larger than a pixel at its nearest point (``SkinnedModel.lod``), unless
+        error is no larger than a pixel at its nearest point (``SkinnedModel.lod``), unless
         it has hidden joints. The shadow passes pick levels by their cascade's texel, or by
         the pixel where the instance's shadow lies when that is larger
         (``CharacterFrame.shadow_pixel_ws``).
@@ -697,14 +724,14 @@ class CharacterRenderer:
             if per_metre is not None:
                 d = centres - camera.eye
                 near = np.maximum(np.sqrt((d * d).sum(axis=1)) - radii, camera.near)
-                n_cells = max(len(gpus[k].lod_cells) for k, _ in bounded)
-                cells = np.full((len(at), n_cells), np.inf)   # each instance's model's cells
+                n_levels = max(len(gpus[k].lod_errors) for k, _ in bounded)
+                errors = np.full((len(at), n_levels), np.inf)   # each instance's model's levels
                 i = 0
                 for k, _ in bounded:
-                    c = gpus[k].lod_cells
-                    cells[i:i + starts[k + 1] - starts[k], :len(c)] = c
+                    e = gpus[k].lod_errors
+                    errors[i:i + starts[k + 1] - starts[k], :len(e)] = e
                     i += starts[k + 1] - starts[k]
-                level_all[at] = levels_that_fit(cells, scale_all[at], near * per_metre)
+                level_all[at] = levels_that_fit(errors, scale_all[at], near * per_metre)
         sph_of = dict(bounded)
         plans = []
         rows = 0
