@@ -9,6 +9,7 @@ the background compile the app starts behind its menu.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from footik_support import placement, pose_at, solver
 
 import anima_app.anim.foot_kernels as fkern
@@ -66,3 +67,19 @@ def test_background_compile_makes_the_kernels_ready(monkeypatch):
     assert thread is not None and not fkern.prepare()  # (prepare does not wait for it)
     thread.join(timeout=120)
     assert fkern.ready() and fkern._background is None
+
+
+def test_the_kernels_cache_lives_in_the_user_cache_not_in_the_package():
+    """numba's cache of the kernels is under ``cache_dir()`` (NUMBA_CACHE_DIR or the user's
+    cache folder): a cache in an installed package's ``__pycache__`` outlives ``pip
+    uninstall``, and the emptied folder then shadowed a later editable install."""
+    import os
+
+    fk = fkern
+    if fk.njit is None:
+        pytest.skip("numba is not installed: the numpy steps run, nothing is cached")
+    package = os.path.dirname(os.path.abspath(fk.__file__))
+    for name in fk.KERNELS:
+        index = os.path.abspath(getattr(fk, name)._cache._cache_file._index_path)
+        assert index.startswith(os.path.abspath(fk.cache_dir()) + os.sep), index
+        assert not index.startswith(package + os.sep), index

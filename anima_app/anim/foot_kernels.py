@@ -5,7 +5,10 @@ machine a numpy call costs about 1 us whatever its size, and one solve of method
 some thousand of them: ~0.9 ms a frame however few characters there are, when the work
 itself is a few microseconds a foot. These kernels are that arithmetic as plain loops over
 the characters and their feet, compiled by numba (``cache=True``: compiled once per
-machine, then loaded from ``__pycache__``). Each kernel is one step of the solve with the
+machine, then loaded from numba's cache, which ``cache_dir()`` puts in the user's cache
+folder rather than beside the installed package: a cache left in an installed package's
+``__pycache__`` outlives ``pip uninstall`` and made the emptied folder shadow a later
+editable install). Each kernel is one step of the solve with the
 numpy step beside it in foot_ik.py, formula for formula the same operations in the same
 order, so the two agree to rounding (tests/test_foot_ik_replay.py runs both on the recorded
 frames and on the golden results, to 1e-9).
@@ -22,8 +25,23 @@ import os
 
 import numpy as np
 
+
+def cache_dir() -> str:
+    """Where numba keeps the compiled kernels: ``NUMBA_CACHE_DIR`` if set, else
+    ``$XDG_CACHE_HOME/anima/numba`` (``~/.cache/anima/numba``)."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return env
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "anima", "numba")
+
+
 try:
+    import numba
     from numba import njit
+
+    if not numba.config.CACHE_DIR:   # (read when a cached function is decorated, below)
+        numba.config.CACHE_DIR = cache_dir()
 except ImportError:  # (numba is a dependency; without it the numpy steps run)
     njit = None
 
