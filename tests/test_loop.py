@@ -139,7 +139,9 @@ def test_looking_at_round_trips_and_lerp_blends():
 
 
 def test_free_fly_app_runs_scripted_input_through_the_loop(gl):
-    """The window's app, driven by an input script and a fixed frame time, headless."""
+    """The window's app, driven by an input script and a fixed frame time, headless; each
+    frame's shadow passes are issued once, by its prepare before the present (draw then
+    uses that view and does not prepare again)."""
     from types import SimpleNamespace
 
     from anima_app.commands.play import FreeFlyApp
@@ -160,12 +162,16 @@ def test_free_fly_app_runs_scripted_input_through_the_loop(gl):
     window = SimpleNamespace(target=OffscreenTarget(gl, (64, 36), samples=0))
     start = FlyState.looking_at((0.0, 2.0, 10.0), (0.0, 2.0, 0.0))
     app = FreeFlyApp(window, scene, renderer, script, start, 60.0)
-    loop = FixedStepLoop(app.step, app.render)
+    prepared = []
+    real_prepare = renderer.prepare
+    renderer.prepare = lambda view: (prepared.append(view), real_prepare(view))[1]
+    loop = FixedStepLoop(app.step, app.render, prepare=app.prepare)
     frames = 0
     while not app.quit and frames < 100:
         loop.tick(SIM_DT)
         frames += 1
     assert frames == 41 and app.steps == 41          # Esc pressed in step 40 ends the run
+    assert len(prepared) == frames                   # once a frame: draw used the prepared view
     assert np.allclose(app.state.current.position, [0.0, 2.0, 10.0 - 4.0 * 30 / 60])
     assert window.target.read_rgb().std() > 5        # it rendered the scene
     window.target.release()

@@ -54,8 +54,10 @@ class FreeFlyApp:
 
     ``step(dt)`` takes the next per-step input snapshot from ``inputs`` (anything with
     ``state(step) -> InputState``: the window's live input or an input script) and
-    advances the camera; ``render(alpha)`` draws the camera interpolated between the last
-    two steps. Esc (pressed in a step) sets ``quit``.
+    advances the camera; ``prepare(alpha)`` issues the frame's shadow passes before the
+    loop's present (``Renderer.prepare``, as the game does) and ``render(alpha)`` draws the
+    rest, the camera interpolated between the last two steps. Esc (pressed in a step) sets
+    ``quit``.
     """
 
     def __init__(self, window, scene: SceneRender, renderer, inputs, start: FlyState, fov: float):
@@ -68,6 +70,7 @@ class FreeFlyApp:
         self.fov = fov
         self.steps = 0
         self.quit = False
+        self._prepared = None   # (alpha, view) of prepare()
 
     def step(self, dt: float) -> None:
         inp: InputState = self.inputs.state(self.steps)
@@ -76,14 +79,30 @@ class FreeFlyApp:
             self.quit = True
         self.state.push(self.fly.step(self.state.current, inp, dt))
 
-    def render(self, alpha: float) -> None:
-        target = self.window.target
-        if target.empty:  # minimised: nothing to draw
-            return
+    def _view(self, alpha: float, target):
         s = self.state.get(alpha, lerp)
         near, far = clip_planes(s.position, self.scene.bounds)
         cam = camera_view(s, fov_y_deg=self.fov, aspect=target.aspect, near=near, far=far)
-        self.renderer.draw(self.scene.frame_view(cam), target)
+        return self.scene.frame_view(cam)
+
+    def prepare(self, alpha: float) -> None:
+        """The frame's view and its shadow passes, before the present (the lit pass then
+        samples the shadow atlas without waiting for the rasteriser)."""
+        target = self.window.target
+        self._prepared = None
+        if target.empty:
+            return
+        view = self._view(alpha, target)
+        self.renderer.prepare(view)
+        self._prepared = (alpha, view)
+
+    def render(self, alpha: float) -> None:
+        target = self.window.target
+        prepared, self._prepared = self._prepared, None
+        if target.empty:  # minimised: nothing to draw
+            return
+        view = prepared[1] if prepared is not None and prepared[0] == alpha else self._view(alpha, target)
+        self.renderer.draw(view, target)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -111,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         spec = scene.preset(args.view)
         start = FlyState.looking_at(spec.eye, spec.look_at)
         app = FreeFlyApp(window, scene, renderer, window.input, start, spec.fov_deg)
-        _run_loop(window, FixedStepLoop(app.step, app.render), app, args.frames, args.screenshot,
+        _run_loop(window, FixedStepLoop(app.step, app.render, prepare=app.prepare), app, args.frames, args.screenshot,
                   lambda path: save_png(window.target.read_rgb(), path))
         renderer.release()
     return 0
