@@ -17,7 +17,9 @@ vec3 linear_to_srgb(vec3 c) {
 // Hue-preserving highlight shoulder: values below KNEE pass unchanged; above it the
 // brightest channel rolls off smoothly toward 1 and the others scale with it, so a
 // strongly lit red platform stays red instead of clipping toward orange or white.
-const float TONEMAP_KNEE = 0.8;
+#ifndef TONEMAP_KNEE
+#error "TONEMAP_KNEE is defined by anima_app/render/shaders.py (GLSL_CONSTANTS)"
+#endif
 
 vec3 tonemap_shoulder(vec3 c) {
     float m = max(max(c.r, c.g), c.b);

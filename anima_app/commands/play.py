@@ -70,7 +70,7 @@ class FreeFlyApp:
         self.fov = fov
         self.steps = 0
         self.quit = False
-        self._prepared = None   # (alpha, view) of prepare()
+        self._prepared = None   # the view prepare() made for render()
 
     def step(self, dt: float) -> None:
         inp: InputState = self.inputs.state(self.steps)
@@ -94,15 +94,14 @@ class FreeFlyApp:
             return
         view = self._view(alpha, target)
         self.renderer.prepare(view)
-        self._prepared = (alpha, view)
+        self._prepared = view
 
     def render(self, alpha: float) -> None:
         target = self.window.target
         prepared, self._prepared = self._prepared, None
         if target.empty:  # minimised: nothing to draw
             return
-        view = prepared[1] if prepared is not None and prepared[0] == alpha else self._view(alpha, target)
-        self.renderer.draw(view, target)
+        self.renderer.draw(prepared if prepared is not None else self._view(alpha, target), target)
 
 
 def run(args: argparse.Namespace) -> int:

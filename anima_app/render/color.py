@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .shaders import GLSL_CONSTANTS
+
 
 def srgb_to_linear(c) -> np.ndarray:
     c = np.asarray(c, dtype=np.float32)
@@ -27,7 +29,7 @@ def linear_to_srgb(c) -> np.ndarray:
     return enc
 
 
-TONEMAP_KNEE = 0.8   # color.glsl's highlight shoulder starts here
+TONEMAP_KNEE = float(GLSL_CONSTANTS["TONEMAP_KNEE"])   # color.glsl's highlight shoulder starts here
 
 
 def output_encoding(c) -> np.ndarray:

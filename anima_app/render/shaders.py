@@ -32,11 +32,13 @@ _LOG_LINE = re.compile(
 
 # Constants the Python side and the shaders share, defined once here and put into every
 # stage as #defines (after #version): the shadow maps leave casters out of cascade 1 by the
-# same hand-over band that shadows.glsl blends across, and the sky draws the sun's glow
-# only inside the box where the view ray's cosine to the sun can exceed the shader's bound.
+# same hand-over band that shadows.glsl blends across, the sky draws the sun's glow only
+# inside the box where the view ray's cosine to the sun can exceed the shader's bound, and
+# the sky's table is encoded for output with the shader's highlight shoulder.
 GLSL_CONSTANTS: dict[str, object] = {
     "CASCADE_BLEND": 0.08,   # width (uv of cascade 0) of the band where cascade 0 hands over to 1
     "SUN_GLOW_COS": 0.85,    # sky.frag adds the sun's glow where the ray's cosine to it is above
+    "TONEMAP_KNEE": 0.8,     # color.glsl's highlight shoulder starts here (color.output_encoding too)
 }
 
 

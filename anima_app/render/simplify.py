@@ -30,16 +30,15 @@ def _lib():
                   ctypes.c_size_t, ctypes.c_float, ctypes.c_uint,               # target count, error, options
                   _P(ctypes.c_float)]                                           # result error
     f.restype = ctypes.c_size_t
-    s = lib.meshopt_simplifyScale
-    s.argtypes = [_P(ctypes.c_float), ctypes.c_size_t, ctypes.c_size_t]
-    s.restype = ctypes.c_float
     return lib
 
 
 def simplify_scale(positions: np.ndarray) -> float:
-    """The factor from the simplifier's relative errors to ``positions``' units (its extent)."""
-    pos = np.ascontiguousarray(positions, np.float32)
-    return float(_lib().meshopt_simplifyScale(pos.ctypes.data_as(_P(ctypes.c_float)), pos.shape[0], 12))
+    """The factor from the simplifier's relative errors to ``positions``' units (its extent:
+    the package's own ``simplify_scale``, which declares its types)."""
+    import meshoptimizer
+
+    return float(meshoptimizer.simplify_scale(np.ascontiguousarray(positions, np.float32)))
 
 
 def simplify(indices: np.ndarray, positions: np.ndarray, attributes: np.ndarray, weights,

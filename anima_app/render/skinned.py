@@ -223,6 +223,7 @@ class SkinnedModel:
         self.reach = self._reach()
         self._lods: dict[int, tuple[moderngl.Buffer | None, list[DrawGroup], int]] = {}
         self._levels: list[tuple[list[np.ndarray], float]] | None = None   # simplify_levels
+        self._lod_errors = np.zeros(0)   # the levels' errors (lod_errors), made with them
 
     def bounding_spheres(self, world: np.ndarray, joints_ms: np.ndarray,
                          scale: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -255,14 +256,14 @@ class SkinnedModel:
         return float(best.max()) * 1.05
 
     @property
-    def lod_errors(self) -> list[float]:
-        """Each level of detail's error (model units, growing with the level; rest pose):
-        none without a rest pose (nothing to simplify). Simplified on first use."""
+    def lod_errors(self) -> np.ndarray:
+        """(L,) each level of detail's error (model units, growing with the level; rest
+        pose): none without a rest pose (nothing to simplify). Simplified on first use."""
         if self._levels is None:
             self._levels = simplify_levels(self._rest_points, self._vertex_data[:, 3:6], self.vertex_ranges,
                                            self._tris) \
                 if self._rest_points is not None else []
-            self._lod_errors = [e for _, e in self._levels]
+            self._lod_errors = np.array([e for _, e in self._levels], np.float64)
         return self._lod_errors
 
     def lod(self, level: int) -> tuple[moderngl.Buffer | None, list[DrawGroup], int]:
@@ -283,7 +284,7 @@ class SkinnedModel:
     def lod_level(self, scale: np.ndarray, size_ws: np.ndarray) -> np.ndarray:
         """Per instance, the coarsest level whose error (times the instance's ``scale``) is no
         larger than ``size_ws`` (a texel or a pixel there, world units); 0: the full mesh."""
-        return levels_that_fit(np.asarray(self.lod_errors, np.float64), scale, size_ws)
+        return levels_that_fit(self.lod_errors, scale, size_ws)
 
     def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
         """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
@@ -398,17 +399,17 @@ def simplify_levels(points: np.ndarray, normals: np.ndarray, ranges, tris, ratio
     last_count, last_error = sum(int(t.shape[0]) for t in tris), 0.0
     extent = float((points.max(axis=0) - points.min(axis=0)).max()) if points.size else 0.0
     weights = np.full(3, LOD_NORMAL_WEIGHT, np.float32)
+    scales = [simplify_scale(points[v0:v1]) if t.size else 0.0 for t, (v0, v1) in zip(tris, ranges)]
     for ratio in ratios:
         level, error = [], last_error
-        for t, (v0, v1) in zip(tris, ranges):
+        for t, (v0, v1), scale in zip(tris, ranges, scales):
             if t.size == 0:
                 level.append(t)
                 continue
-            pos = points[v0:v1]
-            out, err = simplify(t - v0, pos, normals[v0:v1], weights,
+            out, err = simplify(t - v0, points[v0:v1], normals[v0:v1], weights,
                                 max(3, int(t.size * ratio) // 3 * 3), max_error)
             level.append(out.reshape(-1, 3).astype(np.int64) + v0)
-            error = max(error, err * simplify_scale(pos))
+            error = max(error, err * scale)
         count = sum(int(t.shape[0]) for t in level)
         if count > 0.9 * last_count or error > max_error * extent:
             break
