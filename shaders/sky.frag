@@ -20,11 +20,11 @@
 uniform sampler2D u_sky_lut;   // the table of render/sky_table.py: linear RGB, encoded
 uniform float u_lut_width;
 
-in vec4 v_far_ws;   // homogeneous world position on the far plane (sky.vert)
+noperspective in vec3 v_ray;   // the view ray, not normalised (sky.vert)
 out vec4 f_color;
 
 void main() {
-    vec3 ray = normalize(v_far_ws.xyz / v_far_ws.w - u_eye);
+    vec3 ray = normalize(v_ray);
     float t = ray.y;
     float s = sign(t) * sqrt(abs(t));   // the table's coordinate (t = s |s|)
     float u = ((0.5 + 0.5 * s) * (u_lut_width - 1.0) + 0.5) / u_lut_width;
