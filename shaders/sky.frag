@@ -3,9 +3,10 @@
 // (sky_table.py, sky.glsl: the gradient, the horizon's fog band, the fogged endless
 // ground below the horizon), and a soft sun glow with its disc. A software rasteriser
 // pays for every pow and exp on every sky pixel; the lookup is one square root and one
-// filtered fetch. The table's row 0 is linear, row 1 the same colours encoded for output.
-// With SKY_PLAIN (the sky outside sun_glow_rect: no glow there) the pixel is row 1's
-// colour as it is; otherwise row 0's plus the sun, encoded here.
+// filtered fetch. The renderer binds one of the table's two textures as u_sky_lut: with
+// SKY_PLAIN (the sky outside sun_glow_rect: no glow there) the colours already encoded for
+// output, 8 bits a channel, output as they are; otherwise the linear half-float colours,
+// to which the sun is added before encoding here.
 
 #ifndef SUN_GLOW_COS
 #error "SUN_GLOW_COS is defined by anima_app/render/shaders.py (GLSL_CONSTANTS)"
@@ -29,12 +30,12 @@ void main() {
     float s = sign(t) * sqrt(abs(t));   // the table's coordinate (t = s |s|)
     float u = ((0.5 + 0.5 * s) * (u_lut_width - 1.0) + 0.5) / u_lut_width;
 #ifdef SKY_PLAIN
-    f_color = vec4(texture(u_sky_lut, vec2(u, 0.75)).rgb, 1.0);
+    f_color = vec4(texture(u_sky_lut, vec2(u, 0.5)).rgb, 1.0);
 #else
 #ifdef SKY_DIRECT
     vec3 c = sky_color(t);
 #else
-    vec3 c = texture(u_sky_lut, vec2(u, 0.25)).rgb;
+    vec3 c = texture(u_sky_lut, vec2(u, 0.5)).rgb;
 #endif
     // the glow s^48 and the disc s^1500 from one logarithm, only near the sun: below
     // SUN_GLOW_COS (0.85) the glow is under 1e-4 of the sun's radiance (invisible in 8 bits)

@@ -258,6 +258,7 @@ class Renderer:
         self.last_sky_glow_rect: tuple[int, int, int, int] | None = None   # of the last frame
         # the sky's colour against the view ray's height, tabulated when it changes (sky_table)
         self.sky_lut: moderngl.Texture | None = None
+        self.sky_plain_lut: moderngl.Texture | None = None
         self.sky_lut_tables = 0   # how many tables were made (a new texture each)
         self._sky_lut_key = None
         self._line_vbo: moderngl.Buffer | None = None
@@ -398,14 +399,18 @@ class Renderer:
         sun, radiance, amb_sky, _, fog, fog_range, sky_ground = env.light_uniforms()
         table = sky_table(SKY_LUT_WIDTH, eye_y, ground, float(self.settings.horizon_fog), env.sky_zenith,
                           env.sky_horizon, sky_ground, sun, radiance, amb_sky, fog, fog_range)
-        rows = np.stack((table, table))   # row 0 linear, row 1 encoded for output (sky.frag)
-        rows[1, :, :3] = output_encoding(table[:, :3])
-        lut = self.ctx.texture((SKY_LUT_WIDTH, 2), 4, data=rows.astype(np.float16).tobytes(), dtype="f2")
-        lut.filter = (moderngl.LINEAR, moderngl.LINEAR)
-        lut.repeat_x = lut.repeat_y = False
-        if self.sky_lut is not None:
-            self.sky_lut.release()
-        self.sky_lut = lut
+        lut = self.ctx.texture((SKY_LUT_WIDTH, 1), 4, data=table.astype(np.float16).tobytes(), dtype="f2")
+        # the plain sky's row, already encoded for output: 8 bits a channel, as the target
+        encoded = np.ones((SKY_LUT_WIDTH, 4), np.float32)
+        encoded[:, :3] = output_encoding(table[:, :3])
+        plain = self.ctx.texture((SKY_LUT_WIDTH, 1), 4, data=np.round(encoded * 255.0).astype(np.uint8).tobytes())
+        for tex in (lut, plain):
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+        for old in (self.sky_lut, self.sky_plain_lut):
+            if old is not None:
+                old.release()
+        self.sky_lut, self.sky_plain_lut = lut, plain
         self.sky_lut_tables += 1
 
     def _set_sky_uniforms(self, prog: moderngl.Program, view: FrameView, ground: float) -> None:
@@ -435,7 +440,7 @@ class Renderer:
             _set(prog, "u_inv_view_proj", inv)
             # (the table's uniforms too: the SKY_DIRECT reference variant reads them)
             self._set_sky_uniforms(prog, view, ground)
-            self.sky_lut.use(SKY_LUT_UNIT)
+            (self.sky_plain_lut if prog is self.sky_plain_program else self.sky_lut).use(SKY_LUT_UNIT)
             _set(prog, "u_sky_lut", SKY_LUT_UNIT)
             for box in boxes:
                 ctx.scissor = box
@@ -486,9 +491,10 @@ class Renderer:
         self.shadows.release()
         self._sky_vao.release()
         self._sky_plain_vao.release()
-        if self.sky_lut is not None:
-            self.sky_lut.release()
-            self.sky_lut = None
+        for tex in (self.sky_lut, self.sky_plain_lut):
+            if tex is not None:
+                tex.release()
+        self.sky_lut = self.sky_plain_lut = None
         if self._line_vbo is not None:
             self._line_vao.release()
             self._line_vbo.release()

@@ -18,9 +18,10 @@ positions ``sky.frag`` reads (texel i at s = 2 i / (width - 1) - 1, ray height t
 evaluated per pixel (``SKY_DIRECT``) to 1/255.
 
 Most of the sky is far from the sun, where its colour is the table's alone. So the table
-also holds that colour already encoded for output (its second row, ``output_encoding``),
-and the sky is drawn in two programs: the plain one outputs the encoded row (one fetch a
-pixel), and the one with the sun adds the glow and the disc to the linear row and encodes
+is also uploaded already encoded for output (``output_encoding``), as 8-bit colours like
+the target's, and the sky is drawn in two programs: the plain one outputs the encoded
+table (one fetch a pixel, of 8-bit texels: cheaper than half floats on llvmpipe), and
+the one with the sun adds the glow and the disc to the linear (half-float) table and encodes
 per pixel, only inside ``sun_glow_rect``. A software rasteriser runs both sides of a
 branch on every pixel, so the split has to be by draw (scissor rectangles), not by an
 ``if`` in one shader: the glow and the encoding were a third of the sky's cost.
