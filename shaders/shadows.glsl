@@ -13,8 +13,10 @@
 // so this is exact, and the fragment shader is left with the cascade choice and one
 // texture lookup (on llvmpipe the per-fragment matrix products cost as much as the lookup).
 // Acne is avoided by offsetting the lookup point along the surface normal (in texels of
-// the cascade used) plus a small depth bias; the shadow pass uses no culling tricks, so
-// thin and open meshes cast shadows too.
+// the cascade used) plus a small depth bias. The shadow pass culls no face of the static
+// scene, open, thin or double-sided meshes, so they cast shadows from either side; only
+// closed one-sided characters are drawn with the faces turned from the sun culled, which
+// leaves the same depth (skinned.py, CharacterFrame.draw_shadow).
 
 uniform sampler2DShadow u_shadow_atlas;
 uniform mat4 u_light_vp0;             // world -> cascade 0 clip space

@@ -10,6 +10,7 @@ walking character's feet still get their contact shadow on the ground with that 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -378,3 +379,62 @@ def test_the_shadow_passes_sample_no_shadow_atlas(gl, monkeypatch):
         monkeypatch.undo()
         assert sh.static_renders[0] >= 3, "the test should move cascade 0"
         assert not [t for t in bound if t.glo in (sh.static_atlas.glo, sh.frame_atlas.glo)]
+
+
+def test_open_edge_fraction_tells_closed_surfaces_from_open_ones():
+    """A box (flat-shaded: no vertex shared between faces, so closed only once welded) has no
+    open edge; without its top face (and so the top's diagonal), the 4 edges round the hole of
+    its 17 are open."""
+    from anima_app.render.skinned import open_edge_fraction
+
+    cube = box("cube", (0, 0, 0), (1, 1, 1), (1, 1, 1))
+    tris = cube.indices.reshape(-1, 3)
+    assert open_edge_fraction(cube.positions, tris) == 0.0
+    top = cube.positions[tris].mean(axis=1)[:, 1] > 0.999
+    assert open_edge_fraction(cube.positions, tris[~top]) == pytest.approx(4 / 17)
+
+
+def test_closed_characters_draw_only_their_faces_turned_to_the_sun_with_the_same_shadow(gl_ctx):
+    """A closed, one-sided character (the townswoman) goes into the shadow maps with the faces
+    turned from the sun culled: the atlas's depth (bar a few texels where the posed surface
+    crosses itself) and the lit image are what drawing every face gives. The culling is
+    really on: the same model with its winding reversed (still closed, so still culled)
+    leaves the far side's depth instead of the near one's."""
+    from anima_app.anim.skinning import pose_model
+    from anima_app.assets.gltf import load_gltf
+    from anima_app.commands.shot_character import ground_plane
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.skinned import CharacterRenderer
+
+    model = load_gltf(ROOT / "scenes" / "characters" / "townswoman.glb")
+    flipped = dataclasses.replace(model, primitives=tuple(
+        dataclasses.replace(p, indices=p.indices.reshape(-1, 3)[:, ::-1].reshape(-1).copy()) for p in model.primitives))
+    clip = model.clips[0] if model.clips else None
+    env = Environment(sun_direction=SUN)
+    cam = CameraView.look((0.0, 1.6, 4.0), (0.0, 0.8, 0.0), aspect=160 / 120)
+    settings = RenderSettings(shadows=ShadowSettings(size=512))
+    results = {}
+    for name, mdl, cull in (("culled", model, True), ("every face", model, False), ("reversed", flipped, True),
+                            ("reversed, every face", flipped, False)):
+        with HeadlessRenderer((160, 120), 0, settings=settings, ctx=gl_ctx) as hr:
+            ground = hr.renderer.upload_static([ground_plane(40.0)])
+            chars = CharacterRenderer(hr.renderer)
+            chars.cull_shadow_faces = cull
+            assert chars.upload(mdl).closed
+            views = [_View(np.eye(4), pose_model(mdl, clip, 0.4), mdl)]
+            frame = chars.frame(views, camera=cam)
+            img = hr.render(FrameView(camera=cam, environment=env, static=ground, characters=frame))
+            results[name] = (_depth(hr.renderer.shadows.texture), img)
+            chars.release()
+            ground.release()
+    (d_cull, img_cull), (d_all, img_all) = results["culled"], results["every face"]
+    d_rev, d_rev_all = results["reversed"][0], results["reversed, every face"][0]
+    caster = d_all < 0.999
+    assert caster.sum() > 200, "the character is in the shadow maps"
+    # a posed character's surface crosses itself at the joints, where a face turned from
+    # the sun can lie nearest it: a few texels there move a little (no visible change)
+    diff = np.abs(d_cull - d_all)
+    assert (diff[caster] > 1e-6).mean() < 0.1 and diff.max() < 0.01
+    assert np.abs(img_cull.astype(int) - img_all.astype(int)).max() <= 1
+    rev = d_rev_all < 0.999
+    assert (d_rev[rev] - d_rev_all[rev]).mean() > 1e-3, "reversed winding: the far side's depth"

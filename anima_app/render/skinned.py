@@ -210,6 +210,11 @@ class SkinnedModel:
         self.groups, order = self._grouped([np.ones(t.shape[0], bool) for t in tris], cache=True)
         self.ibo = ctx.buffer(order.astype(np.uint32).tobytes()) if order.size else None
         self.shadow_count = int(order.size)
+        # the shadow pass draws only the faces turned to the sun (culling the others costs
+        # llvmpipe almost nothing; setting them up is most of a small triangle's cost) when
+        # that leaves the same depth: every material one-sided and the surface closed
+        self.closed = bool(tris) and not any(g.double_sided for g in self.groups) and \
+            open_edge_fraction(data[:, :3], np.concatenate(tris)) <= CLOSED_OPEN_EDGES
         self.textures = {}
         for g in self.groups:
             if g.texture is not None and g.texture not in self.textures:
@@ -418,6 +423,21 @@ def simplify_levels(points: np.ndarray, normals: np.ndarray, ranges, tris, ratio
     return levels
 
 
+CLOSED_OPEN_EDGES = 0.01   # a surface counts as closed with at most this share of open edges
+
+
+def open_edge_fraction(positions: np.ndarray, tris: np.ndarray) -> float:
+    """The share of the (T, 3) triangles' edges that only one triangle uses, with vertices
+    at the same position (to 1e-5) welded: 0 for a closed surface, whatever its seams."""
+    if tris.size == 0:
+        return 1.0
+    _, weld = np.unique(np.round(np.asarray(positions, np.float64), 5), axis=0, return_inverse=True)
+    t = weld.reshape(-1)[tris]
+    edges = np.sort(np.concatenate((t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]])), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return float((counts == 1).sum()) / float(counts.size)
+
+
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
 
 
@@ -541,9 +561,16 @@ class CharacterFrame:
         texel = getattr(shadows, "cascade_texel_ws", None)
         texel = texel() if texel is not None and o.lod else None
         pixels = self.shadow_pixel_ws(getattr(shadows, "sun_direction", None)) if texel is not None else None
+        ctx = o.ctx
+        ctx.front_face = "ccw"
+        ctx.cull_face = "back"
         for b in self.batches:
             if b.gpu.ibo is None:
                 continue
+            if b.gpu.closed and o.cull_shadow_faces:
+                ctx.enable(moderngl.CULL_FACE)
+            else:
+                ctx.disable(moderngl.CULL_FACE)
             reach = np.ones(b.count, bool) if mask is None else mask[b.row:b.row + b.count]
             if texel is not None and b.scale is not None:
                 size = texel if pixels is None else np.maximum(texel, pixels[b.row:b.row + b.count])
@@ -557,6 +584,7 @@ class CharacterFrame:
                 for start, end in true_runs(reach & (level == lv)):
                     prog["u_row_base"].value = b.row + start
                     b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=count, instances=end - start)
+        ctx.disable(moderngl.CULL_FACE)   # (the rest of the shadow pass draws without culling)
 
     def draw_color(self, pass_ctx) -> None:
         o = self.owner
@@ -613,6 +641,7 @@ class CharacterRenderer:
         self.shaders = renderer.shaders
         self.skinning = skinning
         self.lod = True   # draw far instances and shadows at coarser levels of detail (SkinnedModel.lod)
+        self.cull_shadow_faces = True   # closed one-sided models: only their faces turned to the sun in the shadow maps
         self._defines = {"SKIN_DQS": 1} if skinning == "dqs" else {}
         self.shadow_program = self.shaders.program("skinned_shadow.vert", "shadow.frag", defines=self._defines)
         self._models: dict[int, SkinnedModel] = {}
