@@ -4,6 +4,16 @@
 #include "environment.glsl"
 #include "shadows.glsl"
 
+// static.vert's light on a flat face is the same at its three vertices, so lit.frag takes
+// it as a flat input (no interpolation per fragment: about 7 % of the static scene's lit
+// pass on llvmpipe). SMOOTH_LIGHT interpolates it instead, for meshes drawn with these
+// shaders whose normals vary across a face (the crowd bench's CPU-skinned baselines).
+#ifdef SMOOTH_LIGHT
+#define FACE_LIGHT
+#else
+#define FACE_LIGHT flat
+#endif
+
 vec3 hemisphere_ambient(vec3 n) {
     return mix(u_ambient_ground, u_ambient_sky, n.y * 0.5 + 0.5);
 }

@@ -12,8 +12,8 @@
 #include "lighting.glsl"
 
 in vec3 v_pos_ws;
-in vec3 v_color;
-in vec3 v_sun;
+FACE_LIGHT in vec3 v_color;   // (flat: one value a face, lighting.glsl)
+FACE_LIGHT in vec3 v_sun;
 in vec3 v_shadow0;
 in vec3 v_shadow1;
 

@@ -15,8 +15,8 @@ in vec3 in_normal;
 in vec3 in_color;               // linear RGB
 
 out vec3 v_pos_ws;
-out vec3 v_color;     // the albedo times the ambient light; SHADOWS_OFF: the lit colour
-out vec3 v_sun;       // the albedo times the sunlight (before shadowing)
+FACE_LIGHT out vec3 v_color;   // the albedo times the ambient light; SHADOWS_OFF: the lit colour
+FACE_LIGHT out vec3 v_sun;     // the albedo times the sunlight (before shadowing)
 out vec3 v_shadow0;   // shadow lookup points (shadows.glsl)
 out vec3 v_shadow1;
 

@@ -211,7 +211,13 @@ class CpuSkinnedCrowd:
         self.shadow_vao.render(self._mgl.TRIANGLES, vertices=self.index_count)
 
     def draw_color(self, pass_ctx) -> None:
-        prog = pass_ctx.lit_program
+        # the scene's lit shaders, with the light interpolated across faces: these meshes'
+        # normals are smooth (the scene's program takes one light a face)
+        r = pass_ctx.renderer
+        prog = r.shaders.program("static.vert", "lit.frag", defines={**r.frame_lit_defines, "SMOOTH_LIGHT": 1})
+        pass_ctx.prepare_lit(prog)
+        prog["u_model"].write(np.eye(4, dtype="f4").tobytes())
+        prog["u_normal_matrix"].write(np.eye(3, dtype="f4").tobytes())
         vao = self._vaos.get(prog.glo)
         if vao is None:
             fmt, attrs = self._format
