@@ -303,6 +303,56 @@ def test_lit_pass_hands_each_run_of_instances_to_the_driver(gl_ctx, cowboy, monk
     assert np.array_equal(images[0], images[1])
 
 
+def test_a_long_run_of_instances_goes_to_the_driver_in_pieces(gl_ctx, cowboy, monkeypatch):
+    """A run of more instances than SUBMIT_TRIANGLES holds is drawn and flushed in pieces of
+    that many triangles (the rasteriser shades one while the next is issued): five cowboys
+    in pieces of two go in three draws and three flushes, and the image is the one drawn
+    with the run whole."""
+    import anima_app.render.renderer as renderer_mod
+    import anima_app.render.skinned as skinned_mod
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.camera import CameraView
+    from anima_app.render.frame import Environment, FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+
+    joints = _posed(cowboy, "Walk")
+    views = [View(world_matrix(0.0, (x, 0.0, 0.0)), joints, cowboy) for x in (-2.0, -1.0, 0.0, 1.0, 2.0)]
+    cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=2.0, near=0.1, far=300)
+    images, flushes, draws = [], [], []
+    with HeadlessRenderer((320, 160), 0, ctx=gl_ctx) as hr:
+        g = hr.renderer.upload_static([ground_plane(GROUND_HALF)])
+        cr = CharacterRenderer(hr.renderer)
+        cr.lod = False
+        tris = cr.upload(cowboy).triangle_count
+        for piece in (2 * tris, 10**9):
+            frame = cr.frame(views, camera=cam)
+            assert [r.count for r in frame[0].batches[0].runs] == [5]
+            calls, rendered = [], []
+            monkeypatch.setattr(skinned_mod, "SUBMIT_TRIANGLES", piece)
+            monkeypatch.setattr(renderer_mod, "gl_flush", lambda calls=calls: calls.append(1))
+            vao = type(cr.upload(cowboy).vao(cr.color_program(True, False, True)))
+            real, real_color, inside = vao.render, skinned_mod.CharacterFrame.draw_color, []
+
+            def color(self, pass_ctx, inside=inside, real_color=real_color):
+                inside.append(1)
+                real_color(self, pass_ctx)
+                inside.clear()
+
+            monkeypatch.setattr(skinned_mod.CharacterFrame, "draw_color", color)
+            monkeypatch.setattr(vao, "render", lambda self, *a, rendered=rendered, inside=inside, **k: (
+                rendered.append(k.get("instances")) if inside else None, real(self, *a, **k))[1])
+            images.append(hr.render(FrameView(camera=cam, environment=Environment(), static=g, ground_height=0.0,
+                                               characters=frame)))
+            monkeypatch.undo()
+            flushes.append(len(calls))
+            draws.append([n for n in rendered if n is not None])
+        cr.release()
+        g.release()
+    assert flushes == [3, 1]
+    assert draws == [[2, 2, 1], [5]]
+    assert np.array_equal(images[0], images[1])
+
+
 @pytest.mark.parametrize("name", OURS)
 def test_bounding_spheres_hold_every_posed_vertex(name, chars):
     model = load_gltf(ROOT / "scenes" / "characters" / f"{name}.glb")

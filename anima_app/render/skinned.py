@@ -438,6 +438,11 @@ def open_edge_fraction(positions: np.ndarray, tris: np.ndarray) -> float:
     return float((counts == 1).sum()) / float(counts.size)
 
 
+# the lit pass hands a long run of instances to the driver in pieces of about this many
+# triangles (CharacterFrame.draw_color): 50 CesiumMen in pieces of 6 instances gave a
+# finished frame of 52 ms and a pipelined one of 39 (four interleaved rounds; whole: 57 and
+# 45; pieces of 3: 56 and 63, when llvmpipe's main thread waits for a free scene)
+SUBMIT_TRIANGLES = 30000
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
 
 
@@ -601,27 +606,34 @@ class CharacterFrame:
                     ibo, groups = b.gpu.ibo, b.gpu.groups
                 if ibo is None:
                     continue
-                for g in groups:
-                    prog = o.color_program(g.texture is not None, g.flat, g.color is not None)
-                    if prog.glo not in prepared:
-                        pass_ctx.prepare_lit(prog)
-                        o.bind_palette(prog)
-                        prepared.add(prog.glo)
-                    if g.color is not None:
-                        prog["u_color"].value = g.color
-                    if g.texture is not None:
-                        b.gpu.textures[g.texture].use(TEXTURE_UNIT)
-                        prog["u_base_texture"].value = TEXTURE_UNIT
-                    if cull and not g.double_sided:
-                        ctx.enable(moderngl.CULL_FACE)
-                    else:
-                        ctx.disable(moderngl.CULL_FACE)
-                    prog["u_row_base"].value = run.row
-                    b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=g.count, first=g.first,
-                                                instances=run.count)
                 submit = getattr(pass_ctx, "submit", None)
-                if submit is not None:
-                    submit()   # (the driver shades this run while the next is issued)
+                # a long run goes in pieces of about SUBMIT_TRIANGLES, each handed to the
+                # driver before the next is issued: the rasteriser shades one piece while
+                # the vertices of the next are shaded here (llvmpipe: on this thread)
+                tris = max(1, sum(g.count for g in groups) // 3)
+                step = run.count if submit is None else max(1, SUBMIT_TRIANGLES // tris)
+                for start in range(0, run.count, step):
+                    count = min(step, run.count - start)
+                    for g in groups:
+                        prog = o.color_program(g.texture is not None, g.flat, g.color is not None)
+                        if prog.glo not in prepared:
+                            pass_ctx.prepare_lit(prog)
+                            o.bind_palette(prog)
+                            prepared.add(prog.glo)
+                        if g.color is not None:
+                            prog["u_color"].value = g.color
+                        if g.texture is not None:
+                            b.gpu.textures[g.texture].use(TEXTURE_UNIT)
+                            prog["u_base_texture"].value = TEXTURE_UNIT
+                        if cull and not g.double_sided:
+                            ctx.enable(moderngl.CULL_FACE)
+                        else:
+                            ctx.disable(moderngl.CULL_FACE)
+                        prog["u_row_base"].value = run.row + start
+                        b.gpu.vao(prog, ibo).render(moderngl.TRIANGLES, vertices=g.count, first=g.first,
+                                                    instances=count)
+                    if submit is not None:
+                        submit()   # (the driver shades this piece while the next is issued)
         if cull:
             ctx.enable(moderngl.CULL_FACE)
 
