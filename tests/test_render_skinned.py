@@ -339,7 +339,7 @@ def test_a_long_run_of_instances_goes_to_the_driver_in_pieces(gl_ctx, cowboy, mo
                 inside.clear()
 
             monkeypatch.setattr(skinned_mod.CharacterFrame, "draw_color", color)
-            monkeypatch.setattr(vao, "render", lambda self, *a, rendered=rendered, inside=inside, **k: (
+            monkeypatch.setattr(vao, "render", lambda self, *a, rendered=rendered, inside=inside, real=real, **k: (
                 rendered.append(k.get("instances")) if inside else None, real(self, *a, **k))[1])
             images.append(hr.render(FrameView(camera=cam, environment=Environment(), static=g, ground_height=0.0,
                                                characters=frame)))
@@ -586,25 +586,12 @@ def test_shadows_use_the_coarser_of_the_texel_and_the_pixel_where_they_fall(gl_c
     r.release()
 
 
-def _vertex_shades(idx, slots=256, segment=1024):
-    """Vertex-shader runs of an index stream through a direct-mapped cache of ``slots``
-    shaded vertices, emptied every ``segment`` indices (llvmpipe's vertex splitter)."""
-    shades = 0
-    for s in range(0, len(idx), segment):
-        cache = {}
-        for i in idx[s:s + segment]:
-            if cache.get(i % slots) != i:
-                cache[i % slots] = i
-                shades += 1
-    return shades
-
-
 @pytest.mark.parametrize("name", ["cowboy", "CesiumMan.gltf"])
 def test_index_buffer_is_the_meshs_triangles_in_a_cache_friendly_order(name, chars, shared_dir):
     """The uploaded index buffer holds exactly the file's triangles (each once, in its own
     winding) and runs the vertex shader less often than the triangles in the order of their
     lowest vertex (the previous order) through llvmpipe's vertex cache."""
-    from anima_app.render.skinned import cache_order
+    from anima_app.render.skinned import cache_order, vertex_shades
 
     model = _load(shared_dir, name)
     gpu = chars["lbs"].upload(model)
@@ -621,6 +608,61 @@ def test_index_buffer_is_the_meshs_triangles_in_a_cache_friendly_order(name, cha
     by_min = tris[np.argsort(tris.min(axis=1), kind="stable")]
     order = cache_order(by_min)
     assert np.array_equal(np.sort(order), np.arange(by_min.shape[0]))   # a permutation
-    before, after = _vertex_shades(by_min.reshape(-1).tolist()), _vertex_shades(idx.tolist())
+    before, after = vertex_shades(by_min.reshape(-1)), vertex_shades(idx)
     assert after <= before, (before, after)
     assert after < 1.25 * gpu.vertex_count, (after, gpu.vertex_count)
+    assert after <= vertex_shades(by_min[order].reshape(-1))   # no worse than our greedy order alone
+
+
+def _vertex_shader_invocations(ctx, draw) -> int | None:
+    """GL_VERTEX_SHADER_INVOCATIONS (GL_ARB_pipeline_statistics_query) of ``draw()``, read
+    through the GL library itself (moderngl has no such query); None where unsupported."""
+    import ctypes
+
+    if "GL_ARB_pipeline_statistics_query" not in ctx.extensions:
+        return None
+    gl = ctypes.CDLL("libOpenGL.so.0")
+    q = ctypes.c_uint()
+    gl.glGenQueries(1, ctypes.byref(q))
+    gl.glBeginQuery(0x82F0, q.value)
+    draw()
+    gl.glEndQuery(0x82F0)
+    value = ctypes.c_uint64()
+    gl.glGetQueryObjectui64v(q.value, 0x8866, ctypes.byref(value))   # GL_QUERY_RESULT
+    gl.glDeleteQueries(1, ctypes.byref(q))
+    return int(value.value)
+
+
+@pytest.mark.parametrize("name", ["cowboy", "CesiumMan.gltf"])
+def test_the_vertex_splitter_model_counts_what_llvmpipe_shades(name, gl_ctx, shared_dir):
+    """vertex_shades (which picks the index order at upload) predicts exactly how many
+    vertex-shader runs llvmpipe makes for the uploaded index buffer and for a shuffled one,
+    per instance of an instanced draw (the count the driver reports)."""
+    from anima_app.commands.shot_character import GROUND_HALF, ground_plane
+    from anima_app.render.camera import CameraView
+    from anima_app.render.frame import Environment, FrameView
+    from anima_app.render.offscreen import HeadlessRenderer
+    from anima_app.render.skinned import vertex_shades
+
+    if "llvmpipe" not in gl_ctx.info.get("GL_RENDERER", ""):
+        pytest.skip("the model is of llvmpipe's vertex splitter")
+    model = _load(shared_dir, name)
+    with HeadlessRenderer((64, 64), 0, ctx=gl_ctx) as hr:
+        cr = CharacterRenderer(hr.renderer)
+        gpu = cr.upload(model)
+        idx = np.frombuffer(gpu.ibo.read(), np.uint32).astype(np.int64)
+        shuffled = idx.reshape(-1, 3)[np.random.default_rng(3).permutation(idx.size // 3)].reshape(-1)
+        prog = cr.color_program(bool(gpu.textures), False, True)
+        cam = CameraView.look([0, 1.5, 8.0], [0, 0.9, 0], fov_y_deg=40, aspect=1.0)
+        hr.render(FrameView(camera=cam, environment=Environment(), static=hr.renderer.upload_static(
+            [ground_plane(GROUND_HALF)]), ground_height=0.0))   # (the lit uniforms set once)
+        hr.target.framebuffer.use()
+        for order in (idx, shuffled):
+            ibo = gl_ctx.buffer(order.astype(np.uint32).tobytes())
+            vao = gpu.vao(prog, ibo)
+            got = _vertex_shader_invocations(gl_ctx, lambda vao=vao, n=order.size: vao.render(vertices=n, instances=3))
+            if got is None:
+                pytest.skip("no GL_ARB_pipeline_statistics_query")
+            assert got == 3 * vertex_shades(order), (got, vertex_shades(order))
+        assert vertex_shades(idx) < 0.8 * vertex_shades(shuffled)
+        cr.release()

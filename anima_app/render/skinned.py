@@ -306,7 +306,10 @@ class SkinnedModel:
             # small, so index locality saves vertex-shader runs (random order: +40%)
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
             if cache:
-                tri = tri[cache_order(tri)]
+                # our greedy order or meshoptimizer's, whichever shades fewer vertices
+                # through llvmpipe's vertex splitter (vertex_shades)
+                tri = min((tri[cache_order(tri)], meshopt_cache_order(tri)),
+                          key=lambda t: vertex_shades(t.reshape(-1)))
             idx = tri.reshape(-1)
             cols = self._vertex_data[idx, 6:9]
             # one colour for the whole group (no vertex colours, one material): a uniform,
@@ -444,6 +447,36 @@ def open_edge_fraction(positions: np.ndarray, tris: np.ndarray) -> float:
 # 45; pieces of 3: 56 and 63, when llvmpipe's main thread waits for a free scene)
 SUBMIT_TRIANGLES = 30000
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
+VERTEX_SEGMENT = 1023      # ... emptied every 1024 indices, whole triangles: every 1023
+
+
+def vertex_shades(indices, slots: int = VERTEX_CACHE_SLOTS, segment: int = VERTEX_SEGMENT) -> int:
+    """How many times llvmpipe's vertex splitter (Mesa's draw_pt_vsplit) runs the vertex
+    shader for a triangle list with these indices: it splits the list into segments of
+    ``segment`` indices and, in each, shades a vertex unless it is in a direct-mapped cache
+    of ``slots`` vertices (slot: index mod slots) emptied at the segment's start. This
+    model gives GL_ARB_pipeline_statistics_query's count exactly (tested). At upload only."""
+    shades = 0
+    idx = np.asarray(indices, np.int64).tolist()
+    for s in range(0, len(idx), segment):
+        cache: dict[int, int] = {}
+        for i in idx[s:s + segment]:
+            k = i % slots
+            if cache.get(k) != i:
+                cache[k] = i
+                shades += 1
+    return shades
+
+
+def meshopt_cache_order(tris: np.ndarray) -> np.ndarray:
+    """The (T, 3) triangles in meshoptimizer's vertex cache order (its Forsyth-style
+    optimizer for a small LRU cache), each kept in its own winding."""
+    import meshoptimizer
+
+    idx = np.ascontiguousarray(np.asarray(tris, np.int64).reshape(-1), dtype=np.uint32)
+    out = np.empty_like(idx)
+    meshoptimizer.optimize_vertex_cache(out, idx, idx.size, int(idx.max()) + 1 if idx.size else 0)
+    return out.astype(np.int64).reshape(-1, 3)
 
 
 def cache_order(tris: np.ndarray, slots: int = VERTEX_CACHE_SLOTS, recent: int = 4) -> np.ndarray:
