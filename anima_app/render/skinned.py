@@ -16,7 +16,8 @@ How it works:
   primitives merged into one vertex buffer (position, normal, linear colour = vertex
   colour x material base colour, uv, 4 palette entries, 4 weights) and one index buffer
   sorted into draw groups by material texture / double-sidedness, its triangles in an order
-  that reuses llvmpipe's cache of shaded vertices (``cache_order``); a group of one colour
+  that reuses llvmpipe's cache of shaded vertices (``cache_order`` or meshoptimizer's, as
+  ``vertex_shades`` counts them); a group of one colour
   takes it as a uniform (``UNIFORM_COLOR``). The *palette* of a model
   is every skin's joints plus one entry per rigid (unskinned) primitive's node, so rigid
   parts parented to joints (RobotExpressive) are drawn by the same shader.
@@ -292,9 +293,12 @@ class SkinnedModel:
         return levels_that_fit(self.lod_errors, scale, size_ws)
 
     def _grouped(self, keep, tris=None, cache: bool = False) -> tuple[list[DrawGroup], np.ndarray]:
-        """Sort the kept triangles by draw key: (groups, index array). ``cache``: in each
-        group, the triangles in ``cache_order`` (the full mesh, at upload; the levels of
-        detail and hidden-joint draws, made during play, keep the cheap lowest-vertex order)."""
+        """Sort the kept triangles by draw key: (groups, index array). In each group the
+        triangles go in an order that reuses shaded vertices: by their lowest vertex, then
+        with ``cache`` (the full mesh, at upload) ``cache_order``'s greedy one (a Python
+        loop: the levels of detail and hidden-joint draws, made during play, skip it), or
+        meshoptimizer's where ``vertex_shades`` counts at least ``MESHOPT_MIN_GAIN`` fewer
+        shadings for it."""
         by_key: dict[tuple, list[np.ndarray]] = {}
         for t, key, k in zip(self._tris if tris is None else tris, self._tri_keys, keep):
             if k.any():
@@ -306,10 +310,14 @@ class SkinnedModel:
             # small, so index locality saves vertex-shader runs (random order: +40%)
             tri = tri[np.argsort(tri.min(axis=1), kind="stable")]
             if cache:
-                # our greedy order or meshoptimizer's, whichever shades fewer vertices
-                # through llvmpipe's vertex splitter (vertex_shades)
-                tri = min((tri[cache_order(tri)], meshopt_cache_order(tri)),
-                          key=lambda t: vertex_shades(t.reshape(-1)))
+                tri = tri[cache_order(tri)]
+            # meshoptimizer's order where it shades clearly fewer vertices through llvmpipe's
+            # vertex splitter (vertex_shades): CesiumMan's mesh and levels of detail (4 %
+            # and 23-30 % fewer); for the townsfolk it saves 0.4-2.5 %, and their lit pass
+            # was no faster with it (three interleaved runs, if anything slower)
+            other = meshopt_cache_order(tri)
+            if vertex_shades(other.reshape(-1)) < (1.0 - MESHOPT_MIN_GAIN) * vertex_shades(tri.reshape(-1)):
+                tri = other
             idx = tri.reshape(-1)
             cols = self._vertex_data[idx, 6:9]
             # one colour for the whole group (no vertex colours, one material): a uniform,
@@ -448,6 +456,7 @@ def open_edge_fraction(positions: np.ndarray, tris: np.ndarray) -> float:
 SUBMIT_TRIANGLES = 30000
 VERTEX_CACHE_SLOTS = 256   # llvmpipe's draw module: a direct-mapped cache of shaded vertices
 VERTEX_SEGMENT = 1023      # ... emptied every 1024 indices, whole triangles: every 1023
+MESHOPT_MIN_GAIN = 0.03    # meshoptimizer's triangle order where it saves this share of shadings
 
 
 def vertex_shades(indices, slots: int = VERTEX_CACHE_SLOTS, segment: int = VERTEX_SEGMENT) -> int:
