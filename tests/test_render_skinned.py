@@ -614,6 +614,31 @@ def test_index_buffer_is_the_meshs_triangles_in_a_cache_friendly_order(name, cha
     assert after <= vertex_shades(by_min[order].reshape(-1))   # no worse than our greedy order alone
 
 
+def _vertex_shades_loop(idx, slots=256, segment=1023) -> int:
+    """The vertex splitter's cache as a loop, index by index (vertex_shades is batched)."""
+    shades = 0
+    idx = list(idx)
+    for s in range(0, len(idx), segment):
+        cache = {}
+        for i in idx[s:s + segment]:
+            if cache.get(i % slots) != i:
+                cache[i % slots] = i
+                shades += 1
+    return shades
+
+
+def test_vertex_shades_counts_as_the_cache_does_index_by_index():
+    """The batched count equals running the direct-mapped cache index by index, on random
+    streams with many and with few vertices per slot and across segment ends."""
+    from anima_app.render.skinned import vertex_shades
+
+    rng = np.random.default_rng(5)
+    for n, v in ((0, 1), (10, 5), (1023, 40), (1024, 40), (3000, 300), (14016, 3273), (9000, 600)):
+        idx = rng.integers(0, v, n)
+        assert vertex_shades(idx) == _vertex_shades_loop(idx), (n, v)
+        assert vertex_shades(idx, slots=16, segment=64) == _vertex_shades_loop(idx, 16, 64)
+
+
 def _vertex_shader_invocations(ctx, draw) -> int | None:
     """GL_VERTEX_SHADER_INVOCATIONS (GL_ARB_pipeline_statistics_query) of ``draw()``, read
     through the GL library itself (moderngl has no such query); None where unsupported."""

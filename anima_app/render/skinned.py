@@ -298,7 +298,7 @@ class SkinnedModel:
         with ``cache`` (the full mesh, at upload) ``cache_order``'s greedy one (a Python
         loop: the levels of detail and hidden-joint draws, made during play, skip it), or
         meshoptimizer's where ``vertex_shades`` counts at least ``MESHOPT_MIN_GAIN`` fewer
-        shadings for it."""
+        shadings for it (both in C or batched: about a millisecond for a character)."""
         by_key: dict[tuple, list[np.ndarray]] = {}
         for t, key, k in zip(self._tris if tris is None else tris, self._tri_keys, keep):
             if k.any():
@@ -464,17 +464,18 @@ def vertex_shades(indices, slots: int = VERTEX_CACHE_SLOTS, segment: int = VERTE
     shader for a triangle list with these indices: it splits the list into segments of
     ``segment`` indices and, in each, shades a vertex unless it is in a direct-mapped cache
     of ``slots`` vertices (slot: index mod slots) emptied at the segment's start. This
-    model gives GL_ARB_pipeline_statistics_query's count exactly (tested). At upload only."""
-    shades = 0
-    idx = np.asarray(indices, np.int64).tolist()
-    for s in range(0, len(idx), segment):
-        cache: dict[int, int] = {}
-        for i in idx[s:s + segment]:
-            k = i % slots
-            if cache.get(k) != i:
-                cache[k] = i
-                shades += 1
-    return shades
+    model gives GL_ARB_pipeline_statistics_query's count exactly (tested).
+
+    Batched: an index is a hit exactly when the last earlier index of its segment in its
+    slot is the same vertex, so a stable sort by (segment, slot) puts each next to that one."""
+    idx = np.asarray(indices, np.int64).reshape(-1)
+    if idx.size == 0:
+        return 0
+    key = (np.arange(idx.size) // segment) * slots + idx % slots
+    order = np.argsort(key, kind="stable")
+    k, v = key[order], idx[order]
+    hits = (k[1:] == k[:-1]) & (v[1:] == v[:-1])
+    return int(idx.size - hits.sum())
 
 
 def meshopt_cache_order(tris: np.ndarray) -> np.ndarray:
