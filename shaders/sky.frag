@@ -18,7 +18,7 @@
 #include "sky.glsl"   // the reference: the sky's colour evaluated per pixel (the tests)
 #endif
 
-uniform sampler2D u_sky_lut;   // the table of render/sky_table.py: linear RGB, encoded
+uniform sampler2D u_sky_lut;   // the table of render/sky_table.py: encoded (SKY_PLAIN) or linear
 uniform float u_lut_width;
 
 noperspective in vec3 v_ray;   // the view ray, not normalised (sky.vert)

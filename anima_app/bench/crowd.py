@@ -144,7 +144,8 @@ class CpuSkinnedCrowd:
     def __init__(self, renderer, gpu_model, n: int):
         import moderngl
 
-        from ..render.renderer import VERTEX_ATTRS, VERTEX_FORMAT
+        from ..render.renderer import _EYE3, VERTEX_ATTRS, VERTEX_FORMAT
+        from ..render.shadow import _EYE4
 
         self.gpu = gpu_model
         ctx = renderer.ctx
@@ -175,6 +176,7 @@ class CpuSkinnedCrowd:
         self.shadow_vao = ctx.vertex_array(renderer.shadows.program, [(self.vbo, "3f 24x", "in_position")],
                                            index_buffer=self.ibo, index_element_size=4)
         self._mgl = moderngl
+        self._eye4, self._eye3 = _EYE4, _EYE3   # identity u_model, u_normal_matrix (made once)
         self.casts_shadow = True
 
     def update(self, world: np.ndarray, joints: np.ndarray) -> None:
@@ -216,8 +218,8 @@ class CpuSkinnedCrowd:
         r = pass_ctx.renderer
         prog = r.shaders.program("static.vert", "lit.frag", defines={**r.frame_lit_defines, "SMOOTH_LIGHT": 1})
         pass_ctx.prepare_lit(prog)
-        prog["u_model"].write(np.eye(4, dtype="f4").tobytes())
-        prog["u_normal_matrix"].write(np.eye(3, dtype="f4").tobytes())
+        prog["u_model"].write(self._eye4)
+        prog["u_normal_matrix"].write(self._eye3)
         vao = self._vaos.get(prog.glo)
         if vao is None:
             fmt, attrs = self._format
