@@ -128,7 +128,7 @@ def test_round_trip_authored(tmp_path):
     # materials and images
     for a, b in zip(m.materials, back.materials):
         np.testing.assert_allclose(b.base_color, a.base_color, **F32)
-        for key in ("name", "double_sided", "alpha_mode", "texture"):
+        for key in ("name", "double_sided", "alpha_mode", "texture", "sampler"):
             assert getattr(b, key) == getattr(a, key)
     np.testing.assert_array_equal(back.images[0], m.images[0])
     # clips, curves, metadata, extras
@@ -195,6 +195,7 @@ def test_round_trip_external(name, tmp_path, gltf_validator):
             assert orig
             err = np.abs(posed_positions(src, orig[0], wa) - posed_positions(back, pb, wb)).max()
             assert err <= 1e-6 * size, (pb.name, err)
+    assert [m.sampler for m in back.materials] == [m.sampler for m in src.materials]
     (report,) = gltf_validator(path)
     bad = [(m["code"], m.get("pointer")) for m in report["issues"]["messages"] if m["severity"] <= 1]
     assert report["issues"]["numErrors"] == 0 and report["issues"]["numWarnings"] == 0, bad[:10]

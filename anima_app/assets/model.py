@@ -26,6 +26,29 @@ class Skin:
     skeleton_root: int = -1  # skeleton index of glTF skin.skeleton, -1 if unset
 
 
+# glTF sampler values (the OpenGL enums)
+NEAREST, LINEAR = 9728, 9729
+NEAREST_MIPMAP_NEAREST, LINEAR_MIPMAP_NEAREST = 9984, 9985
+NEAREST_MIPMAP_LINEAR, LINEAR_MIPMAP_LINEAR = 9986, 9987
+CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT = 33071, 33648, 10497
+MAG_FILTERS = (NEAREST, LINEAR)
+MIN_FILTERS = (NEAREST, LINEAR, NEAREST_MIPMAP_NEAREST, LINEAR_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR,
+               LINEAR_MIPMAP_LINEAR)
+WRAP_MODES = (CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT)
+
+
+@dataclass(frozen=True)
+class TextureSampler:
+    """How a material's texture is filtered and wrapped (glTF ``samplers``). A filter of
+    None is the file's "undefined" (the renderer's choice: trilinear minification, linear
+    magnification); the wrap modes default to REPEAT, as glTF says."""
+
+    mag_filter: int | None = None
+    min_filter: int | None = None
+    wrap_s: int = REPEAT
+    wrap_t: int = REPEAT
+
+
 @dataclass(frozen=True, eq=False)
 class Material:
     name: str
@@ -33,6 +56,7 @@ class Material:
     texture: int | None = None  # index into Model.images, or None
     double_sided: bool = False
     alpha_mode: str = "OPAQUE"
+    sampler: TextureSampler = TextureSampler()   # the base-colour texture's
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,6 +14,7 @@ another implementation's. CLIP is a clip name or index.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -127,7 +128,8 @@ def summary(model) -> dict:
         "file": str(model.source), "nodes": skel.num_joints,
         "roots": [skel.names[i] for i in np.nonzero(skel.parents < 0)[0]],
         "skins": skins, "clips": clips, "meshes": meshes,
-        "materials": [{"name": m.name, "base_color": [float(x) for x in m.base_color], "texture": m.texture}
+        "materials": [{"name": m.name, "base_color": [float(x) for x in m.base_color], "texture": m.texture,
+                       "sampler": dataclasses.asdict(m.sampler) if m.texture is not None else None}
                       for m in model.materials],
         "images": [list(im.shape) for im in model.images],
         "extras": model.extras, "problems": list(model.warnings),

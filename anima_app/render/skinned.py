@@ -56,9 +56,11 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..assets.model import TextureSampler
 from ..mathx import quat
 from .camera import frustum_planes, spheres_in_frustum, true_runs
 from .shadow import _mat
+from .texture_sampling import apply_sampler
 
 SKINNING_MODES = ("lbs", "dqs")
 VERTEX_FORMAT = "3f 3f 3f 2f 4f 4f"
@@ -83,7 +85,7 @@ class DrawGroup:
 
     first: int
     count: int
-    texture: int | None      # index into Model.images
+    texture: int | None      # a texture slot: SkinnedModel.texture_keys[texture] = (image, sampler)
     double_sided: bool
     flat: bool               # no normals in the file: per-face normals in the shader
     color: tuple[float, float, float] | None = None   # the linear colour of all its vertices, if one
@@ -172,6 +174,7 @@ class SkinnedModel:
         idx_prims = {id(p) for p in prims}
         entries = [e for p, e in zip(model.primitives, entries) if id(p) in idx_prims]
         verts, tri_keys, tris, ranges = [], [], [], []
+        slots: dict[tuple, int] = {}   # (Model.images index, TextureSampler) -> texture slot
         base = 0
         for prim, ent in zip(prims, entries):
             v = prim.positions.shape[0]
@@ -182,7 +185,7 @@ class SkinnedModel:
             if mat is not None:
                 color = color * mat.base_color[:3]
                 if mat.texture is not None and prim.uvs is not None and mat.texture < len(model.images):
-                    tex = int(mat.texture)
+                    tex = slots.setdefault((int(mat.texture), mat.sampler), len(slots))
             normals = prim.normals if prim.normals is not None else np.zeros((v, 3), np.float32)
             uvs = prim.uvs if prim.uvs is not None else np.zeros((v, 2), np.float32)
             if prim.skin is not None:
@@ -216,10 +219,12 @@ class SkinnedModel:
         # that leaves the same depth: every material one-sided and the surface closed
         self.closed = bool(tris) and not any(g.double_sided for g in self.groups) and \
             open_edge_fraction(data[:, :3], np.concatenate(tris)) <= CLOSED_OPEN_EDGES
+        self.texture_keys = {slot: key for key, slot in slots.items()}
         self.textures = {}
         for g in self.groups:
             if g.texture is not None and g.texture not in self.textures:
-                self.textures[g.texture] = owner.upload_texture(model.images[g.texture])
+                image, sampler = self.texture_keys[g.texture]
+                self.textures[g.texture] = owner.upload_texture(model.images[image], sampler)
         self._owner = owner
         self._vaos: dict[tuple, moderngl.VertexArray] = {}
         self._hidden: dict[tuple, tuple[moderngl.Buffer | None, list[DrawGroup]]] = {}
@@ -730,12 +735,13 @@ class CharacterRenderer:
             self._models[id(model)] = gpu
         return gpu
 
-    def upload_texture(self, image: np.ndarray) -> moderngl.Texture:
+    def upload_texture(self, image: np.ndarray, sampler: TextureSampler | None = None) -> moderngl.Texture:
+        """A base-colour texture (sRGB, so it samples linear), filtered and wrapped as the
+        material's glTF sampler says (``texture_sampling.apply_sampler``)."""
         img = np.ascontiguousarray(image, dtype=np.uint8)
         h, w = img.shape[:2]
         tex = self.ctx.texture((w, h), 4, img.tobytes(), internal_format=_GL_SRGB8_ALPHA8)
-        tex.build_mipmaps()
-        tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+        apply_sampler(tex, sampler or TextureSampler())
         return tex
 
     def bind_palette(self, prog: moderngl.Program) -> None:

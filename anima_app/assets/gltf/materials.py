@@ -1,9 +1,12 @@
-"""Materials (base colour factor and texture, alpha mode, double-sidedness) and images.
+"""Materials (base colour factor and texture with its sampler, alpha mode,
+double-sidedness) and images.
 
 ``Model.images`` holds the images that a material's base-colour texture uses, decoded
 (Pillow, to RGBA8): PNG and JPEG, and WebP through EXT_texture_webp. ``check_all`` also
 decodes every other image whose bytes are PNG / JPEG / WebP (a broken one is refused) and
-checks every texture's references. An image comes from a data URI, a file
+checks every texture's references and every sampler's filters and wrap modes (a value
+outside glTF's lists is refused at ``/samplers/i/...`` where a texture uses the sampler,
+and warned about where none does). An image comes from a data URI, a file
 beside the asset, or a buffer view with a ``mimeType``. Broken references, an undecodable
 image, or one over ``MAX_PIXELS`` is refused (AssetError at ``/images/i``).
 """
@@ -15,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from ..model import Material
+from ..model import MAG_FILTERS, MIN_FILTERS, REPEAT, WRAP_MODES, Material, TextureSampler
 from .accessors import AccessorReader
 from .document import Document, is_non_relative, pointer
 
@@ -43,7 +46,7 @@ class MaterialReader:
         pw = f"{w}/pbrMetallicRoughness"
         factor = doc.field(pbr, pw, "baseColorFactor", "numbers", length=4, minimum=0.0, maximum=1.0,
                            default=[1.0, 1.0, 1.0, 1.0])
-        tex_slot = None
+        tex_slot, sampler = None, TextureSampler()
         info = doc.field(pbr, pw, "baseColorTexture", "object")
         if info is not None:
             tw = f"{pw}/baseColorTexture"
@@ -52,6 +55,8 @@ class MaterialReader:
             if tc != 0:
                 doc.warn(f"{tw}/texCoord", f"texture coordinate set {tc} is not supported; TEXCOORD_0 used")
             tex_slot = self._texture(t)
+            if tex_slot is not None:
+                sampler = self._texture_sampler(t)
         # references of the other textures must resolve even though we do not use them
         for key, holder, hw in (("metallicRoughnessTexture", pbr, pw), ("normalTexture", m, w),
                                 ("occlusionTexture", m, w), ("emissiveTexture", m, w)):
@@ -64,7 +69,34 @@ class MaterialReader:
             texture=tex_slot,
             double_sided=doc.field(m, w, "doubleSided", "bool", default=False),
             alpha_mode=doc.field(m, w, "alphaMode", "string", default="OPAQUE", enum=ALPHA_MODES),
+            sampler=sampler,
         )
+
+    def _texture_sampler(self, t: int) -> TextureSampler:
+        si = self.doc.ref(self.doc.items("textures")[t], pointer("textures", t), "sampler", "samplers")
+        return TextureSampler() if si is None else self.sampler(si)
+
+    def sampler(self, i: int, *, used: bool = True) -> TextureSampler:
+        """Sampler i, its values checked against glTF's lists: a value outside them is
+        refused in a sampler the model uses, and only warned about in an unused one (as the
+        validator does: a later glTF may define it)."""
+        doc = self.doc
+        w = pointer("samplers", i)
+        s = doc.items("samplers")[i]
+        if not isinstance(s, dict):
+            raise doc.error(w, "sampler must be an object")
+        vals = {}
+        for key, allowed, default in (("magFilter", MAG_FILTERS, None), ("minFilter", MIN_FILTERS, None),
+                                      ("wrapS", WRAP_MODES, REPEAT), ("wrapT", WRAP_MODES, REPEAT)):
+            v = doc.field(s, w, key, "int", default=default)
+            if v is not None and v not in allowed:
+                if used:
+                    raise doc.error(f"{w}/{key}", f"value {v} is not one of {list(allowed)}")
+                doc.warn(f"{w}/{key}", f"value {v} is not one of {list(allowed)} (the sampler is unused)")
+                v = default
+            vals[key] = v
+        return TextureSampler(mag_filter=vals["magFilter"], min_filter=vals["minFilter"], wrap_s=vals["wrapS"],
+                              wrap_t=vals["wrapT"])
 
     def _texture(self, t: int) -> int | None:
         doc = self.doc
@@ -98,6 +130,9 @@ class MaterialReader:
             webp = ext.get("EXT_texture_webp") if isinstance(ext, dict) else None
             if isinstance(webp, dict):
                 self.doc.ref(webp, f"{tw}/extensions/EXT_texture_webp", "source", "images")
+        used = {t.get("sampler") for t in self.doc.items("textures") if isinstance(t, dict)}
+        for i in range(len(self.doc.items("samplers"))):
+            self.sampler(i, used=i in used)
         for i in range(len(self.doc.items("images"))):
             self.decoded(i, required=False)
 

@@ -12,7 +12,7 @@ Layout of what is written:
 - each clip is an animation; its float curves are ``weights`` channels of curve-helper
   nodes and its metadata is in ``animation.extras.anima`` (see ``curves.py``);
 - ``Model.extras`` is the root ``extras``; materials keep base colour factor, texture
-  (the image as PNG), alpha mode and double-sidedness.
+  (the image as PNG, with its sampler), alpha mode and double-sidedness.
 
 Data is cleaned to what the validator demands: unit quaternions (CUBICSPLINE rotation
 values too; tangents are kept), unit normals, skin weights summing to 1 in float32 with
@@ -35,7 +35,7 @@ import numpy as np
 
 from ...errors import AssetError
 from ...mathx import quat
-from ..model import Model
+from ..model import MAG_FILTERS, MIN_FILTERS, REPEAT, WRAP_MODES, Model, TextureSampler
 from .curves import CLIP_KEY, CURVE_KEY
 from .document import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC
 
@@ -182,8 +182,10 @@ def glb_bytes(model: Model, path: str | Path = "<memory>") -> bytes:
         skins.append(s)
 
     # materials and images
-    images, textures, materials = [], [], []
-    tex_of_image: dict[int, int] = {}
+    images, textures, materials, samplers = [], [], [], []
+    tex_of: dict[tuple, int] = {}      # (image, sampler) -> texture
+    image_of: dict[int, int] = {}      # model image -> glTF image
+    sampler_of: dict[TextureSampler, int] = {}
     for mi, mat in enumerate(model.materials):
         factor = np.clip(np.asarray(mat.base_color, np.float32).reshape(4), 0.0, 1.0)
         pbr = {"baseColorFactor": [float(c) for c in factor], "metallicFactor": 0.0}  # dielectric
@@ -191,12 +193,21 @@ def glb_bytes(model: Model, path: str | Path = "<memory>") -> bytes:
             if not 0 <= mat.texture < len(model.images):
                 raise fail(f"/materials/{mi}", f"texture {mat.texture} is not one of the model's "
                                                f"{len(model.images)} images")
-            if mat.texture not in tex_of_image:
-                png = _png(model.images[mat.texture])
-                images.append({"bufferView": b.view(png), "mimeType": "image/png"})
-                textures.append({"source": len(images) - 1})
-                tex_of_image[mat.texture] = len(textures) - 1
-            pbr["baseColorTexture"] = {"index": tex_of_image[mat.texture]}
+            key = (mat.texture, mat.sampler)
+            if key not in tex_of:
+                if mat.texture not in image_of:
+                    png = _png(model.images[mat.texture])
+                    images.append({"bufferView": b.view(png), "mimeType": "image/png"})
+                    image_of[mat.texture] = len(images) - 1
+                tex = {"source": image_of[mat.texture]}
+                if mat.sampler != TextureSampler():
+                    if mat.sampler not in sampler_of:
+                        samplers.append(_sampler_json(mat.sampler, f"/materials/{mi}", fail))
+                        sampler_of[mat.sampler] = len(samplers) - 1
+                    tex["sampler"] = sampler_of[mat.sampler]
+                textures.append(tex)
+                tex_of[key] = len(textures) - 1
+            pbr["baseColorTexture"] = {"index": tex_of[key]}
         m = {"name": mat.name, "pbrMetallicRoughness": pbr}
         if mat.double_sided:
             m["doubleSided"] = True
@@ -243,7 +254,7 @@ def glb_bytes(model: Model, path: str | Path = "<memory>") -> bytes:
     if model.extras:
         doc["extras"] = _json_safe(model.extras, "/extras", fail)
     for key, val in (("nodes", nodes), ("skins", skins), ("meshes", meshes), ("materials", materials),
-                     ("textures", textures), ("images", images), ("animations", animations)):
+                     ("textures", textures), ("samplers", samplers), ("images", images), ("animations", animations)):
         if val:
             doc[key] = val
     blob = b.blob()
@@ -270,6 +281,18 @@ def write_glb(model: Model, path: str | Path) -> Path:
     except OSError as exc:
         raise AssetError(path, "/", f"cannot write the file ({exc.strerror or exc})") from None
     return path
+
+
+def _sampler_json(s: TextureSampler, where: str, fail) -> dict:
+    out = {}
+    for key, value, allowed in (("magFilter", s.mag_filter, MAG_FILTERS), ("minFilter", s.min_filter, MIN_FILTERS),
+                                ("wrapS", s.wrap_s, WRAP_MODES), ("wrapT", s.wrap_t, WRAP_MODES)):
+        if value is None or (value == REPEAT and key.startswith("wrap")):
+            continue
+        if value not in allowed:
+            raise fail(where, f"sampler {key} {value!r} is not one of {list(allowed)}")
+        out[key] = int(value)
+    return out
 
 
 def _png(rgba: np.ndarray) -> bytes:
