@@ -15,6 +15,7 @@ true, the renderer skips drawing, and ``read_rgb`` returns a (0, 0, 3) array.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 
 import moderngl
@@ -41,7 +42,27 @@ def create_headless_context(require: int = GL_REQUIRE) -> moderngl.Context:
         ) from None
 
 
-_GL_FLUSH = None
+_GL_LIBRARIES = ("libOpenGL.so.0", "libGL.so.1")
+
+
+@functools.cache
+def gl_function(name: str, restype=None, argtypes: tuple = ()):
+    """A GL entry point that moderngl does not wrap, called through ctypes on the current
+    context, or None where it cannot be found.
+
+    Resolved once from GLVND's ``libOpenGL.so.0`` (or ``libGL.so.1``), which dispatches to
+    the current EGL or GLX context.
+    """
+    import ctypes
+
+    for lib in _GL_LIBRARIES:
+        try:
+            fn = getattr(ctypes.CDLL(lib), name)
+        except (OSError, AttributeError):
+            continue
+        fn.restype, fn.argtypes = restype, list(argtypes)
+        return fn
+    return None
 
 
 def gl_flush() -> None:
@@ -50,25 +71,12 @@ def gl_flush() -> None:
     moderngl has ``finish`` but no flush. On Mesa's llvmpipe a flush starts the
     rasteriser's threads on the frame just drawn, so the next simulation step runs while
     they shade it (the game loop's pipelining, :class:`~anima_app.loop.FixedStepLoop`).
-    Resolved once from GLVND's ``libOpenGL.so.0`` (or ``libGL.so.1``), which dispatches to
-    the current EGL or GLX context; where neither library loads it does nothing (the frame
-    is still right, only not overlapped).
+    Where the GL library does not load it does nothing (the frame is still right, only not
+    overlapped).
     """
-    global _GL_FLUSH
-    if _GL_FLUSH is None:
-        import ctypes
-
-        fn = False
-        for name in ("libOpenGL.so.0", "libGL.so.1"):
-            try:
-                fn = ctypes.CDLL(name).glFlush
-                fn.restype, fn.argtypes = None, []
-                break
-            except (OSError, AttributeError):
-                continue
-        _GL_FLUSH = fn
-    if _GL_FLUSH:
-        _GL_FLUSH()
+    fn = gl_function("glFlush")
+    if fn is not None:
+        fn()
 
 
 def check_size(size, what: str = "size") -> tuple[int, int]:

@@ -4,25 +4,33 @@ glTF's sampler values are OpenGL's enums, so they map one to one. An undefined f
 ours to choose: trilinear minification and linear magnification (what three.js does).
 Mipmaps are built only for a minification filter that reads them. moderngl sets REPEAT and
 CLAMP_TO_EDGE but not MIRRORED_REPEAT; that one is set with ``glTexParameteri`` on the
-texture, called through ctypes from the process's GL library (the same dispatch moderngl's
-context uses, with the texture bound by moderngl first).
+texture (``context.gl_function``: through ctypes on the current context, with the texture
+bound by moderngl first).
 """
 
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
-import functools
 import warnings
 
 import moderngl
 
-from ..assets.model import CLAMP_TO_EDGE, LINEAR, LINEAR_MIPMAP_LINEAR, MIRRORED_REPEAT, TextureSampler
+from ..assets.model import (
+    CLAMP_TO_EDGE,
+    LINEAR,
+    LINEAR_MIPMAP_LINEAR,
+    LINEAR_MIPMAP_NEAREST,
+    MIRRORED_REPEAT,
+    NEAREST_MIPMAP_LINEAR,
+    NEAREST_MIPMAP_NEAREST,
+    TextureSampler,
+)
+from .context import gl_function
 
 _GL_TEXTURE_2D = 0x0DE1
 _GL_TEXTURE_WRAP = {"s": 0x2802, "t": 0x2803}
 _BIND_UNIT = 0   # where the texture is bound while its wrap mode is set (draws bind it again)
-_MIPMAPPED = {9984, 9985, 9986, 9987}
+_MIPMAPPED = {NEAREST_MIPMAP_NEAREST, LINEAR_MIPMAP_NEAREST, NEAREST_MIPMAP_LINEAR, LINEAR_MIPMAP_LINEAR}
 
 
 def gl_filters(sampler: TextureSampler) -> tuple[int, int]:
@@ -43,7 +51,7 @@ def apply_sampler(tex: moderngl.Texture, sampler: TextureSampler) -> None:
     tex.repeat_y = sampler.wrap_t != CLAMP_TO_EDGE
     mirrored = [axis for axis, mode in (("s", sampler.wrap_s), ("t", sampler.wrap_t)) if mode == MIRRORED_REPEAT]
     if mirrored:
-        setter = _tex_parameteri()
+        setter = gl_function("glTexParameteri", None, (ctypes.c_uint, ctypes.c_uint, ctypes.c_int))
         if setter is None:
             warnings.warn("MIRRORED_REPEAT: glTexParameteri was not found in the GL library; "
                           "the texture repeats instead", RuntimeWarning, stacklevel=2)
@@ -51,19 +59,3 @@ def apply_sampler(tex: moderngl.Texture, sampler: TextureSampler) -> None:
         tex.use(_BIND_UNIT)
         for axis in mirrored:
             setter(_GL_TEXTURE_2D, _GL_TEXTURE_WRAP[axis], MIRRORED_REPEAT)
-
-
-@functools.cache
-def _tex_parameteri():
-    for name in ("OpenGL", "GL"):   # glvnd's libOpenGL, else libGL: both dispatch to the current context
-        path = ctypes.util.find_library(name)
-        for candidate in ([path] if path else []) + [f"lib{name}.so.0", f"lib{name}.so.1"]:
-            try:
-                fn = ctypes.CDLL(candidate).glTexParameteri
-            except (OSError, AttributeError):
-                continue
-            fn.argtypes = [ctypes.c_uint, ctypes.c_uint, ctypes.c_int]
-            fn.restype = None
-            return fn
-    return None
-
