@@ -37,6 +37,7 @@ from .camera import boxes_in_frustum, frustum_planes, true_runs
 from .color import output_encoding, srgb_to_linear
 from .context import RenderTarget, gl_flush
 from .frame import Environment, FrameView
+from .screen_cover import ScreenCovers, cover_polygons
 from .shaders import ShaderLibrary
 from .shadow import _EYE4, ShadowMaps, ShadowSettings, _mat
 from .sky_table import around, sky_table, sun_glow_rect
@@ -165,8 +166,21 @@ class GpuMesh:
 class StaticScene(GpuMesh):
     """The static scene, uploaded once (``Renderer.upload_static``); a handle for FrameView.
 
-    ``version`` is unique per upload: the shadow cache keys on it.
+    ``version`` is unique per upload: the shadow cache keys on it. ``covers`` holds its
+    largest convex faces (``screen_cover``): a view that one of them covers has no sky to
+    draw.
     """
+
+    def __init__(self, ctx: moderngl.Context, lit_prog, shadow_prog, meshes: list[MeshData], name: str):
+        super().__init__(ctx, lit_prog, shadow_prog, meshes, name)
+        meshes = [m for m in meshes if m.indices.size]
+        if meshes:
+            offsets = np.cumsum([0] + [m.positions.shape[0] for m in meshes[:-1]])
+            pts = np.concatenate([m.positions for m in meshes])
+            tris = np.concatenate([m.indices.astype(np.int64) + o for m, o in zip(meshes, offsets)])
+            self.covers = ScreenCovers(cover_polygons(pts, tris))
+        else:
+            self.covers = ScreenCovers(np.zeros((0, 4, 3)))
 
 
 class MeshInstance:
@@ -230,6 +244,7 @@ class FrameStats:
     drawn: bool = False
     shadow_static_renders: int = 0
     triangles: int = 0
+    sky_drawn: bool = False   # False where a face of the static scene covers the view
 
 
 class Renderer:
@@ -350,7 +365,15 @@ class Renderer:
 
         if view.lines is not None and len(view.lines):
             self._draw_lines(view)
-        self._draw_sky(view, target.size)
+        # the sky only where it can show: a view covered by one static face has no pixel
+        # left for it (screen_cover.py; on llvmpipe its depth tests cost 2-3 ms even then)
+        cam = view.camera
+        if static is not None and static.covers.covers_view(np.linalg.inv(cam.view_proj), cam.eye,
+                                                             two_sided=not self.settings.cull_back_faces):
+            self.last_sky_glow_rect = None
+        else:
+            self._draw_sky(view, target.size)
+            stats.sky_drawn = True
         stats.drawn = True
         return stats
 
