@@ -381,3 +381,35 @@ def test_debug_lines_behind_geometry_show_fainter(renderer, target, box_scene):
     assert abs(g_hidden - g_plain).max() <= 2                       # see-through off: the box hides it
     excess = (g_in[1] - g_in[0]) - (g_plain[1] - g_plain[0])
     assert 20 < excess < g_above[1] - g_above[0]                    # behind the box: seen, fainter
+
+
+class _Always:
+    def __init__(self, answer):
+        self.answer = answer
+
+    def covers_view(self, *_, **__):
+        return self.answer
+
+
+@pytest.mark.parametrize("eye,look,covered", [([0, 9, 6], [0, 0, 0], True), ([0, 2, 9], [0, 1.5, 0], False)])
+def test_the_sky_is_skipped_only_where_it_would_change_nothing(renderer, target, monkeypatch, eye, look, covered):
+    static = renderer.upload_static([ground(40, (0.55, 0.5, 0.45)), box("box", (0, 0, 0), (1, 1, 1), (0.8, 0.3, 0.2))])
+    try:
+        cam = CameraView.look(np.asarray(eye, float), np.asarray(look, float), fov_y_deg=60.0, aspect=W / H,
+                              near=0.1, far=300.0)
+        view = FrameView(cam, env(fog_start=5.0, fog_end=30.0), static, ground_height=0.0)
+        stats = renderer.draw(view, target)
+        assert stats.sky_drawn is (not covered)
+        img = target.read_rgb().astype(int)
+        # the other choice: the sky drawn anyway, or skipped anyway
+        monkeypatch.setattr(static, "covers", _Always(not covered))
+        other = renderer.draw(view, target)
+        assert other.sky_drawn is covered
+        alt = target.read_rgb().astype(int)
+        differ = np.count_nonzero(np.abs(img - alt).max(-1))
+        if covered:
+            assert differ == 0, f"{differ} pixels differ when the sky is drawn over a covered view"
+        else:
+            assert differ > W * H // 10, "skipping the sky of this view leaves the clear colour"
+    finally:
+        static.release()

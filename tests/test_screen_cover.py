@@ -1,17 +1,14 @@
 """The sky is skipped only where one face of the static scene covers the whole view
-(``render/screen_cover.py``): the geometry of the test, and the pixels of frames drawn with
-and without the sky."""
+(``render/screen_cover.py``): the geometry of the test (the pixels of frames drawn with and
+without the sky are checked in test_render_pixels.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from render_meshes import box, ground
+from render_meshes import ground
 
 from anima_app.render.camera import CameraView
-from anima_app.render.context import OffscreenTarget
-from anima_app.render.frame import Environment, FrameView
-from anima_app.render.renderer import Renderer
 from anima_app.render.screen_cover import ScreenCovers, cover_polygons
 
 W, H = 320, 180
@@ -65,47 +62,3 @@ def test_a_non_convex_pair_is_not_a_quad_and_one_big_triangle_is_a_candidate():
     assert np.dot(np.cross(c.polys[0][1] - c.polys[0][0], c.polys[0][2] - c.polys[0][0]), [0, 1, 0]) > 0
     assert _covered(c, _cam([0, 10, 4], [0, 0, 0]))
     assert not _covered(c, _cam([0, 10, 4], [60, 0, 90]))             # a corner ray misses it
-
-
-@pytest.fixture(scope="module")
-def renderer(gl_ctx):
-    r = Renderer(gl_ctx)
-    yield r
-    r.release()
-
-
-@pytest.fixture
-def target(gl):
-    t = OffscreenTarget(gl, (W, H), samples=4)
-    yield t
-    t.release()
-
-
-class _Always:
-    def __init__(self, answer):
-        self.answer = answer
-
-    def covers_view(self, *_, **__):
-        return self.answer
-
-
-@pytest.mark.parametrize("eye,look,covered", [([0, 9, 6], [0, 0, 0], True), ([0, 2, 9], [0, 1.5, 0], False)])
-def test_the_sky_is_skipped_only_where_it_would_change_nothing(renderer, target, monkeypatch, eye, look, covered):
-    static = renderer.upload_static([ground(40, (0.55, 0.5, 0.45)), box("box", (0, 0, 0), (1, 1, 1), (0.8, 0.3, 0.2))])
-    try:
-        view = FrameView(_cam(eye, look), Environment(fog_start=5.0, fog_end=30.0), static, ground_height=0.0)
-        stats = renderer.draw(view, target)
-        assert stats.sky_drawn is (not covered)
-        img = target.read_rgb().astype(int)
-        # the other choice: the sky drawn anyway, or skipped anyway
-        monkeypatch.setattr(static, "covers", _Always(not covered))
-        other = renderer.draw(view, target)
-        assert other.sky_drawn is covered
-        alt = target.read_rgb().astype(int)
-        differ = np.count_nonzero(np.abs(img - alt).max(-1))
-        if covered:
-            assert differ == 0, f"{differ} pixels differ when the sky is drawn over a covered view"
-        else:
-            assert differ > W * H // 10, "skipping the sky of this view leaves the clear colour"
-    finally:
-        static.release()
