@@ -368,8 +368,9 @@ class Renderer:
         # the sky only where it can show: a view covered by one static face has no pixel
         # left for it (screen_cover.py; on llvmpipe its depth tests cost 2-3 ms even then)
         cam = view.camera
-        if static is not None and static.covers.covers_view(np.linalg.inv(cam.view_proj), cam.eye,
-                                                             two_sided=not self.settings.cull_back_faces):
+        covers = getattr(static, "covers", None)   # (a StaticScene's; a plain GpuMesh has none)
+        if covers is not None and covers.covers_view(np.linalg.inv(cam.view_proj), cam.eye,
+                                                     two_sided=not self.settings.cull_back_faces):
             self.last_sky_glow_rect = None
         else:
             self._draw_sky(view, target.size)
