@@ -41,8 +41,8 @@ def test_real_window_menu_walk_views_aim_inspector_escape(tmp_path):
     keep = os.environ.get("ANIMA_E2E_KEEP")
     if keep:   # a strip of the screenshots for a person to look at
         Path(keep).mkdir(parents=True, exist_ok=True)
-        for k, (name, s) in enumerate(steps.items()):
-            shutil.copy(s["path"], Path(keep) / f"{k:02d}-{name.replace(' ', '_')}.png")
+        for k, s in enumerate(res["steps"]):   # every step in order (a repeated name too)
+            shutil.copy(s["path"], Path(keep) / f"{k:02d}-{s['name'].replace(' ', '_')}.png")
     img = {name: load_png(s["path"]) for name, s in steps.items()}
     state = {name: s["state"] for name, s in steps.items()}
 
