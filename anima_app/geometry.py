@@ -49,6 +49,16 @@ class MeshData:
         return self.positions.min(axis=0), self.positions.max(axis=0)
 
 
+def weld_ids(positions: np.ndarray, decimals: int | None = None) -> np.ndarray:
+    """(V,) one id per distinct position (rounded to ``decimals`` first, if given): the
+    vertices a flat-shaded mesh repeats per face share their id."""
+    p = np.asarray(positions, np.float64).reshape(-1, 3)
+    if decimals is not None:
+        p = np.round(p, decimals)
+    _, ids = np.unique(p, axis=0, return_inverse=True)
+    return ids.reshape(-1)
+
+
 def flat_shaded(name: str, vertices: np.ndarray, faces: np.ndarray, colors, **kw) -> MeshData:
     """Unshare vertices so each triangle has its own face normal (the game's flat look).
 

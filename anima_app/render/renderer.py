@@ -368,12 +368,13 @@ class Renderer:
         # the sky only where it can show: a view covered by one static face has no pixel
         # left for it (screen_cover.py; on llvmpipe its depth tests cost 2-3 ms even then)
         cam = view.camera
+        inv_view_proj = np.linalg.inv(cam.view_proj)   # (the cover test's and the sky's)
         covers = getattr(static, "covers", None)   # (a StaticScene's; a plain GpuMesh has none)
-        if covers is not None and covers.covers_view(np.linalg.inv(cam.view_proj), cam.eye,
+        if covers is not None and covers.covers_view(inv_view_proj, cam.eye,
                                                      two_sided=not self.settings.cull_back_faces):
             self.last_sky_glow_rect = None
         else:
-            self._draw_sky(view, target.size)
+            self._draw_sky(view, target.size, inv_view_proj)
             stats.sky_drawn = True
         stats.drawn = True
         return stats
@@ -447,14 +448,14 @@ class Renderer:
         _set(prog, "u_ground_height", ground)
         _set(prog, "u_lut_width", float(SKY_LUT_WIDTH))
 
-    def _draw_sky(self, view: FrameView, size: tuple[int, int]) -> None:
+    def _draw_sky(self, view: FrameView, size: tuple[int, int], inv_view_proj: np.ndarray) -> None:
         """The sky where no geometry is: the program with the sun's glow inside the box where
         it can be seen (``sun_glow_rect``), the plain one around it (see sky_table.py)."""
         ctx = self.ctx
         cam = view.camera
         rect = sun_glow_rect(cam.view_proj, view.environment.sun_direction, size)
         self.last_sky_glow_rect = rect
-        inv = _mat(np.linalg.inv(cam.view_proj))
+        inv = _mat(inv_view_proj)
         ground = self._sky_ground_height(view)
         ctx.depth_func = "<="
         for prog, vao, boxes in ((self.sky_plain_program, self._sky_plain_vao, around(rect, size)),

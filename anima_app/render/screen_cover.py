@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import weld_ids
+
 MAX_COVERS = 8
 _COPLANAR = 1e-6   # 1 - cos of the angle between two faces' normals, and the plane offset (relative)
 _FAR_MARGIN = 0.99   # a hit no deeper than this fraction of the near-to-far segment (depth < 1)
@@ -33,8 +35,7 @@ def cover_polygons(positions: np.ndarray, indices: np.ndarray, max_count: int = 
     if not tri.size:
         return np.zeros((0, 4, 3))
     # flat-shaded meshes repeat a vertex per face: edges are matched by position
-    _, weld = np.unique(p, axis=0, return_inverse=True)
-    wtri = weld.reshape(-1)[tri]
+    wtri = weld_ids(p)[tri]
     a, b, c = p[tri[:, 0]], p[tri[:, 1]], p[tri[:, 2]]
     cr = np.cross(b - a, c - a)
     area2 = np.linalg.norm(cr, axis=1)

@@ -57,6 +57,7 @@ import moderngl
 import numpy as np
 
 from ..assets.model import TextureSampler
+from ..geometry import weld_ids
 from ..mathx import quat
 from .camera import frustum_planes, spheres_in_frustum, true_runs
 from .shadow import _mat
@@ -447,8 +448,7 @@ def open_edge_fraction(positions: np.ndarray, tris: np.ndarray) -> float:
     at the same position (to 1e-5) welded: 0 for a closed surface, whatever its seams."""
     if tris.size == 0:
         return 1.0
-    _, weld = np.unique(np.round(np.asarray(positions, np.float64), 5), axis=0, return_inverse=True)
-    t = weld.reshape(-1)[tris]
+    t = weld_ids(positions, decimals=5)[tris]
     edges = np.sort(np.concatenate((t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]])), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return float((counts == 1).sum()) / float(counts.size)
@@ -644,6 +644,7 @@ class CharacterFrame:
         ctx = o.ctx
         prepared = set()
         cull = o.renderer.settings.cull_back_faces if o.renderer is not None else True
+        submit = getattr(pass_ctx, "submit", None)
         for b in self.batches:
             for run in b.runs:
                 if run.hidden:
@@ -654,7 +655,8 @@ class CharacterFrame:
                     ibo, groups = b.gpu.ibo, b.gpu.groups
                 if ibo is None:
                     continue
-                submit = getattr(pass_ctx, "submit", None)
+                # each group's program once for the run, not again for every piece
+                progs = [o.color_program(g.texture is not None, g.flat, g.color is not None) for g in groups]
                 # a long run goes in pieces of about SUBMIT_TRIANGLES, each handed to the
                 # driver before the next is issued: the rasteriser shades one piece while
                 # the vertices of the next are shaded here (llvmpipe: on this thread)
@@ -662,8 +664,7 @@ class CharacterFrame:
                 step = run.count if submit is None else max(1, SUBMIT_TRIANGLES // tris)
                 for start in range(0, run.count, step):
                     count = min(step, run.count - start)
-                    for g in groups:
-                        prog = o.color_program(g.texture is not None, g.flat, g.color is not None)
+                    for g, prog in zip(groups, progs):
                         if prog.glo not in prepared:
                             pass_ctx.prepare_lit(prog)
                             o.bind_palette(prog)
